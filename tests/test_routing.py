@@ -1,0 +1,186 @@
+import math
+
+import networkx as nx
+import numpy as np
+import pytest
+from conftest import assert_valid_route
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra as scipy_dijkstra
+
+from trussmp import (
+    Objective,
+    OptionError,
+    QueryError,
+    Status,
+    build_step_graph,
+    plan_route,
+    route_metrics,
+    triangular_prism,
+)
+
+
+def test_paper_anchor(paper_graph):
+    r = plan_route(paper_graph, 9, 21, "astar")
+    assert r.status is Status.FOUND
+    assert r.nodes == [9, 16, 18, 19, 21]
+    assert r.length * 1000 == pytest.approx(4509.90, abs=0.01)
+    assert r.extra["tied_routes"] == 2  # 9-6-18-19-21 ties exactly; Eq. 20 ranks 9-16-... first
+    d = plan_route(paper_graph, 9, 21, "dijkstra")
+    assert d.nodes == r.nodes and d.cost == pytest.approx(r.cost, abs=1e-12)
+    assert d.expansions > r.expansions
+
+
+def test_eq20_index(paper_graph):
+    r = plan_route(paper_graph, 9, 21)
+    z = paper_graph.truss.xyz[paper_graph.truss.indices(r.nodes), 2] * 1000
+    expected = 0.1 * r.length * 1000 + 0.1 * np.std(z) + 0.1 * r.turns
+    assert r.index == pytest.approx(expected)
+    assert r.turns == 3
+
+
+def scipy_distance(graph, s, g, unit=False):
+    w = np.ones_like(graph.weights) if unit else graph.weights
+    m = csr_matrix((w, graph.indices, graph.indptr), shape=(graph.n_nodes, graph.n_nodes))
+    return scipy_dijkstra(m, indices=s)[g]
+
+
+@st.composite
+def random_query(draw):
+    bx, by, lv = draw(st.integers(1, 4)), draw(st.integers(1, 4)), draw(st.integers(1, 3))
+    t = triangular_prism(bx, by, lv)
+    ids = t.node_ids.tolist()
+    blocked = draw(st.sets(st.sampled_from(ids), max_size=len(ids) // 4))
+    free = [i for i in ids if i not in blocked]
+    if len(free) < 2:
+        blocked = set()
+        free = ids
+    s = draw(st.sampled_from(free))
+    g = draw(st.sampled_from([i for i in free if i != s]))
+    hi = draw(st.sampled_from([0.8, 1.0, 1.41, 2.0]))
+    return t.with_blocked(blocked), s, g, hi
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_query(), st.sampled_from(["length", "steps"]))
+def test_astar_equals_dijkstra_and_scipy(q, objective):
+    t, s, g, hi = q
+    graph = build_step_graph(t, 0, hi)
+    a = plan_route(graph, s, g, "astar", objective=objective)
+    d = plan_route(graph, s, g, "dijkstra", objective=objective)
+    ref = scipy_distance(graph, t.index(s), t.index(g), unit=objective == "steps")
+    if math.isinf(ref):
+        assert a.status is d.status is Status.NO_ROUTE
+        return
+    assert a.found and d.found
+    assert a.cost == pytest.approx(ref, rel=1e-9) and d.cost == pytest.approx(ref, rel=1e-9)
+    assert a.nodes == d.nodes  # equal-cost ties are broken the same way
+    assert_valid_route(graph, a.nodes, s, g)
+
+
+def brute_force_turns(graph, s, g, objective, cutoff=None):
+    G = nx.Graph()
+    G.add_edges_from(graph.edges.tolist())
+    best = math.inf
+    for p in nx.all_simple_paths(G, s, g, cutoff=cutoff):
+        m = route_metrics(graph, p, objective)
+        best = min(best, m.length + objective.turn_penalty * m.turns)
+    return best
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(1, 2), st.integers(1, 2), st.integers(1, 2), st.sampled_from([0.0, 0.3, 2.0]),
+       st.data())
+def test_turns_against_brute_force(bx, by, lv, penalty, data):
+    t = triangular_prism(bx, by, lv)
+    graph = build_step_graph(t, 0, 1.0)
+    ids = t.node_ids.tolist()
+    s = data.draw(st.sampled_from(ids))
+    g = data.draw(st.sampled_from([i for i in ids if i != s]))
+    obj = Objective("turns", turn_penalty=penalty)
+    si, gi = t.index(s), t.index(g)
+    ref = brute_force_turns(graph, si, gi, obj)
+    for planner in ("astar", "dijkstra"):
+        r = plan_route(graph, s, g, planner, objective=obj)
+        assert r.found
+        assert r.cost == pytest.approx(ref, rel=1e-9, abs=1e-9)
+        assert_valid_route(graph, r.nodes, s, g)
+
+
+def test_turns_on_paper_against_brute_force(paper_graph):
+    obj = Objective("turns", turn_penalty=0.5)
+    t = paper_graph.truss
+    for s, g in [(9, 21), (1, 13), (5, 22)]:
+        ref = brute_force_turns(paper_graph, t.index(s), t.index(g), obj, cutoff=7)
+        r = plan_route(paper_graph, s, g, "astar", objective=obj)
+        assert r.cost == pytest.approx(ref, rel=1e-9)
+
+
+def test_turn_penalty_changes_route(paper_graph):
+    plain = plan_route(paper_graph, 9, 21, objective="length")
+    turny = plan_route(paper_graph, 9, 21, objective=Objective("turns", turn_penalty=1.0))
+    assert turny.turns <= plain.turns
+    assert turny.cost <= plain.length + 1.0 * plain.turns
+
+
+@pytest.mark.parametrize("start,goal,msg", [(9, 9, "same node"), (99, 21, "start node 99"),
+                                            (9, 0, "goal node 0"), ("9", 21, "integers")])
+def test_bad_queries(paper_graph, start, goal, msg):
+    with pytest.raises(QueryError, match=msg):
+        plan_route(paper_graph, start, goal)
+
+
+def test_blocked_start_goal(paper):
+    g = build_step_graph(paper.with_blocked({9, 21}))
+    with pytest.raises(QueryError, match="start node 9 is blocked"):
+        plan_route(g, 9, 20)
+    with pytest.raises(QueryError, match="goal node 21 is blocked"):
+        plan_route(g, 20, 21)
+
+
+def test_blocked_nodes_are_avoided(paper):
+    g = build_step_graph(paper.with_blocked({16, 6}))
+    r = plan_route(g, 9, 21)
+    assert r.found and not {16, 6} & set(r.nodes)
+    assert_valid_route(g, r.nodes, 9, 21)
+
+
+def test_unreachable_is_status(paper):
+    ring = {10, 15, 16, 5, 6, 17, 11, 14}  # every node within 1.41 m of node 9 blocked
+    g = build_step_graph(paper.with_blocked(ring))
+    r = plan_route(g, 9, 21, "astar")
+    assert r.status is Status.NO_ROUTE and r.nodes == [] and "no chain" in r.message
+
+
+def test_unknown_planner_lists_known(paper_graph):
+    with pytest.raises(OptionError, match=r"known: .*astar"):
+        plan_route(paper_graph, 9, 21, "bogus")
+
+
+def test_bad_objective(paper_graph):
+    with pytest.raises(OptionError, match="objective"):
+        plan_route(paper_graph, 9, 21, objective="fastest")
+
+
+def test_result_to_dict(paper_graph):
+    d = plan_route(paper_graph, 9, 21).to_dict()
+    for key in ("planner", "status", "nodes", "length_m", "cost", "time_s", "index", "expansions"):
+        assert key in d
+    assert d["status"] == "FOUND"
+
+
+def test_steps_objective_minimises_steps(paper_graph):
+    r = plan_route(paper_graph, 9, 21, objective="steps")
+    G = nx.Graph()
+    G.add_edges_from(paper_graph.edges.tolist())
+    t = paper_graph.truss
+    assert r.steps == nx.shortest_path_length(G, t.index(9), t.index(21))
+
+
+def test_time_limit_status():
+    big = build_step_graph(triangular_prism(60, 60, 3))
+    r = plan_route(big, 1, big.n_nodes, "dijkstra", time_limit=1e-4)
+    # the limit is checked every 4096 expansions; this query needs more than 10,000
+    assert r.status is Status.TIME_LIMIT and r.nodes == []
+    assert "time limit" in r.message

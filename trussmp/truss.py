@@ -1,0 +1,364 @@
+"""The truss model: ball-head nodes, struts, obstacles, blocked nodes; JSON load/save.
+
+File format ``trussmp.truss/1`` is documented in docs/truss-format.md. Inside, every
+length is in metres; a file declares ``"units": "mm"`` or ``"m"`` and is converted at
+the boundary. Saving writes the truss's own units and round-trips exactly.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import QueryError, TrussFileError
+from .obstacles import Obstacle, obstacle_from_json
+
+FORMAT = "trussmp.truss/1"
+#: file units per metre
+UNITS: dict[str, float] = {"m": 1.0, "mm": 1000.0}
+DEFAULT_NODE_RADIUS = 0.04
+DEFAULT_STRUT_RADIUS = 0.015
+
+
+def to_file_units(values_m: np.ndarray, per_m: float) -> np.ndarray:
+    """Metres -> file units such that ``result / per_m`` gives back ``values_m`` bit for bit.
+
+    The loader divides by ``per_m`` (correctly rounded); a plain multiplication can be
+    one ulp off, so nudge the few values that do not invert.
+    """
+    m = np.asarray(values_m, dtype=float)
+    if per_m == 1.0:
+        return m.copy()
+    v = m * per_m
+    bad = v / per_m != m
+    for _ in range(4):
+        if not bad.any():
+            break
+        up = np.nextafter(v, np.inf)
+        down = np.nextafter(v, -np.inf)
+        ok_up = bad & (up / per_m == m)
+        ok_down = bad & ~ok_up & (down / per_m == m)
+        v = np.where(ok_up, up, np.where(ok_down, down, v))
+        bad = v / per_m != m
+        # widen the search for the rest
+        v = np.where(bad, np.where(v / per_m < m, up, down), v)
+        bad = v / per_m != m
+    return v
+
+
+def models_dir() -> Path:
+    """Folder of shipped models: inside the installed package, else the checkout's models/."""
+    here = Path(__file__).resolve().parent
+    for cand in (here / "models", here.parent / "models"):
+        if (cand / "paper_truss.json").is_file():
+            return cand
+    raise TrussFileError(f"cannot find the shipped models folder (looked in {here / 'models'} and "
+                         f"{here.parent / 'models'})")
+
+
+#: short names for shipped trusses, usable wherever a truss file is expected
+SHIPPED = {"paper": "paper_truss.json"}
+
+
+def resolve_truss_path(name_or_path: str | os.PathLike) -> Path:
+    s = str(name_or_path)
+    if s in SHIPPED:
+        return models_dir() / SHIPPED[s]
+    return Path(s)
+
+
+@dataclass(eq=False)
+class Truss:
+    """A space truss. ``node_ids`` are stable integer ids; ``xyz`` is (n, 3) in metres.
+
+    ``struts`` is an (m, 2) array of node *ids*. Radii are metres.
+    """
+
+    node_ids: np.ndarray
+    xyz: np.ndarray
+    struts: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
+    node_radius: float = DEFAULT_NODE_RADIUS
+    strut_radius: float = DEFAULT_STRUT_RADIUS
+    obstacles: tuple[Obstacle, ...] = ()
+    blocked_nodes: frozenset[int] = frozenset()
+    name: str = "truss"
+    units: str = "m"
+    note: str | None = None
+    source: Path | None = None
+
+    def __post_init__(self) -> None:
+        where = str(self.source) if self.source else f"truss {self.name!r}"
+        self.node_ids = np.asarray(self.node_ids, dtype=np.int64).reshape(-1)
+        self.xyz = np.asarray(self.xyz, dtype=float)
+        if self.xyz.shape != (len(self.node_ids), 3):
+            raise TrussFileError(f"{where}: xyz must be ({len(self.node_ids)}, 3), got {self.xyz.shape}")
+        if len(self.node_ids) == 0:
+            raise TrussFileError(f"{where}: nodes: a truss needs at least one node")
+        if not np.all(np.isfinite(self.xyz)):
+            bad = int(self.node_ids[np.flatnonzero(~np.all(np.isfinite(self.xyz), axis=1))[0]])
+            raise TrussFileError(f"{where}: node {bad}: coordinates must be finite")
+        order = np.argsort(self.node_ids, kind="stable")
+        sorted_ids = self.node_ids[order]
+        dup = np.flatnonzero(sorted_ids[1:] == sorted_ids[:-1])
+        if len(dup):
+            raise TrussFileError(f"{where}: nodes: duplicate node id {int(sorted_ids[dup[0]])}")
+        self._order = order
+        self._sorted_ids = sorted_ids
+        self.struts = np.asarray(self.struts, dtype=np.int64).reshape(-1, 2)
+        if self.units not in UNITS:
+            raise TrussFileError(f"{where}: units: unknown units {self.units!r} (known: {', '.join(UNITS)})")
+        for key in ("node_radius", "strut_radius"):
+            v = getattr(self, key)
+            if not np.isfinite(v) or v <= 0:
+                raise TrussFileError(f"{where}: {key}: expected a positive finite number, got {v!r}")
+        if len(self.struts):
+            idx = self._lookup(self.struts.reshape(-1))
+            if np.any(idx < 0):
+                k = int(np.flatnonzero(idx < 0)[0])
+                raise TrussFileError(
+                    f"{where}: struts[{k // 2}]: unknown node {int(self.struts.reshape(-1)[k])}"
+                )
+            idx = idx.reshape(-1, 2)
+            length = np.linalg.norm(self.xyz[idx[:, 0]] - self.xyz[idx[:, 1]], axis=1)
+            if np.any(length <= 0):
+                k = int(np.flatnonzero(length <= 0)[0])
+                a, b = self.struts[k]
+                raise TrussFileError(f"{where}: struts[{k}]: zero-length strut between nodes {a} and {b}")
+            self._strut_idx = idx
+        else:
+            self._strut_idx = np.zeros((0, 2), dtype=np.int64)
+        self.blocked_nodes = frozenset(int(b) for b in self.blocked_nodes)
+        if self.blocked_nodes:
+            b = np.fromiter(self.blocked_nodes, dtype=np.int64)
+            missing = b[self._lookup(b) < 0]
+            if len(missing):
+                raise TrussFileError(f"{where}: blocked_nodes: unknown node {int(missing[0])}")
+        names = [o.name for o in self.obstacles]
+        if len(set(names)) != len(names):
+            dupe = next(n for n in names if names.count(n) > 1)
+            raise TrussFileError(f"{where}: obstacles: duplicate obstacle name {dupe!r}")
+        self.obstacles = tuple(self.obstacles)
+
+    # ---- look-ups ------------------------------------------------------------------
+    def _lookup(self, ids: np.ndarray) -> np.ndarray:
+        """Indices of ``ids`` into the node arrays, -1 where unknown."""
+        ids = np.asarray(ids, dtype=np.int64)
+        pos = np.searchsorted(self._sorted_ids, ids)
+        pos_c = np.minimum(pos, len(self._sorted_ids) - 1)
+        found = self._sorted_ids[pos_c] == ids
+        return np.where(found, self._order[pos_c], -1)
+
+    def index(self, node_id: int, role: str = "node") -> int:
+        """Array index of a node id; raises :class:`QueryError` naming the node if unknown."""
+        if isinstance(node_id, bool) or not isinstance(node_id, (int, np.integer)):
+            raise QueryError(f"{role} {node_id!r}: node ids are integers")
+        i = self._id_map.get(int(node_id), -1) if self.n_nodes <= 200_000 else int(self._lookup(np.array([node_id]))[0])
+        if i < 0:
+            raise QueryError(f"{role} node {node_id} is not in truss {self.name!r}")
+        return i
+
+    @cached_property
+    def _id_map(self) -> dict[int, int]:
+        return {nid: k for k, nid in enumerate(self.node_ids.tolist())}
+
+    def indices(self, node_ids) -> np.ndarray:
+        idx = self._lookup(np.asarray(node_ids, dtype=np.int64))
+        if np.any(idx < 0):
+            bad = np.asarray(node_ids)[idx < 0][0]
+            raise QueryError(f"node {int(bad)} is not in truss {self.name!r}")
+        return idx
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.node_ids)
+
+    @property
+    def n_struts(self) -> int:
+        return len(self.struts)
+
+    @property
+    def strut_indices(self) -> np.ndarray:
+        """(m, 2) strut end indices into ``xyz``."""
+        return self._strut_idx
+
+    @cached_property
+    def blocked_mask(self) -> np.ndarray:
+        mask = np.zeros(self.n_nodes, dtype=bool)
+        if self.blocked_nodes:
+            mask[self.indices(np.fromiter(self.blocked_nodes, dtype=np.int64))] = True
+        return mask
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.xyz.min(axis=0), self.xyz.max(axis=0)
+
+    def strut_lengths(self) -> np.ndarray:
+        i = self._strut_idx
+        return np.linalg.norm(self.xyz[i[:, 0]] - self.xyz[i[:, 1]], axis=1)
+
+    def with_blocked(self, extra: set[int] | frozenset[int]) -> Truss:
+        """A copy with more blocked nodes."""
+        return Truss(self.node_ids, self.xyz, self.struts, self.node_radius, self.strut_radius,
+                     self.obstacles, self.blocked_nodes | frozenset(extra), self.name, self.units,
+                     self.note, self.source)
+
+    def with_obstacles(self, obstacles: tuple[Obstacle, ...] | list[Obstacle]) -> Truss:
+        """A copy with these obstacles added."""
+        return Truss(self.node_ids, self.xyz, self.struts, self.node_radius, self.strut_radius,
+                     self.obstacles + tuple(obstacles), self.blocked_nodes, self.name, self.units,
+                     self.note, self.source)
+
+    def info(self) -> dict[str, Any]:
+        lo, hi = self.bounds()
+        return {"name": self.name, "nodes": self.n_nodes, "struts": self.n_struts,
+                "blocked_nodes": len(self.blocked_nodes), "obstacles": len(self.obstacles),
+                "bounds_m": [lo.tolist(), hi.tolist()], "node_radius_m": self.node_radius,
+                "strut_radius_m": self.strut_radius}
+
+
+# ---- JSON ------------------------------------------------------------------------------
+def _num(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TrussFileError(f"{where}: expected a number, got {value!r}")
+    if not np.isfinite(value):
+        raise TrussFileError(f"{where}: expected a finite number, got {value!r}")
+    return float(value)
+
+
+def _int(value: Any, where: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise TrussFileError(f"{where}: expected an integer node id, got {value!r}")
+    return value
+
+
+def truss_from_dict(d: Any, source: str | Path | None = None) -> Truss:
+    """Build a :class:`Truss` from parsed JSON, validating every field."""
+    src = str(source) if source is not None else "<truss data>"
+    base_dir = Path(source).resolve().parent if source is not None else None
+    if not isinstance(d, dict):
+        raise TrussFileError(f"{src}: expected a JSON object at top level")
+    fmt = d.get("format")
+    if fmt is None:
+        raise TrussFileError(f"{src}: format: missing field (expected {FORMAT!r})")
+    if fmt != FORMAT:
+        raise TrussFileError(f"{src}: format: unknown format {fmt!r} (expected {FORMAT!r})")
+    units = d.get("units")
+    if units is None:
+        raise TrussFileError(f"{src}: units: missing field (expected one of {', '.join(UNITS)})")
+    if units not in UNITS:
+        raise TrussFileError(f"{src}: units: unknown units {units!r} (expected one of {', '.join(UNITS)})")
+    per_m = UNITS[units]
+    nodes = d.get("nodes")
+    if nodes is None:
+        raise TrussFileError(f"{src}: nodes: missing field")
+    if not isinstance(nodes, list) or not nodes:
+        raise TrussFileError(f"{src}: nodes: expected a non-empty list")
+    ids = np.empty(len(nodes), dtype=np.int64)
+    xyz = np.empty((len(nodes), 3), dtype=float)
+    for k, nd in enumerate(nodes):
+        if not isinstance(nd, dict):
+            raise TrussFileError(f"{src}: nodes[{k}]: expected an object with 'id' and 'xyz'")
+        if "id" not in nd:
+            raise TrussFileError(f"{src}: nodes[{k}].id: missing field")
+        if "xyz" not in nd:
+            raise TrussFileError(f"{src}: nodes[{k}].xyz: missing field")
+        ids[k] = _int(nd["id"], f"{src}: nodes[{k}].id")
+        p = nd["xyz"]
+        if not isinstance(p, list) or len(p) != 3:
+            raise TrussFileError(f"{src}: nodes[{k}].xyz (node {ids[k]}): expected [x, y, z], got {p!r}")
+        for c in range(3):
+            xyz[k, c] = _num(p[c], f"{src}: nodes[{k}].xyz (node {ids[k]})")
+    struts_in = d.get("struts", [])
+    if not isinstance(struts_in, list):
+        raise TrussFileError(f"{src}: struts: expected a list of [a, b] node id pairs")
+    struts = np.empty((len(struts_in), 2), dtype=np.int64)
+    for k, s in enumerate(struts_in):
+        if not isinstance(s, list) or len(s) != 2:
+            raise TrussFileError(f"{src}: struts[{k}]: expected [a, b], got {s!r}")
+        struts[k] = (_int(s[0], f"{src}: struts[{k}]"), _int(s[1], f"{src}: struts[{k}]"))
+    radii = {}
+    for key, default in (("node_radius", DEFAULT_NODE_RADIUS * per_m), ("strut_radius", DEFAULT_STRUT_RADIUS * per_m)):
+        v = _num(d.get(key, default), f"{src}: {key}")
+        if v <= 0:
+            raise TrussFileError(f"{src}: {key}: expected a positive number, got {v!r}")
+        radii[key] = v / per_m
+    obstacles_in = d.get("obstacles", [])
+    if not isinstance(obstacles_in, list):
+        raise TrussFileError(f"{src}: obstacles: expected a list")
+    obstacles = tuple(
+        obstacle_from_json(o, f"{src}: obstacles[{k}]", per_m, base_dir) for k, o in enumerate(obstacles_in)
+    )
+    blocked_in = d.get("blocked_nodes", [])
+    if not isinstance(blocked_in, list):
+        raise TrussFileError(f"{src}: blocked_nodes: expected a list of node ids")
+    blocked = frozenset(_int(b, f"{src}: blocked_nodes[{k}]") for k, b in enumerate(blocked_in))
+    name = d.get("name", Path(src).stem if source is not None else "truss")
+    if not isinstance(name, str):
+        raise TrussFileError(f"{src}: name: expected a string, got {name!r}")
+    note = d.get("note")
+    if note is not None and not isinstance(note, str):
+        raise TrussFileError(f"{src}: note: expected a string")
+    return Truss(ids, xyz / per_m, struts, radii["node_radius"], radii["strut_radius"], obstacles,
+                 blocked, name, units, note, Path(source) if source is not None else None)
+
+
+def truss_to_dict(truss: Truss, units: str | None = None) -> dict[str, Any]:
+    units = units or truss.units
+    if units not in UNITS:
+        raise TrussFileError(f"units: unknown units {units!r} (known: {', '.join(UNITS)})")
+    per_m = UNITS[units]
+    xyz = to_file_units(truss.xyz, per_m).tolist()
+    d: dict[str, Any] = {"format": FORMAT, "name": truss.name, "units": units}
+    if truss.note:
+        d["note"] = truss.note
+    d["node_radius"] = float(to_file_units(np.array([truss.node_radius]), per_m)[0])
+    d["strut_radius"] = float(to_file_units(np.array([truss.strut_radius]), per_m)[0])
+    d["nodes"] = [{"id": int(i), "xyz": p} for i, p in zip(truss.node_ids.tolist(), xyz)]
+    d["struts"] = truss.struts.tolist()
+    d["obstacles"] = [o.to_json(per_m) for o in truss.obstacles]
+    d["blocked_nodes"] = sorted(truss.blocked_nodes)
+    return d
+
+
+def load_truss(path: str | os.PathLike) -> Truss:
+    """Read a truss file (or a shipped name such as ``"paper"``)."""
+    p = resolve_truss_path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise TrussFileError(f"{p}: no such truss file") from None
+    except OSError as exc:
+        raise TrussFileError(f"{p}: cannot read: {exc.strerror}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise TrussFileError(f"{p}: malformed JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
+    return truss_from_dict(data, p)
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    """Write ``text`` to ``path`` via a temporary file in the same folder and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def save_truss(truss: Truss, path: str | os.PathLike, units: str | None = None) -> Path:
+    """Write ``truss`` as ``trussmp.truss/1`` JSON (atomically). Mesh obstacles keep their file names."""
+    text = json.dumps(truss_to_dict(truss, units), indent=1)
+    atomic_write_text(path, text + "\n")
+    return Path(path)
