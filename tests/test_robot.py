@@ -1,0 +1,314 @@
+import copy
+import json
+import math
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+
+from trussmp.errors import RobotFileError, TrussmpError
+from trussmp.geometry import rpy_matrix
+from trussmp.robot import (
+    LinkShape,
+    Robot,
+    RobotSpec,
+    load_robot,
+    load_robot_spec,
+    reversed_spec,
+    robot_spec_from_dict,
+    spec_to_urdf,
+    write_urdf,
+)
+from trussmp.truss import models_dir
+
+JOINT = {"max_speed_deg_s": 30, "max_accel_deg_s2": 60}
+
+
+def doc(**over):
+    d = {
+        "format": "trussmp.robot/1",
+        "name": "t",
+        "units": "m",
+        "modules": [
+            {"type": "grab", "name": "ga", "length": 0.16, "radius": 0.045, "mass": 1.0, "max_ball_radius": 0.045},
+            {"type": "rot360", "name": "j1", "axis": "twist", "length": 0.1, "radius": 0.05, "mass": 1, **JOINT},
+            {"type": "rot180", "name": "j2", "axis": "pitch", "length": 0.1, "radius": 0.05, "mass": 1, **JOINT},
+            {"type": "link", "name": "l1", "length": 0.5, "radius": 0.04, "mass": 1},
+            {"type": "grab", "name": "gb", "length": 0.16, "radius": 0.045, "mass": 1.0, "max_ball_radius": 0.045},
+        ],
+    }
+    d.update(over)
+    return d
+
+
+def write(tmp_path, d, name="r.yaml"):
+    p = tmp_path / name
+    p.write_text(d if isinstance(d, str) else (json.dumps(d) if name.endswith(".json") else yaml.safe_dump(d)))
+    return p
+
+
+def with_module(i, **over):
+    d = doc()
+    m = d["modules"][i]
+    for k, v in over.items():
+        if v is None:
+            m.pop(k, None)
+        else:
+            m[k] = v
+    return d
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot("default")
+
+
+def random_pose(rng):
+    T = np.eye(4)
+    T[:3, :3] = rpy_matrix(rng.uniform(-np.pi, np.pi, 3))
+    T[:3, 3] = rng.uniform(-2, 2, 3)
+    return T
+
+
+# ------------------------------------------------------------------ module files
+def test_default_spec():
+    spec = load_robot_spec("default")
+    assert isinstance(spec, RobotSpec)
+    assert spec.source == models_dir() / "cellular_biped.yaml"
+    chain = " ".join(m.type for m in spec.modules)
+    assert chain == "grab rot360 rot180 link rot360 link rot180 rot360 grab"
+    assert [m.axis for m in spec.joints] == ["twist", "pitch", "pitch", "pitch", "twist"]
+    assert all(math.isclose(m.max_speed, math.radians(30)) for m in spec.joints)
+    assert spec.gripper_a.max_ball_radius >= 0.04 and spec.notes
+
+
+def test_yaml_and_json_and_mm(tmp_path):
+    a = load_robot_spec(write(tmp_path, doc()))
+    b = load_robot_spec(write(tmp_path, doc(), "r.json"))
+    assert a.modules == b.modules
+    d = doc(units="mm")
+    for m in d["modules"]:
+        for k in ("length", "radius", "max_ball_radius"):
+            if k in m:
+                m[k] = m[k] * 1000
+    c = load_robot_spec(write(tmp_path, d, "mm.yaml"))
+    assert all(math.isclose(x.length, y.length) for x, y in zip(a.modules, c.modules))
+
+
+@pytest.mark.parametrize(
+    "d, field, words",
+    [
+        (with_module(3, type="spring"), "modules[3].type", "unknown module type"),
+        (with_module(3, length=-0.2), "modules[3].length", "must be positive, got -0.2"),
+        (with_module(3, length=0), "modules[3].length", "must be positive"),
+        (with_module(2, radius=-1), "modules[2].radius", "must be positive"),
+        (with_module(3, length=None), "modules[3].length", "missing field"),
+        (with_module(1, axis=None), "modules[1].axis", "missing field"),
+        (with_module(1, axis="sideways"), "modules[1].axis", "must be one of"),
+        (with_module(2, max_speed_deg_s=0), "modules[2].max_speed_deg_s", "must be positive"),
+        (with_module(2, max_accel_deg_s2=-5), "modules[2].max_accel_deg_s2", "must be positive"),
+        (with_module(2, max_speed_deg_s="fast"), "modules[2].max_speed_deg_s", "must be a number"),
+        (with_module(2, limits_deg=[-100, 0]), "modules[2].limits_deg", "-90"),
+        (with_module(3, colour="red"), "modules[3].colour", "unknown field"),
+        (with_module(0, type="link", max_ball_radius=None), "modules[0].type", "start with a grabbing cell"),
+        (with_module(4, type="link", max_ball_radius=None), "modules[4].type", "end with a grabbing cell"),
+        (with_module(0, max_ball_radius=None), "modules[0].max_ball_radius", "missing field"),
+        (with_module(0, length=0.1), "modules[0].length", "at least"),
+        (with_module(3, name="j1"), "modules[3].name", "duplicate"),
+        (with_module(3, name="dock_a"), "modules[3].name", "reserved"),
+        (doc(format="trussmp.robot/9"), "format", "must be"),
+        (doc(units="inch"), "units", "must be one of"),
+        (doc(modules=[]), "modules", "non-empty"),
+        ({k: v for k, v in doc().items() if k != "modules"}, "modules", "missing field"),
+    ],
+)
+def test_bad_files(tmp_path, d, field, words):
+    p = write(tmp_path, d)
+    with pytest.raises(RobotFileError) as ei:
+        load_robot_spec(p)
+    msg = str(ei.value)
+    assert str(p) in msg and field in msg and words in msg, msg
+    assert "\n" not in msg
+    assert isinstance(ei.value, TrussmpError)
+
+
+def test_grab_in_middle_and_no_joint():
+    d = doc()
+    d["modules"].insert(2, copy.deepcopy(d["modules"][0]) | {"name": "gm"})
+    with pytest.raises(RobotFileError, match=r"modules\[2\]\.type: grabbing cells are allowed only at the two ends"):
+        robot_spec_from_dict(d, "x.yaml")
+    d = doc()
+    d["modules"] = [d["modules"][0], d["modules"][3], d["modules"][4]]
+    with pytest.raises(RobotFileError, match="no rotating cell"):
+        robot_spec_from_dict(d, "x.yaml")
+
+
+@pytest.mark.parametrize(
+    "text, ext, words",
+    [("modules: [a, b\n", ".yaml", "malformed YAML at line"), ('{"a": ', ".json", "malformed JSON at line")],
+)
+def test_malformed(tmp_path, text, ext, words):
+    p = tmp_path / f"bad{ext}"
+    p.write_text(text)
+    with pytest.raises(RobotFileError, match=words) as ei:
+        load_robot_spec(p)
+    assert str(p) in str(ei.value)
+
+
+def test_missing_file_and_extension(tmp_path):
+    with pytest.raises(RobotFileError, match="cannot read"):
+        load_robot_spec(tmp_path / "nope.yaml")
+    p = tmp_path / "r.txt"
+    p.write_text("x")
+    with pytest.raises(RobotFileError, match="extension"):
+        load_robot_spec(p)
+
+
+# ----------------------------------------------------------------------- URDF
+def test_urdf_loads_in_pinocchio(robot):
+    urdf = spec_to_urdf(load_robot_spec())
+    model = pin.buildModelFromXML(urdf)
+    assert model.nq == 5 and [model.names[i] for i in range(1, 6)] == ["j1", "j2", "j3", "j4", "j5"]
+    np.testing.assert_allclose(np.degrees(model.upperPositionLimit), [180, 90, 180, 90, 180])
+    np.testing.assert_allclose(np.degrees(model.lowerPositionLimit), [-180, -90, -180, -90, -180])
+    np.testing.assert_allclose(np.degrees(model.velocityLimit), 30)
+    geom = pin.buildGeomFromUrdfString(model, urdf, pin.GeometryType.COLLISION)
+    vis = pin.buildGeomFromUrdfString(model, urdf, pin.GeometryType.VISUAL)
+    assert geom.ngeoms == 9 and vis.ngeoms == 9
+    assert model.existFrame("dock_a") and model.existFrame("dock_b")
+    assert robot.nq == 5 and robot.joint_names == ("j1", "j2", "j3", "j4", "j5")
+    np.testing.assert_allclose(robot.max_acceleration, math.radians(60))
+
+
+def test_urdf_structure():
+    root = ET.fromstring(spec_to_urdf(load_robot_spec()))
+    assert root.tag == "robot" and root.get("name") == "cellular_biped"
+    joints = root.findall("joint")
+    rev = [j for j in joints if j.get("type") == "revolute"]
+    assert len(rev) == 5 and all(
+        j.find("limit") is not None and float(j.find("limit").get("velocity")) > 0 for j in rev
+    )
+    links = {lk.get("name"): lk for lk in root.findall("link")}
+    assert {"dock_a", "dock_b", "grip_a", "grip_b", "l1", "l2"} <= set(links)
+    for name, lk in links.items():
+        if name.startswith("dock"):
+            assert lk.find("inertial") is None
+            continue
+        assert lk.find("inertial/mass") is not None
+        assert lk.find("visual/geometry/cylinder") is not None and lk.find("collision/geometry/cylinder") is not None
+    assert "capsule" not in ET.tostring(root, encoding="unicode")
+
+
+def test_shipped_urdf_reproducible(tmp_path, robot):
+    shipped = models_dir() / "cellular_biped.urdf"
+    assert shipped.read_bytes() == spec_to_urdf(load_robot_spec()).encode()
+    assert robot.urdf_path == shipped
+    out = write_urdf(load_robot_spec(), tmp_path / "sub" / "r.urdf")
+    assert out.read_bytes() == shipped.read_bytes()
+    assert not [p for p in (tmp_path / "sub").iterdir() if p.name != "r.urdf"]
+    r = Robot(load_robot_spec())
+    assert r.urdf_path is None
+    assert r.write_urdf(tmp_path / "x.urdf") == tmp_path / "x.urdf" and r.urdf_path == tmp_path / "x.urdf"
+
+
+# ----------------------------------------------------------------- kinematics
+def test_straight_chain(robot):
+    T = robot.dock_pose(np.zeros(5), "A")
+    np.testing.assert_allclose(T[:3, 3], [0, 0, robot.spec.total_length], atol=1e-12)
+    np.testing.assert_allclose(T[:3, 2], [0, 0, -1], atol=1e-12)  # z out of the ball into the robot
+    P = robot.link_placements(np.zeros(5), "A")
+    z = np.cumsum([0] + [m.length for m in robot.spec.modules])
+    np.testing.assert_allclose(P[:, 2, 3], (z[:-1] + z[1:]) / 2, atol=1e-12)
+
+
+def test_stance_symmetry(robot):
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        q, base = robot.random_q(rng), random_pose(rng)
+        free = robot.dock_pose(q, "A", base)
+        np.testing.assert_allclose(robot.dock_pose(q, "B", free), base, atol=1e-12)
+        # the whole body sits in the same place whichever gripper holds
+        np.testing.assert_allclose(robot.link_placements(q, "B", free), robot.link_placements(q, "A", base), atol=1e-12)
+        np.testing.assert_allclose(
+            robot.shape_placements(q, "B", free), robot.shape_placements(q, "A", base), atol=1e-12
+        )
+
+
+def yaw_robot():
+    d = doc()
+    d["modules"].insert(4, dict(d["modules"][1], name="j3", axis="yaw", limits_deg=[-30, 120]))
+    d["modules"].insert(4, dict(d["modules"][2], name="j4", type="rot360"))
+    return Robot(robot_spec_from_dict(d, "yaw.yaml"))
+
+
+@pytest.mark.parametrize("which", ["default", "yaw"])
+def test_reversed_chain_model_agrees(robot, which):
+    """An independent Pinocchio model rooted at dock_b gives the same stance-B kinematics."""
+    robot = robot if which == "default" else yaw_robot()
+    rev = Robot(reversed_spec(robot.spec))
+    # yaw joints change sign when the chain is described from the other end
+    sign = np.array([-1.0 if m.axis == "yaw" else 1.0 for m in robot.spec.joints])
+    np.testing.assert_allclose(rev.lower[::-1], np.where(sign < 0, -robot.upper, robot.lower))
+    assert rev.joint_names == robot.joint_names[::-1]
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        q, base = robot.random_q(rng), random_pose(rng)
+        a = robot.dock_pose(q, "B", base)
+        b = rev.dock_pose((sign * q)[::-1], "A", base)
+        np.testing.assert_allclose(a[:3, 3], b[:3, 3], atol=1e-12)
+        np.testing.assert_allclose(a[:3, 2], b[:3, 2], atol=1e-12)
+        pa, pb = robot.link_placements(q, "B", base), rev.link_placements((sign * q)[::-1], "A", base)[::-1]
+        np.testing.assert_allclose(pa[:, :3, 3], pb[:, :3, 3], atol=1e-12)
+
+
+def test_jacobian_matches_finite_differences(robot):
+    rng = np.random.default_rng(7)
+    eps = 1e-6
+    for stance in "AB":
+        for _ in range(10):
+            q, base = robot.random_q(rng), random_pose(rng)
+            J = robot.jacobian(q, stance, base)
+            T0 = robot.dock_pose(q, stance, base)
+            Jn = np.zeros_like(J)
+            for i in range(robot.nq):
+                d = np.zeros(robot.nq)
+                d[i] = eps
+                T1 = robot.dock_pose(q + d, stance, base)
+                T2 = robot.dock_pose(q - d, stance, base)
+                Jn[:3, i] = (T1[:3, 3] - T2[:3, 3]) / (2 * eps)
+                dR = (T1[:3, :3] - T2[:3, :3]) / (2 * eps) @ T0[:3, :3].T
+                Jn[3:, i] = [dR[2, 1], dR[0, 2], dR[1, 0]]
+            np.testing.assert_allclose(J, Jn, atol=1e-6)
+            T, J2 = robot.dock_pose_and_jacobian(q, stance, base)
+            np.testing.assert_allclose(T, T0, atol=1e-12)
+            np.testing.assert_allclose(J2, J, atol=1e-12)
+
+
+def test_collision_shapes(robot):
+    shapes = robot.collision_shapes()
+    assert len(shapes) == 9 and all(isinstance(s, LinkShape) for s in shapes)
+    assert [s.index for s in shapes] == list(range(9))
+    assert shapes[0].gripper == "A" and shapes[-1].gripper == "B" and all(s.gripper is None for s in shapes[1:-1])
+    for s in shapes:
+        assert s.kind in ("capsule", "cylinder") and all(x >= 0 for x in s.dims)
+    l1 = shapes[3]
+    assert l1.kind == "capsule" and math.isclose(l1.dims[0] * 2 + l1.dims[1], 0.72)
+    # gripper bodies stay clear of the docked ball (radius 0.04)
+    T = robot.shape_placements(np.zeros(5), "A")
+    g = shapes[0]
+    lowest = T[0, 2, 3] - g.dims[1] / 2 - g.dims[0]
+    assert lowest >= 0.04 - 1e-12
+    # non-neighbouring cells are apart in the straight chain
+    P = T[:, :3, 3]
+    for i in range(9):
+        for j in range(i + 2, 9):
+            assert np.linalg.norm(P[i] - P[j]) > 0.09
+
+
+def test_bad_stance(robot):
+    with pytest.raises(ValueError, match="stance"):
+        robot.dock_pose(np.zeros(5), "C")
+    with pytest.raises(ValueError, match="stance"):
+        robot.link_placements(np.zeros(5), "C")
