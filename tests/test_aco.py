@@ -1,0 +1,100 @@
+import math
+
+import numpy as np
+import pytest
+from conftest import assert_valid_route
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from trussmp import OptionError, Status, build_step_graph, plan_route, triangular_prism
+from trussmp.routing import make_query
+from trussmp.routing.aco import ACOOptions, aco
+
+
+@st.composite
+def blocked_queries(draw):
+    """A small generated truss with random blocked nodes and a free start/goal pair."""
+    t = triangular_prism(draw(st.integers(1, 4)), draw(st.integers(1, 5)), draw(st.integers(1, 3)))
+    ids = t.node_ids.tolist()
+    start, goal = draw(st.lists(st.sampled_from(ids), min_size=2, max_size=2, unique=True))
+    others = [i for i in ids if i not in (start, goal)]
+    blocked = draw(st.sets(st.sampled_from(others), max_size=len(others) // 2)) if others else set()
+    reach = draw(st.sampled_from([1.0, 1.41]))
+    return build_step_graph(t.with_blocked(blocked), 0.0, reach), start, goal
+
+
+def test_paper_route_and_history(paper_graph):
+    r = plan_route(paper_graph, 9, 21, "aco", rng=0)
+    assert r.status is Status.FOUND
+    assert_valid_route(paper_graph, r.nodes, 9, 21)
+    assert r.iterations == 10 and len(r.history) == 10
+    assert set(r.history[0]) == {"iteration", "best_cost", "mean_cost", "best_so_far"}
+    assert r.history[-1]["best_so_far"] == pytest.approx(r.cost)
+    assert 1 <= r.extra["first_best_iteration"] <= 10
+    assert r.length * 1000 >= 4509.90 - 1e-6
+    best = [h["best_so_far"] for h in r.history]
+    assert all(a >= b for a, b in zip(best, best[1:]))
+
+
+def test_determinism(paper_graph):
+    a = plan_route(paper_graph, 9, 21, "aco", rng=7)
+    b = plan_route(paper_graph, 9, 21, "aco", rng=7)
+    assert a.nodes == b.nodes and a.history == b.history
+
+
+def test_goal_heuristic_reaches_optimum(paper_graph):
+    hits = sum(plan_route(paper_graph, 9, 21, "aco", options=ACOOptions(heuristic="goal"), rng=s).length * 1000
+               < 4509.91 for s in range(10))
+    assert hits >= 8
+
+
+@pytest.mark.parametrize("kw, name", [({"ants": 0}, "ants"), ({"iterations": -1}, "iterations"),
+                                      ({"rho": 1.5}, "rho"), ({"alpha": -1}, "alpha"), ({"beta": -0.1}, "beta"),
+                                      ({"q": 0}, "q"), ({"heuristic": "x"}, "heuristic"),
+                                      ({"dead_end": "x"}, "dead_end"), ({"ants": 2.5}, "ants")])
+def test_option_errors_name_the_option(kw, name):
+    with pytest.raises(OptionError, match=f"^{name}:"):
+        ACOOptions(**kw)
+
+
+def test_time_limit(paper_graph):
+    t = triangular_prism(12, 12, 4)
+    g = build_step_graph(t, 0.0, 1.41)
+    r = plan_route(g, 1, t.n_nodes, "aco", options=ACOOptions(ants=50, iterations=500), rng=0, time_limit=0.05)
+    assert r.status in (Status.FOUND, Status.TIME_LIMIT)
+    assert r.message.startswith("time limit")
+    assert r.iterations < 500 and len(r.history) == r.iterations
+    if r.found:
+        assert_valid_route(g, r.nodes, 1, t.n_nodes)
+
+
+def test_unreachable_when_called_directly():
+    t = triangular_prism(3, 3, 1)
+    g = build_step_graph(t.with_blocked({2, 6, 10, 14}), 0.0, 1.0)  # the x = 1 column cuts the layer in two
+    q = make_query(g, 1, 4)
+    assert not g.connected(q.start, q.goal)
+    r = aco(q, ACOOptions(), np.random.default_rng(0))
+    assert r.status is Status.NO_ROUTE and r.nodes == []
+    assert plan_route(g, 1, 4, "aco").status is Status.NO_ROUTE
+
+
+def test_discard_mode_and_turns(paper_graph):
+    r = plan_route(paper_graph, 9, 21, "aco", options=ACOOptions(dead_end="discard"), rng=1, objective="turns")
+    assert r.objective == "turns"
+    if r.found:
+        assert_valid_route(paper_graph, r.nodes, 9, 21)
+        assert r.cost == pytest.approx(r.length + 0.25 * r.turns)
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(blocked_queries(), st.integers(0, 2**31))
+def test_valid_and_complete(q, seed):
+    g, s, e = q
+    exact = plan_route(g, s, e, "astar")
+    r = plan_route(g, s, e, "aco", options=ACOOptions(ants=3, iterations=3), rng=seed)
+    assert r.status is exact.status
+    if r.found:
+        assert_valid_route(g, r.nodes, s, e)
+        assert r.length >= exact.length - 1e-9
+        assert len(r.history) == r.iterations == 3
+        assert math.isfinite(r.history[-1]["best_so_far"])
