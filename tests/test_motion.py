@@ -1,0 +1,142 @@
+"""Route -> collision-checked trajectory, verified by an independent method."""
+
+import json
+
+import numpy as np
+import pytest
+
+from trussmp import Box, build_step_graph
+from trussmp.motion import (
+    MotionStatus,
+    RefineOptions,
+    SwingOptions,
+    check_trajectory,
+    load_trajectory,
+    plan_motion,
+    refine_route,
+    time_parameterise,
+)
+from trussmp.robot import load_robot
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot("default")
+
+
+@pytest.fixture(scope="module")
+def paper_plan(paper, robot):
+    return plan_motion(paper, 9, 21, robot, rng=1)
+
+
+def test_paper_route_refined_end_to_end(paper_plan, paper, robot):
+    mp = paper_plan
+    assert mp.status is MotionStatus.FOUND, mp.message
+    assert mp.route.nodes == [9, 16, 18, 19, 21] and mp.failures == []
+    tr = mp.trajectory
+    assert [s["to_node"] for s in tr.swings] == [16, 18, 19, 21]
+    assert [s["holding_node"] for s in tr.swings] == [9, 16, 18, 19]
+    assert [s["stance"] for s in tr.swings] == ["A", "B", "A", "B"]  # flipping gait
+    assert [g["node"] for g in tr.grips] == [9, 16, 18, 19, 21]
+    check = check_trajectory(tr, paper, robot)
+    assert check.ok, check.summary()
+    assert check.max_grip_pos_err_m < 1e-3 and check.max_grip_ang_err_deg < 1.0
+    assert check.max_joint_step_deg <= 1.0
+    assert check.max_speed_ratio <= 1.0 + 1e-6
+
+
+def test_last_sample_docked_on_goal(paper_plan, paper, robot):
+    tr = paper_plan.trajectory
+    dock = robot.dock_pose(tr.q[-1], tr.stance[-1], tr.base_pose[-1])
+    assert np.linalg.norm(dock[:3, 3] - paper.xyz[paper.index(21)]) < 1e-4
+
+
+def test_checker_catches_a_bad_trajectory(paper_plan, paper, robot):
+    """The independent check must fail when the trajectory is broken."""
+    tr = paper_plan.trajectory
+    bad = type(tr)(tr.joint_names, tr.t.copy(), tr.q.copy(), list(tr.stance), list(tr.stance_node),
+                   tr.base_pose.copy(), tr.swings, tr.grips, tr.route, tr.meta)
+    mid = len(bad) // 3
+    bad.q[mid] = bad.q[mid] + np.array([0.0, 1.2, -2.0, 1.0, 0.0])  # a jump, and likely a collision
+    c = check_trajectory(bad, paper, robot)
+    assert not c.ok
+
+
+def test_files_round_trip(paper_plan, tmp_path):
+    tr = paper_plan.trajectory
+    tr.save(tmp_path / "trajectory.json", tmp_path / "trajectory.csv")
+    back = load_trajectory(tmp_path / "trajectory.json")
+    assert np.allclose(back.q, tr.q) and back.stance == tr.stance
+    assert back.truss_path.samefile(tr.truss_path)
+    d = json.loads((tmp_path / "trajectory.json").read_text())
+    for key in ("format", "robot_urdf", "truss", "joint_names", "samples", "swings"):
+        assert key in d
+    s = d["samples"][0]
+    assert set(s) >= {"t", "q", "stance", "stance_node", "base_pose"}
+    header = (tmp_path / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert header[:6] == ["t", *tr.joint_names]
+
+
+def test_obstacle_across_the_route_is_avoided(paper, robot):
+    box = Box("crate", center=paper.xyz[paper.index(18)] + np.array([0.0, 0.0, 0.15]),
+              size=np.array([0.5, 0.5, 0.4]))
+    truss = paper.with_obstacles([box])
+    mp = plan_motion(truss, 9, 21, robot, rng=2)
+    assert mp.found, mp.message
+    assert 18 not in mp.route.nodes
+    check = check_trajectory(mp.trajectory, truss, robot)
+    assert check.ok, check.summary()
+
+
+def test_infeasible_steps_are_replanned(paper, robot):
+    """With a 1.6 m reach the route planner proposes steps this robot cannot make."""
+    g = build_step_graph(paper, 0, 1.6)
+    opts = RefineOptions(swing=SwingOptions(time_limit=0.25, attempts=1))
+    mp = plan_motion(paper, 9, 21, robot, graph=g, rng=3, options=opts)
+    assert mp.found, mp.message
+    assert mp.failures and len(mp.routes_tried) == len(mp.failures) + 1
+    for f in mp.failures:  # every removed step is named with its reason
+        assert f.reason in {"IK unreachable", "grip blocked", "swing not found"}
+        assert f"step {f.holding} -> {f.target}" in mp.message
+    route = mp.route.nodes
+    assert all((a, b) != (f.holding, f.target) for f in mp.failures for a, b in zip(route, route[1:]))
+    check = check_trajectory(mp.trajectory, paper, robot)
+    assert check.ok, check.summary()
+
+
+def test_unreachable_goal_is_a_status(paper, robot):
+    # only steps longer than the robot's reach: A* proposes, refinement refuses every one
+    g = build_step_graph(paper, 1.7, 2.5)
+    mp = plan_motion(paper, 9, 21, robot, graph=g, rng=4, options=RefineOptions(max_replans=40))
+    assert mp.status is MotionStatus.NO_MOTION
+    reasons = {f.reason for f in mp.failures}
+    assert "IK unreachable" in reasons and reasons <= {"IK unreachable", "grip blocked", "swing not found"}
+    assert "IK unreachable" in mp.message and mp.trajectory is None
+
+
+def test_refine_reports_failing_step(paper, robot):
+    traj, fail = refine_route(paper, [9, 13], robot)  # 9 -> 13 is 3.5 m apart
+    assert traj is None and fail is not None
+    assert (fail.holding, fail.target, fail.reason) == (9, 13, "IK unreachable")
+
+
+def test_ompl_swing_planner_by_name(paper, robot):
+    opts = RefineOptions(swing=SwingOptions(planner="RRT", direct_first=False))
+    traj, fail = refine_route(paper, [9, 16, 18], robot, options=opts, rng=5)
+    assert fail is None
+    assert {s["method"] for s in traj.swings} == {"RRT"}
+    assert check_trajectory(traj, paper, robot).ok
+
+
+def test_time_parameterisation_limits():
+    path = np.array([[0.0, 0.0], [1.0, -0.5], [1.0, 0.5]])
+    vmax, amax = np.array([0.5, 0.5]), np.array([1.0, 1.0])
+    t, q = time_parameterise(path, vmax, amax)
+    v = np.gradient(q, t, axis=0)
+    a = np.gradient(v, t, axis=0)
+    assert np.all(np.abs(v).max(axis=0) <= vmax * 1.01)
+    assert np.all(np.abs(a).max(axis=0) <= amax * 1.05)
+    # rests at the middle waypoint
+    k = int(np.argmin(np.abs(q - path[1]).sum(axis=1)))
+    assert np.allclose(q[k], path[1]) and np.allclose(v[k], 0, atol=1e-2)
+    assert np.degrees(np.abs(np.diff(q, axis=0)).max()) <= 1.0

@@ -1,0 +1,361 @@
+"""From a node route to a collision-checked, timed joint trajectory (flipping gait).
+
+The robot holds node n_k with one gripper while the other swings from n_(k-1) to
+n_(k+1); then the roles swap. It starts with gripper A on the start node and B
+stowed, and ends with a gripper docked on the goal. Each swing is: retreat from the
+node being left along its approach, a joint-space swing (direct, or OMPL), and the
+approach along the landing approach into the dock. Grips are chosen by a depth-first
+search with backtracking over approach candidates and IK branches, so consecutive
+grips are consistent for the chain. When a step cannot be refined, :func:`plan_motion`
+removes it from the step graph and plans the route again (lazy replanning).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import StrEnum
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..collision import Scene, Stance
+from ..errors import OptionError
+from ..robot import Robot, load_robot
+from ..routing import plan_route
+from ..routing.base import Objective, RouteResult
+from ..steps import DEFAULT_REACH, StepGraph, build_step_graph
+from ..truss import Truss
+from .grips import DEFAULT_TILTS, Grip, grip_pose, landing_candidates, start_candidates
+from .swing import SwingOptions, plan_swing, seed_ompl
+from .timing import time_parameterise
+from .trajectory import Trajectory
+
+log = logging.getLogger(__name__)
+
+IK_UNREACHABLE = "IK unreachable"
+GRIP_BLOCKED = "grip blocked"
+SWING_NOT_FOUND = "swing not found"
+
+
+class MotionStatus(StrEnum):
+    FOUND = "FOUND"
+    NO_ROUTE = "NO_ROUTE"
+    NO_MOTION = "NO_MOTION"
+
+
+@dataclass(frozen=True)
+class RefineOptions:
+    """Options of the refinement.
+
+    retreat: distance (m) the free gripper backs off along its approach before and
+    after a swing. tilts: landing-approach tilts (deg) tried, in order. ik_solutions:
+    IK branches tried per approach. margin: collision clearance (m). grip_time: dwell
+    (s) at each grip. max_replans: route replans before giving up. stow: joint vector
+    of the free gripper's stowed pose at the start (default: first collision-free of a
+    few folded poses). max_tries: grip choices tried per swing while backtracking;
+    budget_per_swing: grip choices tried in all, per swing of the route, before the
+    deepest failure is reported (bounds backtracking, which is otherwise exponential).
+    """
+
+    swing: SwingOptions = field(default_factory=SwingOptions)
+    retreat: float = 0.08
+    tilts: tuple[float, ...] = DEFAULT_TILTS
+    ik_solutions: int = 2
+    ik_restarts: int = 12
+    margin: float = 0.005
+    grip_time: float = 0.5
+    max_replans: int = 25
+    stow: tuple[float, ...] | None = None
+    max_tries: int = 4
+    budget_per_swing: float = 2.5
+
+    def __post_init__(self) -> None:
+        if not (self.retreat >= 0 and math.isfinite(self.retreat)):
+            raise OptionError(f"retreat: must be >= 0 m, got {self.retreat!r}")
+        if self.ik_solutions < 1 or self.ik_restarts < 1 or self.max_tries < 1:
+            raise OptionError("ik_solutions, ik_restarts and max_tries must be >= 1")
+        if self.margin < 0 or self.grip_time < 0 or self.max_replans < 0:
+            raise OptionError("margin, grip_time and max_replans must be >= 0")
+
+
+@dataclass(frozen=True)
+class StepFailure:
+    """Why the step ``holding -> target`` could not be refined."""
+
+    holding: int
+    target: int
+    reason: str
+    detail: str = ""
+
+    def __str__(self) -> str:
+        return f"step {self.holding} -> {self.target}: {self.reason}" + (f" ({self.detail})" if self.detail else "")
+
+
+@dataclass
+class MotionPlan:
+    status: MotionStatus
+    route: RouteResult | None
+    trajectory: Trajectory | None
+    failures: list[StepFailure] = field(default_factory=list)
+    routes_tried: list[list[int]] = field(default_factory=list)
+    time_s: float = 0.0
+    message: str = ""
+
+    @property
+    def found(self) -> bool:
+        return self.status is MotionStatus.FOUND
+
+    def to_dict(self) -> dict[str, Any]:
+        tr = self.trajectory
+        return {"status": str(self.status), "route": self.route.nodes if self.route else [],
+                "route_planner": self.route.planner if self.route else None,
+                "length_m": self.route.length if self.route and self.route.found else None,
+                "routes_tried": self.routes_tried, "failures": [str(f) for f in self.failures],
+                "duration_s": tr.duration if tr else None, "samples": len(tr) if tr else 0,
+                "swings": tr.swings if tr else [], "time_s": self.time_s, "message": self.message}
+
+
+def _other(g: str) -> str:
+    return "B" if g == "A" else "A"
+
+
+@dataclass
+class _Swing:
+    k: int
+    holder: str
+    base: np.ndarray
+    path: np.ndarray
+    method: str
+    plan_time: float
+    landing: np.ndarray
+    q_end: np.ndarray
+
+
+class _Refiner:
+    """Depth-first grip and swing search along one route."""
+
+    def __init__(self, scene: Scene, robot: Robot, truss: Truss, route: list[int], options: RefineOptions,
+                 rng: np.random.Generator, on_swing: Callable[[int, int], None] | None = None) -> None:
+        self.on_swing = on_swing
+        self.scene, self.robot, self.truss, self.route = scene, robot, truss, route
+        self.opt, self.rng = options, rng
+        self.failure: StepFailure | None = None
+        self.deepest = -1
+        self.ik_calls = 0
+        self.budget = max(2, int(options.budget_per_swing * (len(route) - 1)))
+
+    def p(self, node: int) -> np.ndarray:
+        return self.truss.xyz[self.truss.index(node)]
+
+    def _fail(self, k: int, reason: str, detail: str = "") -> None:
+        # keep the failure of the deepest swing reached; at equal depth the most specific reason
+        rank = {IK_UNREACHABLE: 0, GRIP_BLOCKED: 1, SWING_NOT_FOUND: 2}
+        if k > self.deepest or (k == self.deepest and self.failure is not None
+                                and rank[reason] > rank[self.failure.reason]):
+            self.deepest = k
+            self.failure = StepFailure(self.route[k - 1], self.route[k], reason, detail)
+
+    def ik(self, holder: str, base: np.ndarray, target: np.ndarray, approach: np.ndarray, q0, n: int,
+           restarts: int) -> list[np.ndarray]:
+        self.ik_calls += 1
+        from ..robot.ik import solve_grip_ik_detailed
+
+        sols = solve_grip_ik_detailed(self.robot, holder, base, target, approach, q0=q0, rng=self.rng,
+                                      max_solutions=n, restarts=restarts)
+        return [s.q for s in sols]
+
+    def stow_pose(self, stance: Stance) -> np.ndarray | None:
+        if self.opt.stow is not None:
+            q = np.asarray(self.opt.stow, dtype=float)
+            return q if self.scene.is_valid(q, stance) else None
+        d = math.radians
+        for q in ([0, 0, 0, 0, 0], [0, 0, d(90), 0, 0], [0, 0, d(-90), 0, 0], [0, d(45), d(90), d(45), 0],
+                  [0, d(-45), d(-90), d(-45), 0], [d(90), 0, d(90), 0, 0], [d(90), 0, d(-90), 0, 0]):
+            qa = np.asarray(q[: self.robot.nq] + [0] * max(0, self.robot.nq - len(q)), dtype=float)
+            if self.scene.is_valid(qa, stance):
+                return qa
+        return None
+
+    def run(self) -> list[_Swing] | None:
+        n0 = self.route[0]
+        for a0 in start_candidates(self.truss, n0):
+            base = grip_pose(self.truss, n0, a0)
+            stance = Stance("A", n0, base, {"B": set()})
+            stow = self.stow_pose(stance)
+            if stow is None:
+                continue
+            out = self._swing(1, "A", base, stow, None, [])
+            if out is not None:
+                return out
+        if self.failure is None:
+            self._fail(1, GRIP_BLOCKED, f"no collision-free start grip on node {n0}")
+        return None
+
+    def _swing(self, k: int, holder: str, base: np.ndarray, q_prev: np.ndarray, left_approach: np.ndarray | None,
+               done: list[_Swing]) -> list[_Swing] | None:
+        """Plan swings k..K given the holder's pose and the current configuration."""
+        route = self.route
+        if k == len(route):
+            return done
+        h_node, t_node = route[k - 1], route[k]
+        from_node = route[k - 2] if k >= 2 else None
+        free = _other(holder)
+        allowed = {t_node} | ({from_node} if from_node is not None else set())
+        stance = Stance(holder, h_node, base, {free: allowed})
+        checker = self.scene.checker(stance, self.opt.swing.resolution)
+        # retreat from the node being left, along its approach
+        waypoints_head = [q_prev]
+        if from_node is not None and self.opt.retreat > 0:
+            q_ret = self.ik(holder, base, self.p(from_node) + self.opt.retreat * left_approach, left_approach,
+                            q_prev, 1, 3)
+            if not q_ret or np.abs(q_ret[0] - q_prev).max() > 0.6:
+                self._fail(k, SWING_NOT_FOUND, f"cannot retreat from node {from_node}")
+                return None
+            if not checker.is_motion_valid(q_prev, q_ret[0]):
+                self._fail(k, SWING_NOT_FOUND, f"retreat from node {from_node} collides")
+                return None
+            waypoints_head.append(q_ret[0])
+        holding_approach = base[:3, 2]
+        tries = 0
+        any_ik = False
+        for a in landing_candidates(self.truss, holding_approach, h_node, t_node, self.opt.tilts):
+            target = self.p(t_node)
+            sols = self.ik(holder, base, target, a, q_prev, self.opt.ik_solutions, self.opt.ik_restarts)
+            any_ik |= bool(sols)
+            for q_dock in sols:
+                if tries >= self.opt.max_tries or self.budget <= 0:
+                    return None
+                if not checker.is_valid(q_dock):
+                    self._fail(k, GRIP_BLOCKED, f"docked on node {t_node} the robot collides: "
+                               + "; ".join(str(c) for c in checker.report(q_dock)[:2]))
+                    continue
+                tries += 1
+                self.budget -= 1
+                tail = [q_dock]
+                if self.opt.retreat > 0:
+                    pre = self.ik(holder, base, target + self.opt.retreat * a, a, q_dock, 1, 3)
+                    if not pre or np.abs(pre[0] - q_dock).max() > 0.6 or not checker.is_motion_valid(pre[0], q_dock):
+                        self._fail(k, GRIP_BLOCKED, f"no clear approach into node {t_node}")
+                        continue
+                    tail = [pre[0], q_dock]
+                sw = plan_swing(checker, waypoints_head[-1], tail[0], self.robot.lower, self.robot.upper,
+                                self.opt.swing)
+                if not sw.ok:
+                    self._fail(k, SWING_NOT_FOUND, sw.message)
+                    continue
+                path = np.vstack([np.array(waypoints_head[:-1]).reshape(-1, self.robot.nq), sw.path,
+                                  np.array(tail[1:]).reshape(-1, self.robot.nq)])
+                rec = _Swing(k, holder, base, path, sw.method, sw.plan_time_s, a, q_dock)
+                if self.on_swing is not None:
+                    self.on_swing(k, len(route) - 1)
+                new_base = self.robot.dock_pose(q_dock, holder, base)
+                out = self._swing(k + 1, free, new_base, q_dock, holding_approach, [*done, rec])
+                if out is not None:
+                    return out
+        if not any_ik:
+            self._fail(k, IK_UNREACHABLE, f"no IK solution docks on node {t_node} from node {h_node}")
+        return None
+
+
+def _trajectory(swings: list[_Swing], robot: Robot, truss: Truss, route: list[int], options: RefineOptions,
+                route_res: RouteResult | None) -> Trajectory:
+    vmax, amax = robot.max_velocity, robot.max_acceleration
+    ts, qs, st, sn, bp = [], [], [], [], []
+    records, grips = [], []
+    t = 0.0
+    first = swings[0]
+    grips.append(Grip(route[0], "A", tuple(first.base[:3, 2]), first.base).to_dict(0.0))
+    for sw in swings:
+        tt, qq = time_parameterise(sw.path, vmax, amax, t0=t)
+        if ts:  # the first sample repeats the previous swing's last: drop it
+            tt, qq = tt[1:], qq[1:]
+        t_start = t
+        t = float(tt[-1]) if len(tt) else t
+        if options.grip_time > 0:
+            tt = np.append(tt, t + options.grip_time)
+            qq = np.vstack([qq, qq[-1]])
+            t += options.grip_time
+        n = len(tt)
+        ts.append(tt)
+        qs.append(qq)
+        st += [sw.holder] * n
+        sn += [route[sw.k - 1]] * n
+        bp.append(np.repeat(sw.base[None], n, axis=0))
+        dock = robot.dock_pose(sw.q_end, sw.holder, sw.base)
+        grips.append(Grip(route[sw.k], _other(sw.holder), tuple(sw.landing), dock).to_dict(t - options.grip_time))
+        records.append({"index": sw.k, "stance": sw.holder, "holding_node": route[sw.k - 1],
+                        "from_node": route[sw.k - 2] if sw.k >= 2 else None, "to_node": route[sw.k],
+                        "t_start": t_start, "t_end": t - options.grip_time, "method": sw.method,
+                        "plan_time_s": sw.plan_time, "waypoints": len(sw.path),
+                        "joint_path_length_rad": float(np.linalg.norm(np.diff(sw.path, axis=0), axis=1).sum()),
+                        "landing_approach": [float(v) for v in sw.landing]})
+    tr = Trajectory(list(robot.joint_names), np.concatenate(ts), np.concatenate(qs), st, sn,
+                    np.concatenate(bp), records, grips, list(route),
+                    {"route_planner": route_res.planner if route_res else None,
+                     "swing_planner": options.swing.planner, "margin_m": options.margin})
+    tr.truss_path = truss.source
+    tr.robot_path = getattr(robot.spec, "source", None)
+    tr.robot_urdf_path = getattr(robot, "urdf_path", None)
+    return tr
+
+
+def refine_route(truss: Truss, route: list[int], robot: Robot | None = None, scene: Scene | None = None,
+                 options: RefineOptions | None = None, rng: np.random.Generator | int | None = 1,
+                 route_result: RouteResult | None = None, on_swing: Callable[[int, int], None] | None = None,
+                 ) -> tuple[Trajectory | None, StepFailure | None]:
+    """Refine a node route into a trajectory; on failure, the step that failed and why.
+
+    ``on_swing(k, K)`` is called each time swing k of K has been planned (progress).
+    """
+    options = options or RefineOptions()
+    robot = robot or load_robot("default")
+    scene = scene or Scene(truss, robot, options.margin)
+    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    seed_ompl(int(gen.integers(1, 2**31 - 1)))
+    ref = _Refiner(scene, robot, truss, list(route), options, gen, on_swing)
+    swings = ref.run()
+    if swings is None:
+        return None, ref.failure
+    return _trajectory(swings, robot, truss, list(route), options, route_result), None
+
+
+def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path | None = None,
+                route_planner: str = "astar", route_options: Any = None,
+                reach: tuple[float, float] = DEFAULT_REACH, objective: Objective | str = "length",
+                options: RefineOptions | None = None, rng: np.random.Generator | int | None = 1,
+                graph: StepGraph | None = None, on_swing: Callable[[int, int], None] | None = None) -> MotionPlan:
+    """Route + refinement with lazy replanning: failing steps leave the graph until a route refines."""
+    t0 = time.perf_counter()
+    options = options or RefineOptions()
+    if not isinstance(robot, Robot):
+        robot = load_robot(robot or "default")
+    graph = graph or build_step_graph(truss, *reach)
+    scene = Scene(truss, robot, options.margin)
+    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    failures: list[StepFailure] = []
+    tried: list[list[int]] = []
+    res: RouteResult | None = None
+    for _ in range(options.max_replans + 1):
+        res = plan_route(graph, start, goal, route_planner, route_options, rng=gen, objective=objective)
+        if not res.found:
+            msg = res.message or "no route"
+            if failures:
+                msg = f"no route is left after removing steps the robot cannot make: {'; '.join(map(str, failures))}"
+            return MotionPlan(MotionStatus.NO_ROUTE if not failures else MotionStatus.NO_MOTION, res, None,
+                              failures, tried, time.perf_counter() - t0, msg)
+        tried.append(res.nodes)
+        traj, fail = refine_route(truss, res.nodes, robot, scene, options, gen, res, on_swing)
+        if traj is not None:
+            msg = "" if not failures else "replanned around: " + "; ".join(map(str, failures))
+            return MotionPlan(MotionStatus.FOUND, res, traj, failures, tried, time.perf_counter() - t0, msg)
+        assert fail is not None
+        log.info("%s; replanning", fail)
+        failures.append(fail)
+        graph = graph.without_steps([(fail.holding, fail.target)])
+    return MotionPlan(MotionStatus.NO_MOTION, res, None, failures, tried, time.perf_counter() - t0,
+                      f"gave up after {options.max_replans} replans: " + "; ".join(map(str, failures)))

@@ -1,0 +1,210 @@
+"""A time-stamped joint trajectory of the robot, and its files.
+
+``trajectory.json`` (format ``trussmp.trajectory/1``)::
+
+    {"format": "trussmp.trajectory/1",
+     "truss": "paper_truss.json",          # path, relative to this file (or absolute)
+     "robot": "cellular_biped.yaml",       # robot module file, relative or absolute
+     "robot_urdf": "cellular_biped.urdf",  # the same robot as URDF, for other tools
+     "joint_names": ["j1", ...],
+     "route": [9, 16, 18, 19, 21], "route_planner": "astar", "swing_planner": "RRTConnect",
+     "samples": [{"t": 0.0, "q": [...], "stance": "A", "stance_node": 9,
+                  "base_pose": [[...4x4...]]}, ...],
+     "swings": [{"index": 1, "stance": "A", "holding_node": 9, "from_node": null, "to_node": 16,
+                 "t_start": ..., "t_end": ..., ...}],
+     "grips": [{"node": 9, "gripper": "A", "approach": [0, 0, 1], "t": 0.0}, ...]}
+
+``stance`` names the gripper that holds; ``base_pose`` is the world pose of its
+docking frame. Angles are radians, times seconds, lengths metres.
+``trajectory.csv`` holds ``t`` and one column per joint.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import TrajectoryFileError
+from ..truss import atomic_write_text
+
+FORMAT = "trussmp.trajectory/1"
+
+
+@dataclass
+class Trajectory:
+    """Samples ``t`` (n,), ``q`` (n, nq), ``stance`` (n,) of "A"/"B", ``stance_node`` (n,),
+    ``base_pose`` (n, 4, 4); plus per-swing and per-grip records."""
+
+    joint_names: list[str]
+    t: np.ndarray
+    q: np.ndarray
+    stance: list[str]
+    stance_node: list[int]
+    base_pose: np.ndarray
+    swings: list[dict[str, Any]] = field(default_factory=list)
+    grips: list[dict[str, Any]] = field(default_factory=list)
+    route: list[int] = field(default_factory=list)
+    meta: dict[str, Any] = field(default_factory=dict)
+    truss_path: Path | None = None
+    robot_path: Path | None = None
+    robot_urdf_path: Path | None = None
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def sample_at(self, time: float) -> int:
+        """Index of the last sample at or before ``time``."""
+        return int(np.clip(np.searchsorted(self.t, time, side="right") - 1, 0, len(self.t) - 1))
+
+    def velocities(self) -> np.ndarray:
+        """Joint velocities by finite differences (rad/s), same shape as ``q``."""
+        if len(self.t) < 2:
+            return np.zeros_like(self.q)
+        return np.gradient(self.q, self.t, axis=0)
+
+    def accelerations(self) -> np.ndarray:
+        if len(self.t) < 3:
+            return np.zeros_like(self.q)
+        return np.gradient(self.velocities(), self.t, axis=0)
+
+    # ---- files ------------------------------------------------------------------------
+    def to_dict(self, base_dir: Path | None = None) -> dict[str, Any]:
+        def rel(p: Path | None) -> str | None:
+            if p is None:
+                return None
+            p = Path(p).resolve()
+            if base_dir is not None:
+                try:
+                    return os.path.relpath(p, Path(base_dir).resolve())
+                except ValueError:
+                    pass
+            return str(p)
+
+        samples = [
+            {"t": float(t), "q": q.tolist(), "stance": s, "stance_node": int(n), "base_pose": bp.tolist()}
+            for t, q, s, n, bp in zip(self.t, self.q, self.stance, self.stance_node, self.base_pose)
+        ]
+        return {"format": FORMAT, "truss": rel(self.truss_path), "robot": rel(self.robot_path),
+                "robot_urdf": rel(self.robot_urdf_path), "joint_names": list(self.joint_names),
+                "route": list(self.route), **self.meta, "samples": samples, "swings": self.swings,
+                "grips": self.grips}
+
+    def csv_text(self) -> str:
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["t", *self.joint_names, "stance", "stance_node"])
+        for t, q, s, n in zip(self.t, self.q, self.stance, self.stance_node):
+            w.writerow([f"{t:.6f}", *(f"{v:.9f}" for v in q), s, n])
+        return buf.getvalue()
+
+    def save(self, json_path: str | os.PathLike, csv_path: str | os.PathLike | None = None) -> None:
+        """Write the JSON (and CSV) atomically; paths inside are relative to the JSON's folder."""
+        json_path = Path(json_path)
+        text = json.dumps(self.to_dict(json_path.parent)) + "\n"
+        csv_text = self.csv_text() if csv_path is not None else None
+        atomic_write_text(json_path, text)
+        if csv_path is not None and csv_text is not None:
+            atomic_write_text(csv_path, csv_text)
+
+
+def _field(d: dict, key: str, where: str) -> Any:
+    if key not in d:
+        raise TrajectoryFileError(f"{where}: {key}: missing field")
+    return d[key]
+
+
+def _resolve(value: Any, base: Path, where: str, key: str, required: bool = True) -> Path | None:
+    if value is None and not required:
+        return None
+    if not isinstance(value, str) or not value:
+        raise TrajectoryFileError(f"{where}: {key}: expected a file path, got {value!r}")
+    p = Path(value)
+    if not p.is_absolute():
+        p = base / p
+    if not p.is_file():
+        raise TrajectoryFileError(f"{where}: {key}: no such file {str(p)!r}")
+    return p
+
+
+def trajectory_from_dict(d: Any, where: str = "<trajectory>", base_dir: Path | None = None) -> Trajectory:
+    """Validate a parsed trajectory file; referenced files must exist."""
+    base = Path(base_dir) if base_dir is not None else Path.cwd()
+    if not isinstance(d, dict):
+        raise TrajectoryFileError(f"{where}: expected a JSON object at top level")
+    fmt = _field(d, "format", where)
+    if fmt != FORMAT:
+        raise TrajectoryFileError(f"{where}: format: unknown format {fmt!r} (expected {FORMAT!r})")
+    truss_path = _resolve(_field(d, "truss", where), base, where, "truss")
+    robot_path = _resolve(d.get("robot"), base, where, "robot", required=False)
+    urdf_path = _resolve(d.get("robot_urdf"), base, where, "robot_urdf", required=robot_path is None)
+    names = _field(d, "joint_names", where)
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+        raise TrajectoryFileError(f"{where}: joint_names: expected a non-empty list of strings")
+    samples = _field(d, "samples", where)
+    if not isinstance(samples, list) or not samples:
+        raise TrajectoryFileError(f"{where}: samples: expected a non-empty list")
+    n, nq = len(samples), len(names)
+    t = np.empty(n)
+    q = np.empty((n, nq))
+    bp = np.empty((n, 4, 4))
+    stance: list[str] = []
+    nodes: list[int] = []
+    for k, s in enumerate(samples):
+        w = f"{where}: samples[{k}]"
+        if not isinstance(s, dict):
+            raise TrajectoryFileError(f"{w}: expected an object")
+        try:
+            t[k] = float(_field(s, "t", w))
+            qk = np.asarray(_field(s, "q", w), dtype=float)
+            pose = np.asarray(_field(s, "base_pose", w), dtype=float)
+        except (TypeError, ValueError):
+            raise TrajectoryFileError(f"{w}: t, q and base_pose must be numbers") from None
+        if qk.shape != (nq,):
+            raise TrajectoryFileError(f"{w}.q: expected {nq} joint values, got shape {qk.shape}")
+        if pose.shape != (4, 4):
+            raise TrajectoryFileError(f"{w}.base_pose: expected a 4x4 matrix, got shape {pose.shape}")
+        if not (np.isfinite(t[k]) and np.all(np.isfinite(qk)) and np.all(np.isfinite(pose))):
+            raise TrajectoryFileError(f"{w}: values must be finite")
+        st = _field(s, "stance", w)
+        if st not in ("A", "B"):
+            raise TrajectoryFileError(f"{w}.stance: expected 'A' or 'B', got {st!r}")
+        node = _field(s, "stance_node", w)
+        if isinstance(node, bool) or not isinstance(node, int):
+            raise TrajectoryFileError(f"{w}.stance_node: expected a node id, got {node!r}")
+        q[k], bp[k] = qk, pose
+        stance.append(st)
+        nodes.append(node)
+    if np.any(np.diff(t) < 0):
+        k = int(np.flatnonzero(np.diff(t) < 0)[0]) + 1
+        raise TrajectoryFileError(f"{where}: samples[{k}].t: times must not decrease")
+    meta = {k: v for k, v in d.items() if k not in {"format", "truss", "robot", "robot_urdf", "joint_names",
+                                                     "route", "samples", "swings", "grips"}}
+    return Trajectory(list(names), t, q, stance, nodes, bp, list(d.get("swings", [])), list(d.get("grips", [])),
+                      list(d.get("route", [])), meta, truss_path, robot_path, urdf_path)
+
+
+def load_trajectory(path: str | os.PathLike) -> Trajectory:
+    """Read ``trajectory.json``; raises :class:`TrajectoryFileError` naming the file and field."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise TrajectoryFileError(f"{p}: no such trajectory file") from None
+    except OSError as exc:
+        raise TrajectoryFileError(f"{p}: cannot read: {exc.strerror}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise TrajectoryFileError(f"{p}: malformed JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
+    return trajectory_from_dict(data, str(p), p.resolve().parent)
