@@ -117,6 +117,96 @@ def _cmd_truss_info(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .motion import RefineOptions, SwingOptions, check_trajectory, plan_motion
+    from .robot import load_robot
+    from .routing.base import Objective
+    from .steps import build_step_graph
+    from .truss import load_truss
+
+    truss = load_truss(args.truss)
+    robot = load_robot(args.robot)
+    graph = build_step_graph(truss, args.reach_min, args.reach_max)
+    route_options = _parse_options(args.planner, args.option, {"ants": args.ants, "iterations": args.iterations})
+    options = RefineOptions(swing=SwingOptions(planner=args.swing_planner, time_limit=args.swing_time))
+    if args.swing_planner != "RRTConnect":
+        from .motion.swing import ompl_planners
+
+        if args.swing_planner not in ompl_planners():
+            raise OptionError(f"--swing-planner: unknown OMPL planner {args.swing_planner!r} "
+                              f"(known: {', '.join(ompl_planners())})")
+    bar = None
+    if not args.json and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=None, desc="swings", unit="swing", file=sys.stderr, leave=False)
+
+    def on_swing(k: int, total: int) -> None:
+        if bar is not None:
+            bar.total = total
+            bar.n = k
+            bar.refresh()
+
+    try:
+        mp = plan_motion(truss, args.start, args.goal, robot, args.planner, route_options, graph=graph,
+                         objective=Objective(args.objective), options=options, rng=args.seed, on_swing=on_swing)
+    finally:
+        if bar is not None:
+            bar.close()
+    out = mp.to_dict()
+    if not mp.found:
+        if args.json:
+            _print_json(out)
+        else:
+            print(f"status {mp.status}: {mp.message}")
+        return EXIT_NO_ROUTE
+    traj = mp.trajectory
+    assert traj is not None
+    check = check_trajectory(traj, truss, robot) if args.verify else None
+    out_dir = Path(args.out or f"plan_{args.start}_{args.goal}")
+    urdf = robot.write_urdf(out_dir / f"{robot.spec.name}.urdf")
+    traj.robot_urdf_path = urdf
+    traj.save(out_dir / "trajectory.json", out_dir / "trajectory.csv")
+    out |= {"out": str(out_dir), "trajectory": str(out_dir / "trajectory.json"),
+            "verified": None if check is None else check.ok,
+            "verification": None if check is None else check.summary()}
+    if args.json:
+        _print_json(out)
+    else:
+        r = mp.route
+        print(f"route ({r.planner})  " + " -> ".join(map(str, r.nodes)) + f"  {r.length * 1000:.2f} mm")
+        if mp.failures:
+            print(mp.message)
+        for sw in traj.swings:
+            came = f"from {sw['from_node']}" if sw["from_node"] is not None else "from the stowed pose"
+            print(f"swing {sw['index']}: holding {sw['holding_node']} ({sw['stance']}), {came} to {sw['to_node']}"
+                  f"  [{sw['method']}, planned in {sw['plan_time_s'] * 1e3:.0f} ms, "
+                  f"{sw['t_end'] - sw['t_start']:.1f} s of motion]")
+        print(f"trajectory {traj.duration:.1f} s, {len(traj)} samples; planned in {mp.time_s:.2f} s")
+        if check is not None:
+            print(check.summary())
+        print(f"wrote {out_dir / 'trajectory.json'}, {out_dir / 'trajectory.csv'}, {urdf}")
+    if args.html or args.view:
+        from .viz.commands import cmd_view
+
+        view_args = argparse.Namespace(trajectory=str(out_dir / "trajectory.json"), truss=None, robot=args.robot,
+                                       route=None, routes_from_planners=None, start=None, goal=None, seed=args.seed,
+                                       reach_min=args.reach_min, reach_max=args.reach_max, html=args.html,
+                                       paused_at=None, fps=30.0)
+        rc = cmd_view(view_args)
+        if args.html and args.view:
+            view_args.html = None
+            rc = cmd_view(view_args)
+        if rc != EXIT_OK:
+            return rc
+    if check is not None and not check.ok:
+        sys.stderr.write(f"trussmp: the independent check failed: {check.summary()}\n")
+        return 1
+    return EXIT_OK
+
+
 def _add_reach(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reach-min", type=float, default=0.0, help="shortest step in metres (default 0)")
     p.add_argument("--reach-max", type=float, default=1.41, help="longest step in metres (default 1.41)")
@@ -152,13 +242,41 @@ def build_parser() -> argparse.ArgumentParser:
     ti.add_argument("--json", action="store_true")
     ti.set_defaults(func=_cmd_truss_info)
 
+    pl = sub.add_parser("plan", help="route + collision-checked joint trajectory, written to files")
+    pl.add_argument("--truss", required=True, help="truss JSON file, or 'paper' for the shipped paper truss")
+    pl.add_argument("--start", type=int, required=True, help="start node id (gripper A starts there)")
+    pl.add_argument("--goal", type=int, required=True, help="goal node id")
+    pl.add_argument("--planner", default="astar", help="route planner (see trussmp route --list-planners)")
+    pl.add_argument("--robot", default="default", help="robot module file (default: models/cellular_biped.yaml)")
+    pl.add_argument("--swing-planner", default="RRTConnect", help="OMPL geometric planner for the swings")
+    pl.add_argument("--swing-time", type=float, default=0.5, help="seconds per OMPL attempt (default 0.5)")
+    _add_reach(pl)
+    pl.add_argument("--objective", default="length", help="length | steps | turns")
+    pl.add_argument("--seed", type=int, default=1, help="random seed (route metaheuristics, IK restarts, OMPL)")
+    pl.add_argument("--ants", type=int, default=None, help="ants per iteration (metaheuristics)")
+    pl.add_argument("--iterations", type=int, default=None, help="iterations (metaheuristics)")
+    pl.add_argument("--option", action="append", default=[], metavar="KEY=VALUE", help="any route planner option")
+    pl.add_argument("--out", default=None, help="output folder (default plan_START_GOAL)")
+    pl.add_argument("--no-verify", dest="verify", action="store_false",
+                    help="skip the independent (Pinocchio/coal) check of the trajectory")
+    pl.add_argument("--html", default=None, metavar="FILE", help="also write a static HTML preview")
+    pl.add_argument("--view", action="store_true", help="serve a live meshcat preview until Ctrl-C")
+    pl.add_argument("--json", action="store_true", help="print one JSON object")
+    pl.set_defaults(func=_cmd_plan)
+
     for register in _EXTRA_COMMANDS:
         register(sub)
     return parser
 
 
-#: later subcommands (plan, view, plot) register themselves here
-_EXTRA_COMMANDS: list = []
+def _register_viz(sub: Any) -> None:
+    from .viz.commands import register
+
+    register(sub)
+
+
+#: subcommands defined outside this module (view, plot)
+_EXTRA_COMMANDS: list = [_register_viz]
 
 
 def main(argv: list[str] | None = None) -> int:
