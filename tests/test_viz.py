@@ -18,8 +18,9 @@ import pytest
 import trussmp as tm
 from trussmp.errors import MissingExtraError, TrussmpError
 from trussmp.motion.trajectory import Trajectory, load_trajectory
+from trussmp.progress import progress
 from trussmp.robot import load_robot, solve_grip_ik
-from trussmp.viz import figures, progress
+from trussmp.viz import figures
 from trussmp.viz.commands import plan_routes, register
 from trussmp.viz.scene import LiveViewer, OfflineWindow, save_html, scene, show, tubes_mesh
 
@@ -401,7 +402,7 @@ def test_progress_passthrough_and_tty(monkeypatch, capsys):
             return True
 
     monkeypatch.setattr(sys, "stderr", Tty())
-    from trussmp.viz.progress import progress_enabled
+    from trussmp.progress import progress_enabled
 
     assert progress_enabled() is True
     monkeypatch.setenv("TRUSSMP_NO_PROGRESS", "1")

@@ -137,24 +137,17 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         if args.swing_planner not in ompl_planners():
             raise OptionError(f"--swing-planner: unknown OMPL planner {args.swing_planner!r} "
                               f"(known: {', '.join(ompl_planners())})")
-    bar = None
-    if not args.json and sys.stderr.isatty():
-        from tqdm import tqdm
+    from .progress import progress
 
-        bar = tqdm(total=None, desc="swings", unit="swing", file=sys.stderr, leave=False)
+    with progress(total=None, desc="swings", unit="swing", enabled=False if args.json else None) as bar:
 
-    def on_swing(k: int, total: int) -> None:
-        if bar is not None:
+        def on_swing(k: int, total: int) -> None:
             bar.total = total
             bar.n = k
             bar.refresh()
 
-    try:
         mp = plan_motion(truss, args.start, args.goal, robot, args.planner, route_options, graph=graph,
                          objective=Objective(args.objective), options=options, rng=args.seed, on_swing=on_swing)
-    finally:
-        if bar is not None:
-            bar.close()
     out = mp.to_dict()
     if not mp.found:
         if args.json:

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+from ..progress import progress
 from .figures import plot_convergence, plot_joints, plot_routes, plot_sweep, read_sweep_csv
-from .progress import progress
 from .scene import LiveViewer, OfflineWindow, offline_visualizer, save_html, scene, show
 
 __all__ = [

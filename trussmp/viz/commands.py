@@ -48,9 +48,9 @@ def plan_routes(truss: Any, start: int, goal: int, planners: list[str], *, seed:
 
     Unknown planner names raise :class:`OptionError` listing the known ones, before any planning.
     """
+    from ..progress import progress
     from ..routing import get_planner, plan_route
     from ..steps import build_step_graph
-    from .progress import progress
 
     infos = [get_planner(name) for name in planners]
     graph = build_step_graph(truss, reach_min, reach_max)
