@@ -140,3 +140,10 @@ def test_time_parameterisation_limits():
     k = int(np.argmin(np.abs(q - path[1]).sum(axis=1)))
     assert np.allclose(q[k], path[1]) and np.allclose(v[k], 0, atol=1e-2)
     assert np.degrees(np.abs(np.diff(q, axis=0)).max()) <= 1.0
+
+
+def test_same_seed_same_trajectory(paper, robot):
+    opts = RefineOptions(swing=SwingOptions(direct_first=False))  # every swing through OMPL
+    a = plan_motion(paper, 9, 21, robot, rng=5, options=opts).trajectory
+    b = plan_motion(paper, 9, 21, robot, rng=5, options=opts).trajectory
+    assert a.q.shape == b.q.shape and np.array_equal(a.q, b.q) and np.array_equal(a.t, b.t)

@@ -57,16 +57,19 @@ def ompl_planners() -> list[str]:
     return sorted(n for n in dir(og) if n[:1].isupper() and n not in skip and callable(getattr(og, n)))
 
 
-_SEEDED = False
-
-
 def seed_ompl(seed: int) -> None:
-    """Seed OMPL's global RNG (only the first call in a process takes effect; see API notes)."""
-    global _SEEDED
+    """Seed OMPL's global RNG (0 is not a seed OMPL accepts: it becomes 1).
+
+    Re-seeding after the first plan makes OMPL log that sampling may not be
+    deterministic; in OMPL 2.0.1 the re-seeded runs do repeat (tested), so the
+    message is silenced.
+    """
     _, _, ou = _ompl()
-    if not _SEEDED:
+    ou.setLogLevel(ou.LOG_NONE)
+    try:
         ou.RNG.setSeed(int(seed) if int(seed) > 0 else 1)
-        _SEEDED = True
+    finally:
+        ou.setLogLevel(ou.LOG_ERROR)
 
 
 @dataclass(frozen=True)
@@ -78,7 +81,8 @@ class SwingOptions:
     ``planning_resolution`` (coarser, faster) and every path it returns is then
     re-validated at ``resolution`` (a path that fails is planned again). direct_first: try the
     straight joint-space segment before calling OMPL. simplify_time: seconds for
-    OMPL's shortcutting. attempts: OMPL attempts before giving up.
+    OMPL's time-bounded shortcutting; 0 (default) runs a fixed number of shortcut
+    passes instead, which repeats for a seed. attempts: OMPL attempts before giving up.
     """
 
     planner: str = "RRTConnect"
@@ -86,7 +90,7 @@ class SwingOptions:
     resolution: float = 0.01
     planning_resolution: float = 0.03
     direct_first: bool = True
-    simplify_time: float = 0.05
+    simplify_time: float = 0.0
     attempts: int = 3
     planner_range: float = 0.0
 
@@ -167,8 +171,16 @@ def plan_swing(checker: Checker, q_start: np.ndarray, q_goal: np.ndarray, lower:
         if not ss.haveExactSolutionPath():
             message = f"{options.planner}: {status.asString()} after {options.time_limit} s"
             continue
-        ss.simplifySolution(options.simplify_time)
         path_obj = ss.getSolutionPath()
+        if options.simplify_time > 0:
+            ss.simplifySolution(options.simplify_time)
+        else:  # a fixed number of shortcut passes: repeatable for a seed, unlike a time budget
+            ps = og.PathSimplifier(si)
+            for _ in range(2):
+                ps.reduceVertices(path_obj)
+                ps.collapseCloseVertices(path_obj)
+            ps.ropeShortcutPath(path_obj)
+            ps.reduceVertices(path_obj)
         path = np.array([s[0:n] for s in path_obj.getStates()])
         del path_obj
         path[0], path[-1] = q_start, q_goal
