@@ -138,7 +138,9 @@ def table3(graph, seeds: list[int]) -> tuple[list[dict[str, Any]], dict[tuple[st
     runs: dict[tuple[str, int], list[Any]] = {}
     for v in VARIANTS:  # warm up imports and caches
         run(graph, START, GOAL, v, v.options(2, 2), 0)
-    for nc in (5, 10, 15, 20, 25, 30):
+    from trussmp.progress import progress
+
+    for nc in progress((5, 10, 15, 20, 25, 30), desc="Table 3"):
         for v in VARIANTS:
             res = [run(graph, START, GOAL, v, v.options(nc, nc), s) for s in seeds]
             runs[(v.kind, nc)] = res
@@ -189,8 +191,10 @@ def table4(runs: dict[tuple[str, int], list[Any]]) -> list[dict[str, Any]]:
 def fig10(graph, seeds: list[int], step: float) -> list[dict[str, Any]]:
     grid = np.round(np.arange(1.0, 6.0 + 1e-9, step), 3)
     rows = []
+    from trussmp.progress import progress
+
     for v in (VARIANTS[0], VARIANTS[3]):
-        for a in grid:
+        for a in progress(grid, desc=f"Fig. 10 sweep, {v.label}"):
             for b in grid:
                 res = [run(graph, START, GOAL, v, v.options(10, 10, alpha=float(a), beta=float(b)), s)[0]
                        for s in seeds]
@@ -315,6 +319,24 @@ def speed(graph, repeats: int) -> list[dict[str, Any]]:
     return rows
 
 
+def figures(out: Path, graph, f12: list[dict[str, Any]]) -> None:
+    """Figs. 10, 11 and 12 next to the tables (needs the ``plot`` extra)."""
+    try:
+        from trussmp.viz.figures import plot_convergence, plot_routes, plot_sweep, read_sweep_csv
+    except ImportError as exc:  # matplotlib missing
+        logging.warning("no figures: %s", exc)
+        return
+    plot_sweep(read_sweep_csv(out / "seed_fig10.csv"), out / "seed_fig10.png")
+    hist: dict[str, list[dict[str, float]]] = {}
+    for r in f12:
+        hist.setdefault(r["planner"], []).append(
+            {"iteration": r["iteration"], "best_cost": r["mean_best_mm"] / 1000,
+             "mean_cost": r["mean_mean_mm"] / 1000, "best_so_far": r["mean_best_so_far_mm"] / 1000})
+    plot_convergence(hist, out / "seed_fig12.png", title="Fig. 12: mean over seeds, paper truss 9 -> 21")
+    routes = {name: plan_route(graph, START, GOAL, name, rng=1).nodes for name in ("astar", "aco", "fusion-aco")}
+    plot_routes(graph.truss, routes, out / "seed_fig11.png")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="few seeds and a coarse Fig. 10 grid (about a minute)")
@@ -341,6 +363,7 @@ def main(argv: list[str] | None = None) -> int:
     for name, rows in (("table3", t3), ("table4", t4), ("fig10", f10), ("fig12", f12), ("large", lg),
                        ("ablation", ab), ("speed", sp)):
         atomic_write_text(out / f"seed_{name}.csv", to_csv(rows))
+    figures(out, graph, f12)
     m = machine()
     best10 = {p: min((r for r in f10 if r["planner"] == p), key=lambda r: r["mean_index"])
               for p in ("aco", "fusion-aco")}

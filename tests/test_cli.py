@@ -124,3 +124,21 @@ def test_plan_unreachable_exit_3_no_output(tmp_path, capsys):
     d = json.loads(text)
     assert code == 3 and d["status"] in ("NO_MOTION", "NO_ROUTE") and d["failures"]
     assert not out.exists()
+
+
+def test_plan_with_static_preview(tmp_path, capsys):
+    out, html = tmp_path / "plan", tmp_path / "plan.html"
+    code, text, _ = run(capsys, "plan", "--truss", "paper", "--start", "9", "--goal", "16", "--out", str(out),
+                        "--html", str(html), "--no-verify")
+    assert code == 0 and html.is_file()
+    page = html.read_text()
+    assert "animation" in page.lower() and "https://" not in page
+    code, text, err = run(capsys, "view", str(out / "trajectory.json"), "--html", str(tmp_path / "again.html"))
+    assert code == 0 and (tmp_path / "again.html").is_file()
+
+
+def test_view_malformed_trajectory_exit_2(tmp_path, capsys):
+    bad = tmp_path / "trajectory.json"
+    bad.write_text('{"format": "trussmp.trajectory/1", "truss": "missing.json"}')
+    code, _, err = run(capsys, "view", str(bad), "--html", str(tmp_path / "x.html"))
+    assert code == 2 and "missing.json" in err and not (tmp_path / "x.html").exists()
