@@ -133,7 +133,7 @@ def test_plan_with_static_preview(tmp_path, capsys):
     assert code == 0 and html.is_file()
     page = html.read_text()
     assert "animation" in page.lower() and "https://" not in page
-    code, text, err = run(capsys, "view", str(out / "trajectory.json"), "--html", str(tmp_path / "again.html"))
+    code, _, _ = run(capsys, "view", str(out / "trajectory.json"), "--html", str(tmp_path / "again.html"))
     assert code == 0 and (tmp_path / "again.html").is_file()
 
 
