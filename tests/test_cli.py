@@ -130,7 +130,7 @@ def test_plan_with_static_preview(tmp_path, capsys):
     out, html = tmp_path / "plan", tmp_path / "plan.html"
     code, text, _ = run(capsys, "plan", "--truss", "paper", "--start", "9", "--goal", "16", "--out", str(out),
                         "--html", str(html), "--no-verify")
-    assert code == 0 and html.is_file()
+    assert code == 0 and html.is_file(), text
     page = html.read_text()
     assert "animation" in page.lower() and "https://" not in page
     code, _, _ = run(capsys, "view", str(out / "trajectory.json"), "--html", str(tmp_path / "again.html"))
