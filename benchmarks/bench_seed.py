@@ -30,7 +30,7 @@ from trussmp import build_step_graph, load_truss, plan_route, triangular_prism
 from trussmp.routing.aco import ACOOptions
 from trussmp.routing.fusion import FusionOptions
 from trussmp.routing.gsa import GSAOptions
-from trussmp.truss import atomic_write_text
+from trussmp.files import atomic_write_text
 
 log = logging.getLogger("bench_seed")
 

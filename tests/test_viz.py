@@ -140,13 +140,14 @@ def test_save_html_self_contained_and_atomic(traj_file, busy_truss, tmp_path, mo
     assert "fetch(" not in html.split("var viewer")[1]
     assert sorted(p.name for p in out.parent.iterdir()) == ["scene.html"]  # no temporary left behind
     # a failing write leaves the previous file intact
-    import trussmp.truss as truss_mod
+    import trussmp.files as files_mod
+    from trussmp.errors import OutputError
 
     def boom(src, dst):
-        raise OSError("disk full")
+        raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(truss_mod.os, "replace", boom)
-    with pytest.raises(OSError):
+    monkeypatch.setattr(files_mod.os, "replace", boom)
+    with pytest.raises(OutputError, match="scene.html: cannot write: No space left"):
         save_html(out, busy_truss)
     assert out.read_text(encoding="utf-8") == html
     assert sorted(p.name for p in out.parent.iterdir()) == ["scene.html"]

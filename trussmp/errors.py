@@ -30,5 +30,9 @@ class TrajectoryFileError(TrussmpError):
     """A trajectory file is malformed or names a missing file."""
 
 
+class OutputError(TrussmpError):
+    """An output file cannot be written; the message names the path."""
+
+
 class MissingExtraError(TrussmpError, ImportError):
     """An optional dependency is missing; the message names the pip extra."""

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -18,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from .errors import QueryError, TrussFileError
+from .files import atomic_write_text, read_json
 from .obstacles import Obstacle, obstacle_from_json
 
 FORMAT = "trussmp.truss/1"
@@ -329,35 +329,7 @@ def truss_to_dict(truss: Truss, units: str | None = None) -> dict[str, Any]:
 def load_truss(path: str | os.PathLike) -> Truss:
     """Read a truss file (or a shipped name such as ``"paper"``)."""
     p = resolve_truss_path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise TrussFileError(f"{p}: no such truss file") from None
-    except OSError as exc:
-        raise TrussFileError(f"{p}: cannot read: {exc.strerror}") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise TrussFileError(f"{p}: malformed JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
-    return truss_from_dict(data, p)
-
-
-def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file in the same folder and a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files; give the usual permissions
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    return truss_from_dict(read_json(p, TrussFileError, "truss"), p)
 
 
 def save_truss(truss: Truss, path: str | os.PathLike, units: str | None = None) -> Path:

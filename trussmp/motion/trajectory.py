@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import TrajectoryFileError
-from ..truss import atomic_write_text
+from ..files import atomic_write_text, read_json
 
 FORMAT = "trussmp.trajectory/1"
 
@@ -197,14 +197,4 @@ def trajectory_from_dict(d: Any, where: str = "<trajectory>", base_dir: Path | N
 def load_trajectory(path: str | os.PathLike) -> Trajectory:
     """Read ``trajectory.json``; raises :class:`TrajectoryFileError` naming the file and field."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise TrajectoryFileError(f"{p}: no such trajectory file") from None
-    except OSError as exc:
-        raise TrajectoryFileError(f"{p}: cannot read: {exc.strerror}") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise TrajectoryFileError(f"{p}: malformed JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
-    return trajectory_from_dict(data, str(p), p.resolve().parent)
+    return trajectory_from_dict(read_json(p, TrajectoryFileError, "trajectory"), str(p), p.resolve().parent)

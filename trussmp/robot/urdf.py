@@ -19,13 +19,13 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from ..files import atomic_write_text
 from ..geometry import rpy_matrix
 from .modules import AXES, ModuleSpec, RobotSpec, load_robot_spec
 
@@ -143,21 +143,7 @@ def spec_to_urdf(spec: RobotSpec) -> str:
 def write_urdf(spec_or_text: RobotSpec | str, path: str | os.PathLike) -> Path:
     """Write a URDF (from a spec or URDF text) atomically: temporary file + ``os.replace``."""
     text = spec_to_urdf(spec_or_text) if isinstance(spec_or_text, RobotSpec) else spec_or_text
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    return atomic_write_text(path, text)
 
 
 def regenerate_urdf(spec_path: str | os.PathLike = "default", out: str | os.PathLike | None = None) -> Path:

@@ -15,7 +15,6 @@ import csv
 import logging
 import math
 import os
-import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -23,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import MissingExtraError, OptionError, TrussmpError
+from ..files import atomic_write
 from ..truss import Truss
 from .scene import ROUTE_COLORS, normalize_routes
 
@@ -55,19 +55,7 @@ def save_figure(fig: Any, path: str | os.PathLike) -> Path:
     """Write ``fig`` to ``path`` (format from the extension) atomically."""
     path = Path(path)
     fmt = _format(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format=fmt, bbox_inches="tight")
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write(path, lambda fh: fig.savefig(fh, format=fmt, bbox_inches="tight"))
     log.info("wrote %s", path)
     return path
 

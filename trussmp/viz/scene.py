@@ -36,8 +36,9 @@ with warnings.catch_warnings():  # meshcat 0.3.2 imports the deprecated zmq.even
     from meshcat.visualizer import ViewerWindow
 
 from ..errors import QueryError, TrussmpError
+from ..files import atomic_write_text
 from ..geometry import rot_z_to, rot_z_to_many
-from ..truss import Truss, atomic_write_text
+from ..truss import Truss
 
 log = logging.getLogger(__name__)
 
