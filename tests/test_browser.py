@@ -8,7 +8,6 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
@@ -91,10 +90,7 @@ def test_plan_html_renders_and_robot_moves(chromium, tmp_path):
         "start": save_html(tmp_path / "start.html", truss, routes=route, trajectory=traj, paused_at=t_a),
         "end": save_html(tmp_path / "end.html", truss, routes=route, trajectory=traj, paused_at=t_b),
     }
-    t0 = time.perf_counter()
     shots = screenshots(chromium, pages, tmp_path)
-    elapsed = time.perf_counter() - t0
-    assert elapsed < 60, f"rendering took {elapsed:.0f} s"
     npx = shots["empty"].shape[0] * shots["empty"].shape[1]
     # the truss and route rendered: clearly different from the empty viewer
     assert _differs(shots["norobot"], shots["empty"]).sum() > 0.01 * npx

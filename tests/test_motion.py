@@ -147,3 +147,11 @@ def test_same_seed_same_trajectory(paper, robot):
     a = plan_motion(paper, 9, 21, robot, rng=5, options=opts).trajectory
     b = plan_motion(paper, 9, 21, robot, rng=5, options=opts).trajectory
     assert a.q.shape == b.q.shape and np.array_equal(a.q, b.q) and np.array_equal(a.t, b.t)
+
+
+def test_blocked_start_grip_stops_at_once(paper, robot):
+    folded = (0.0, 0.0, 3.1, 0.0, 0.0)  # the knee folded onto itself: never collision-free
+    mp = plan_motion(paper, 9, 21, robot, options=RefineOptions(stow=folded))
+    assert mp.status is MotionStatus.NO_MOTION
+    assert len(mp.routes_tried) == 1 and [f.reason for f in mp.failures] == ["start grip blocked"]
+    assert mp.message.startswith("start node 9:")

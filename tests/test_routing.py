@@ -184,3 +184,16 @@ def test_time_limit_status():
     # the limit is checked every 4096 expansions; this query needs more than 10,000
     assert r.status is Status.TIME_LIMIT and r.nodes == []
     assert "time limit" in r.message
+
+
+@pytest.mark.parametrize("objective", ["length", "steps"])
+def test_many_ties_still_order_independent(objective):
+    """A cubic lattice has thousands of equal corner-to-corner routes: too many to rank by Eq. 20."""
+    from trussmp import cubic_lattice
+
+    g = build_step_graph(cubic_lattice(8, 8, 8, 1.0), 0, 1.41)
+    a = plan_route(g, 1, 512, "astar", objective=objective)
+    d = plan_route(g, 1, 512, "dijkstra", objective=objective)
+    assert a.cost == pytest.approx(21.0) and a.extra["tied_routes"] > 1000
+    assert a.nodes == d.nodes
+    assert_valid_route(g, a.nodes, 1, 512)

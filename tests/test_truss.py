@@ -95,6 +95,11 @@ BAD = [
     (base_doc(obstacles=[{"name": "x", "type": "cone"}]), "unknown obstacle type 'cone'"),
     (base_doc(obstacles=[{"name": "x", "type": "sphere", "center": [0, 0, 0]}]), "obstacles[0].radius: missing"),
     (base_doc(obstacles=[{"name": "x", "type": "mesh", "file": "nope.stl"}]), "no such mesh file"),
+    (base_doc(node_radus=40), "unknown field 'node_radus'"),
+    (base_doc(obstacles=[{"name": "b", "type": "box", "center": [0, 0, 0], "size": [1, 1, 1],
+                          "rotation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}]), "unknown field 'rotation'"),
+    (base_doc(nodes=[{"id": 2**70, "xyz": [0, 0, 0]}]), "64-bit range"),
+    (base_doc(nodes=[{"id": 1, "xyz": [0, 1e308, 0]}], struts=[]), "check the units"),
 ]
 
 
@@ -135,3 +140,17 @@ def test_save_is_atomic(tmp_path, paper, monkeypatch):
         save_truss(paper, target)
     assert target.read_text() == "old"
     assert list(tmp_path.iterdir()) == [target]
+
+
+def test_mesh_obstacle_survives_save_elsewhere_and_in_other_units(tmp_path):
+    import trimesh
+
+    (tmp_path / "meshes").mkdir()
+    trimesh.creation.box(extents=[100, 100, 100]).export(tmp_path / "meshes" / "cube.stl")
+    doc = base_doc(obstacles=[{"name": "m", "type": "mesh", "file": "meshes/cube.stl"}])
+    t = load_truss(write(tmp_path, doc))
+    (tmp_path / "elsewhere").mkdir()
+    for units in ("mm", "m"):
+        again = load_truss(save_truss(t, tmp_path / "elsewhere" / f"t_{units}.json", units=units))
+        assert np.allclose(again.obstacles[0].aabb()[1], [0.05, 0.05, 0.05])
+        assert np.allclose(again.xyz, t.xyz)

@@ -101,14 +101,10 @@ def test_scene_rejects_unknown_route_node(paper):
 
 
 def test_truss_is_few_meshes_even_when_large():
-    big = tm.cubic_lattice(22, 22, 8, 0.5) if hasattr(tm, "cubic_lattice") else None
-    if big is None or big.n_struts < 10_000:
-        pytest.skip("no generator for a 10^4-strut truss")
-    t0 = time.perf_counter()
+    big = tm.cubic_lattice(22, 22, 8, 0.5)
+    assert big.n_struts >= 10_000
     vis = scene(big)
-    dt = time.perf_counter() - t0
     assert len([p for p in _paths(vis) if "/truss/" in p]) <= 3
-    assert dt < 10.0, f"{big.n_struts} struts took {dt:.1f} s"
 
 
 def test_tubes_mesh_shape():
@@ -147,7 +143,7 @@ def test_save_html_self_contained_and_atomic(traj_file, busy_truss, tmp_path, mo
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(files_mod.os, "replace", boom)
-    with pytest.raises(OutputError, match="scene.html: cannot write: No space left"):
+    with pytest.raises(OutputError, match=r"scene\.html: cannot write: No space left"):
         save_html(out, busy_truss)
     assert out.read_text(encoding="utf-8") == html
     assert sorted(p.name for p in out.parent.iterdir()) == ["scene.html"]

@@ -22,6 +22,17 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"trussmp: error: {message}\n")
 
 
+def seed_type(text: str) -> int:
+    """argparse type of --seed: a non-negative integer."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
+    return value
+
+
 def _parse_options(planner: str, pairs: list[str], extra: dict[str, Any]) -> Any:
     """Build the planner's options dataclass from ``key=value`` pairs and named flags."""
     from .routing import get_planner
@@ -218,7 +229,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_reach(r)
     r.add_argument("--objective", default="length", help="length | steps | turns")
     r.add_argument("--turn-penalty", type=float, default=0.25, help="metres added per turn (objective turns)")
-    r.add_argument("--seed", type=int, default=None, help="random seed for randomised planners")
+    r.add_argument("--seed", type=seed_type, default=None, help="random seed for randomised planners")
     r.add_argument("--ants", type=int, default=None, help="ants per iteration (metaheuristics)")
     r.add_argument("--iterations", type=int, default=None, help="iterations (metaheuristics)")
     r.add_argument("--option", action="append", default=[], metavar="KEY=VALUE", help="any planner option")
@@ -245,7 +256,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--swing-time", type=float, default=0.5, help="seconds per OMPL attempt (default 0.5)")
     _add_reach(pl)
     pl.add_argument("--objective", default="length", help="length | steps | turns")
-    pl.add_argument("--seed", type=int, default=1, help="random seed (route metaheuristics, IK restarts, OMPL)")
+    pl.add_argument("--seed", type=seed_type, default=1, help="random seed (route metaheuristics, IK restarts, OMPL)")
     pl.add_argument("--ants", type=int, default=None, help="ants per iteration (metaheuristics)")
     pl.add_argument("--iterations", type=int, default=None, help="iterations (metaheuristics)")
     pl.add_argument("--option", action="append", default=[], metavar="KEY=VALUE", help="any route planner option")

@@ -431,8 +431,6 @@ class StanceChecker:
         self._moving_objs = [self._objs[n] for n in self._moving]
         # (index, object, needs its rotation): a sphere's rotation does not matter
         self._moving_place = [(n, self._objs[n], len(scene._signature(n, np.eye(4))) > 3) for n in self._moving]
-        # (index, object, needs its rotation): a sphere's rotation does not matter
-        self._moving_place = [(n, self._objs[n], len(scene._signature(n, np.eye(4))) > 3) for n in self._moving]
         if self._fixed:
             W = scene.shape_poses(np.zeros(scene.n_joints), stance)
             for n in self._fixed:

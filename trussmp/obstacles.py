@@ -16,6 +16,9 @@ import numpy as np
 from .errors import TrussFileError
 from .geometry import rot_z_to, rpy_matrix
 
+#: file units per metre (shared with the truss format)
+UNITS: dict[str, float] = {"m": 1.0, "mm": 1000.0}
+
 
 def _vec3(value: Any, where: str) -> np.ndarray:
     if (
@@ -160,11 +163,17 @@ class Cylinder(Obstacle):
 
 @dataclass(frozen=True, eq=False)
 class MeshObstacle(Obstacle):
-    """A triangle mesh read by trimesh; ``file`` is kept as written (relative to the truss file)."""
+    """A triangle mesh read by trimesh.
+
+    ``file`` is the name as written in the truss file; ``path`` the file it resolved
+    to; ``units`` the units of the mesh's vertices (``None``: the truss file's units).
+    """
 
     file: str = ""
     vertices: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     faces: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64))
+    path: Path | None = None
+    units: str | None = None
     kind: ClassVar[str] = "mesh"
 
     def trimesh(self):
@@ -190,8 +199,18 @@ class MeshObstacle(Obstacle):
         model.endModel()
         return fcl.CollisionObject(model, fcl.Transform())
 
-    def to_json(self, per_m):
-        return {"name": self.name, "type": "mesh", "file": self.file}
+    def to_json(self, per_m, base_dir: Path | None = None, file_units: str | None = None):
+        """The file is named relative to ``base_dir`` (where the truss is written), and its
+        vertex units are stated whenever they differ from the truss file's."""
+        import os
+
+        name = self.file
+        if self.path is not None and base_dir is not None:
+            name = os.path.relpath(self.path, Path(base_dir).resolve())
+        d: dict[str, Any] = {"name": self.name, "type": "mesh", "file": name}
+        if self.units is not None and self.units != file_units:
+            d["units"] = self.units
+        return d
 
 
 def obstacle_from_json(d: Any, where: str, per_m: float, base_dir: Path | None) -> Obstacle:
@@ -202,6 +221,13 @@ def obstacle_from_json(d: Any, where: str, per_m: float, base_dir: Path | None) 
     if not isinstance(name, str) or not name:
         raise TrussFileError(f"{where}.name: expected a non-empty string, got {name!r}")
     kind = d.get("type")
+    fields = {"box": {"center", "size", "rpy_deg"}, "sphere": {"center", "radius"},
+              "cylinder": {"start", "end", "radius"}, "mesh": {"file", "units"}}
+    if kind in fields:
+        extra = sorted(set(d) - fields[kind] - {"name", "type"})
+        if extra:
+            known = ", ".join(sorted(fields[kind] | {"name", "type"}))
+            raise TrussFileError(f"{where}: unknown field {extra[0]!r} for a {kind} obstacle (known: {known})")
 
     def need(key: str) -> Any:
         if key not in d:
@@ -224,6 +250,11 @@ def obstacle_from_json(d: Any, where: str, per_m: float, base_dir: Path | None) 
             raise TrussFileError(f"{where}: cylinder start and end coincide")
         return Cylinder(name, start, end, _positive(need("radius"), f"{where}.radius") / per_m)
     if kind == "mesh":
+        mesh_units = d.get("units")
+        if mesh_units is not None and mesh_units not in UNITS:
+            raise TrussFileError(f"{where}.units: unknown units {mesh_units!r} (known: {', '.join(UNITS)})")
+        mesh_per_m = UNITS[mesh_units] if mesh_units is not None else per_m
+        file_units = next(u for u, v in UNITS.items() if v == per_m)
         rel = need("file")
         if not isinstance(rel, str) or not rel:
             raise TrussFileError(f"{where}.file: expected a file name, got {rel!r}")
@@ -238,6 +269,6 @@ def obstacle_from_json(d: Any, where: str, per_m: float, base_dir: Path | None) 
             raise TrussFileError(f"{where}.file: trimesh cannot read {str(path)!r}: {exc}") from None
         if len(mesh.faces) == 0:
             raise TrussFileError(f"{where}.file: mesh {str(path)!r} has no triangles")
-        return MeshObstacle(name, rel, np.asarray(mesh.vertices, float) / per_m,
-                            np.asarray(mesh.faces, dtype=np.int64))
+        return MeshObstacle(name, rel, np.asarray(mesh.vertices, float) / mesh_per_m,
+                            np.asarray(mesh.faces, dtype=np.int64), path.resolve(), mesh_units or file_units)
     raise TrussFileError(f"{where}.type: unknown obstacle type {kind!r} (known: box, sphere, cylinder, mesh)")

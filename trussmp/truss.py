@@ -18,11 +18,9 @@ import numpy as np
 
 from .errors import QueryError, TrussFileError
 from .files import atomic_write_text, read_json
-from .obstacles import Obstacle, obstacle_from_json
+from .obstacles import UNITS, MeshObstacle, Obstacle, obstacle_from_json
 
 FORMAT = "trussmp.truss/1"
-#: file units per metre
-UNITS: dict[str, float] = {"m": 1.0, "mm": 1000.0}
 DEFAULT_NODE_RADIUS = 0.04
 DEFAULT_STRUT_RADIUS = 0.015
 
@@ -31,7 +29,10 @@ def to_file_units(values_m: np.ndarray, per_m: float) -> np.ndarray:
     """Metres -> file units such that ``result / per_m`` gives back ``values_m`` bit for bit.
 
     The loader divides by ``per_m`` (correctly rounded); a plain multiplication can be
-    one ulp off, so nudge the few values that do not invert.
+    one ulp off, so nudge the few values that do not invert. Every value the loader
+    produced inverts exactly, so saving in the file's own units round-trips; a value
+    with no exact inverse (about 2 % of arbitrary metre values in mm) keeps the
+    nearest one, at most an ulp away.
     """
     m = np.asarray(values_m, dtype=float)
     if per_m == 1.0:
@@ -234,7 +235,21 @@ def _num(value: Any, where: str) -> float:
 def _int(value: Any, where: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
         raise TrussFileError(f"{where}: expected an integer node id, got {value!r}")
+    if not -(2**63) <= value < 2**63:
+        raise TrussFileError(f"{where}: node id {value} is out of the 64-bit range")
     return value
+
+
+#: coordinates beyond this many metres are taken for a units mistake
+MAX_COORD_M = 1e7
+TOP_FIELDS = {"format", "name", "note", "units", "nodes", "struts", "node_radius", "strut_radius", "obstacles",
+              "blocked_nodes"}
+
+
+def _no_unknown(d: dict, allowed: set[str], where: str) -> None:
+    extra = sorted(set(d) - allowed)
+    if extra:
+        raise TrussFileError(f"{where}: unknown field {extra[0]!r} (known: {', '.join(sorted(allowed))})")
 
 
 def truss_from_dict(d: Any, source: str | Path | None = None) -> Truss:
@@ -243,6 +258,7 @@ def truss_from_dict(d: Any, source: str | Path | None = None) -> Truss:
     base_dir = Path(source).resolve().parent if source is not None else None
     if not isinstance(d, dict):
         raise TrussFileError(f"{src}: expected a JSON object at top level")
+    _no_unknown(d, TOP_FIELDS, src)
     fmt = d.get("format")
     if fmt is None:
         raise TrussFileError(f"{src}: format: missing field (expected {FORMAT!r})")
@@ -266,6 +282,8 @@ def truss_from_dict(d: Any, source: str | Path | None = None) -> Truss:
             raise TrussFileError(f"{src}: nodes[{k}]: expected an object with 'id' and 'xyz'")
         if "id" not in nd:
             raise TrussFileError(f"{src}: nodes[{k}].id: missing field")
+        if len(nd) > 2:
+            _no_unknown(nd, {"id", "xyz"}, f"{src}: nodes[{k}]")
         if "xyz" not in nd:
             raise TrussFileError(f"{src}: nodes[{k}].xyz: missing field")
         ids[k] = _int(nd["id"], f"{src}: nodes[{k}].id")
@@ -304,11 +322,17 @@ def truss_from_dict(d: Any, source: str | Path | None = None) -> Truss:
     note = d.get("note")
     if note is not None and not isinstance(note, str):
         raise TrussFileError(f"{src}: note: expected a string")
+    big = np.abs(xyz / per_m) > MAX_COORD_M
+    if big.any():
+        k = int(np.flatnonzero(big.any(axis=1))[0])
+        raise TrussFileError(f"{src}: nodes[{k}].xyz (node {ids[k]}): coordinates beyond {MAX_COORD_M:g} m "
+                             f"(check the units)")
     return Truss(ids, xyz / per_m, struts, radii["node_radius"], radii["strut_radius"], obstacles,
                  blocked, name, units, note, Path(source) if source is not None else None)
 
 
-def truss_to_dict(truss: Truss, units: str | None = None) -> dict[str, Any]:
+def truss_to_dict(truss: Truss, units: str | None = None, base_dir: str | os.PathLike | None = None) -> dict[str, Any]:
+    """The JSON object of ``truss`` in ``units``; mesh files are named relative to ``base_dir``."""
     units = units or truss.units
     if units not in UNITS:
         raise TrussFileError(f"units: unknown units {units!r} (known: {', '.join(UNITS)})")
@@ -321,7 +345,8 @@ def truss_to_dict(truss: Truss, units: str | None = None) -> dict[str, Any]:
     d["strut_radius"] = float(to_file_units(np.array([truss.strut_radius]), per_m)[0])
     d["nodes"] = [{"id": int(i), "xyz": p} for i, p in zip(truss.node_ids.tolist(), xyz)]
     d["struts"] = truss.struts.tolist()
-    d["obstacles"] = [o.to_json(per_m) for o in truss.obstacles]
+    d["obstacles"] = [o.to_json(per_m, Path(base_dir) if base_dir is not None else None, units)
+                      if isinstance(o, MeshObstacle) else o.to_json(per_m) for o in truss.obstacles]
     d["blocked_nodes"] = sorted(truss.blocked_nodes)
     return d
 
@@ -334,6 +359,6 @@ def load_truss(path: str | os.PathLike) -> Truss:
 
 def save_truss(truss: Truss, path: str | os.PathLike, units: str | None = None) -> Path:
     """Write ``truss`` as ``trussmp.truss/1`` JSON (atomically). Mesh obstacles keep their file names."""
-    text = json.dumps(truss_to_dict(truss, units), indent=1)
+    text = json.dumps(truss_to_dict(truss, units, Path(path).parent), indent=1)
     atomic_write_text(path, text + "\n")
     return Path(path)

@@ -26,7 +26,7 @@ import numpy as np
 from ..collision import Scene, Stance
 from ..errors import OptionError
 from ..robot import Robot, load_robot
-from ..routing import plan_route
+from ..routing import as_rng, plan_route
 from ..routing.base import Objective, RouteResult
 from ..steps import DEFAULT_REACH, StepGraph, build_step_graph
 from ..truss import Truss
@@ -40,6 +40,8 @@ log = logging.getLogger(__name__)
 IK_UNREACHABLE = "IK unreachable"
 GRIP_BLOCKED = "grip blocked"
 SWING_NOT_FOUND = "swing not found"
+#: not a step's fault: no route from this start can be refined, so replanning stops
+START_BLOCKED = "start grip blocked"
 
 
 class MotionStatus(StrEnum):
@@ -154,7 +156,7 @@ class _Refiner:
 
     def _fail(self, k: int, reason: str, detail: str = "") -> None:
         # keep the failure of the deepest swing reached; at equal depth the most specific reason
-        rank = {IK_UNREACHABLE: 0, GRIP_BLOCKED: 1, SWING_NOT_FOUND: 2}
+        rank = {IK_UNREACHABLE: 0, GRIP_BLOCKED: 1, SWING_NOT_FOUND: 2, START_BLOCKED: 3}
         if k > self.deepest or (k == self.deepest and self.failure is not None
                                 and rank[reason] > rank[self.failure.reason]):
             self.deepest = k
@@ -193,7 +195,8 @@ class _Refiner:
             if out is not None:
                 return out
         if self.failure is None:
-            self._fail(1, GRIP_BLOCKED, f"no collision-free start grip on node {n0}")
+            self.failure = StepFailure(n0, self.route[1], START_BLOCKED,
+                                       f"no collision-free start grip and stowed pose on node {n0}")
         return None
 
     def _swing(self, k: int, holder: str, base: np.ndarray, q_prev: np.ndarray, left_approach: np.ndarray | None,
@@ -315,7 +318,7 @@ def refine_route(truss: Truss, route: list[int], robot: Robot | None = None, sce
     options = options or RefineOptions()
     robot = robot or load_robot("default")
     scene = scene or Scene(truss, robot, options.margin)
-    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    gen = as_rng(rng)
     seed_ompl(int(gen.integers(1, 2**31 - 1)))
     ref = _Refiner(scene, robot, truss, list(route), options, gen, on_swing)
     swings = ref.run()
@@ -336,7 +339,7 @@ def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path |
         robot = load_robot(robot or "default")
     graph = graph or build_step_graph(truss, *reach)
     scene = Scene(truss, robot, options.margin)
-    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    gen = as_rng(rng)
     failures: list[StepFailure] = []
     tried: list[list[int]] = []
     res: RouteResult | None = None
@@ -354,8 +357,11 @@ def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path |
             msg = "" if not failures else "replanned around: " + "; ".join(map(str, failures))
             return MotionPlan(MotionStatus.FOUND, res, traj, failures, tried, time.perf_counter() - t0, msg)
         assert fail is not None
-        log.info("%s; replanning", fail)
         failures.append(fail)
+        if fail.reason == START_BLOCKED:
+            return MotionPlan(MotionStatus.NO_MOTION, res, None, failures, tried, time.perf_counter() - t0,
+                              f"start node {start}: {fail.detail}")
+        log.info("%s; replanning", fail)
         graph = graph.without_steps([(fail.holding, fail.target)])
     return MotionPlan(MotionStatus.NO_MOTION, res, None, failures, tried, time.perf_counter() - t0,
                       f"gave up after {options.max_replans} replans: " + "; ".join(map(str, failures)))

@@ -164,12 +164,15 @@ def trajectory_from_dict(d: Any, where: str = "<trajectory>", base_dir: Path | N
         w = f"{where}: samples[{k}]"
         if not isinstance(s, dict):
             raise TrajectoryFileError(f"{w}: expected an object")
+        tk = _field(s, "t", w)
+        if isinstance(tk, bool) or not isinstance(tk, (int, float)):
+            raise TrajectoryFileError(f"{w}.t: expected a number of seconds, got {tk!r}")
+        t[k] = float(tk)
         try:
-            t[k] = float(_field(s, "t", w))
             qk = np.asarray(_field(s, "q", w), dtype=float)
             pose = np.asarray(_field(s, "base_pose", w), dtype=float)
         except (TypeError, ValueError):
-            raise TrajectoryFileError(f"{w}: t, q and base_pose must be numbers") from None
+            raise TrajectoryFileError(f"{w}: q and base_pose must be numbers") from None
         if qk.shape != (nq,):
             raise TrajectoryFileError(f"{w}.q: expected {nq} joint values, got shape {qk.shape}")
         if pose.shape != (4, 4):
@@ -188,10 +191,46 @@ def trajectory_from_dict(d: Any, where: str = "<trajectory>", base_dir: Path | N
     if np.any(np.diff(t) < 0):
         k = int(np.flatnonzero(np.diff(t) < 0)[0]) + 1
         raise TrajectoryFileError(f"{where}: samples[{k}].t: times must not decrease")
+    route = _id_list(d.get("route", []), f"{where}: route")
+    swings = _records(d.get("swings", []), f"{where}: swings", ("index", "stance", "holding_node", "to_node",
+                                                              "t_start", "t_end"))
+    grips = _records(d.get("grips", []), f"{where}: grips", ("node", "gripper", "approach", "t"))
+    for k, g in enumerate(grips):
+        a = g["approach"]
+        if not (isinstance(a, list) and len(a) == 3 and all(isinstance(v, (int, float)) for v in a)):
+            raise TrajectoryFileError(f"{where}: grips[{k}].approach: expected [x, y, z], got {a!r}")
     meta = {k: v for k, v in d.items() if k not in {"format", "truss", "robot", "robot_urdf", "joint_names",
                                                      "route", "samples", "swings", "grips"}}
-    return Trajectory(list(names), t, q, stance, nodes, bp, list(d.get("swings", [])), list(d.get("grips", [])),
-                      list(d.get("route", [])), meta, truss_path, robot_path, urdf_path)
+    return Trajectory(list(names), t, q, stance, nodes, bp, swings, grips, route, meta, truss_path, robot_path,
+                      urdf_path)
+
+
+def _id_list(value: Any, where: str) -> list[int]:
+    if not isinstance(value, list) or not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+        raise TrajectoryFileError(f"{where}: expected a list of node ids, got {value!r}")
+    return list(value)
+
+
+def _records(value: Any, where: str, keys: tuple[str, ...]) -> list[dict[str, Any]]:
+    if not isinstance(value, list):
+        raise TrajectoryFileError(f"{where}: expected a list of objects, got {type(value).__name__}")
+    for k, rec in enumerate(value):
+        if not isinstance(rec, dict):
+            raise TrajectoryFileError(f"{where}[{k}]: expected an object, got {rec!r}")
+        for key in keys:
+            if key not in rec:
+                raise TrajectoryFileError(f"{where}[{k}].{key}: missing field")
+    return list(value)
+
+
+def check_nodes(traj: Trajectory, truss: Any, where: str = "trajectory") -> None:
+    """Every node the trajectory names must be in ``truss`` (raises TrajectoryFileError)."""
+    known = set(truss.node_ids.tolist())
+    named = [("route", n) for n in traj.route] + [("samples stance_node", n) for n in set(traj.stance_node)]
+    named += [("grips node", g["node"]) for g in traj.grips]
+    for what, n in named:
+        if n not in known:
+            raise TrajectoryFileError(f"{where}: {what} {n} is not a node of truss {truss.name!r}")
 
 
 def load_trajectory(path: str | os.PathLike) -> Trajectory:

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ..errors import QueryError, RobotFileError
 from .modules import RobotSpec, load_robot_spec, resolve_robot_path
 from .shapes import LinkShape
 from .urdf import cell_geometry, spec_to_urdf, write_urdf
@@ -29,7 +30,7 @@ STANCES = ("A", "B")
 
 def _check_stance(stance: str) -> str:
     if stance not in STANCES:
-        raise ValueError(f"stance must be 'A' or 'B', got {stance!r}")
+        raise QueryError(f"stance must be 'A' or 'B', got {stance!r}")
     return stance
 
 
@@ -64,7 +65,7 @@ class Robot:
         self.joint_names: tuple[str, ...] = spec.joint_names
         names = [self.model.names[i] for i in range(1, self.model.njoints)]
         if names != list(self.joint_names):
-            raise RuntimeError(f"Pinocchio joint order {names} differs from the spec {list(self.joint_names)}")
+            raise RobotFileError(f"Pinocchio joint order {names} differs from the spec {list(self.joint_names)}")
         self.nq: int = int(self.model.nq)
         self.lower: np.ndarray = self.model.lowerPositionLimit.copy()
         self.upper: np.ndarray = self.model.upperPositionLimit.copy()
@@ -237,9 +238,9 @@ class Robot:
 
     def dock_offset(self, gripper: str) -> float:
         """Distance from a gripper's docking point along its axis to its nearest non-twisting joint."""
-        mods = self.spec.modules if gripper == "A" else self.spec.modules[::-1]
         if gripper not in ("A", "B"):
-            raise ValueError(f"gripper must be 'A' or 'B', got {gripper!r}")
+            raise QueryError(f"gripper must be 'A' or 'B', got {gripper!r}")
+        mods = self.spec.modules if gripper == "A" else self.spec.modules[::-1]
         d = 0.0
         for m in mods:
             if m.is_joint and m.axis != "twist":

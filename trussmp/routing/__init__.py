@@ -69,8 +69,12 @@ def get_planner(name: str) -> PlannerInfo:
 def as_rng(rng: np.random.Generator | int | None) -> np.random.Generator:
     if isinstance(rng, np.random.Generator):
         return rng
-    if rng is None or (isinstance(rng, (int, np.integer)) and not isinstance(rng, bool)):
-        return np.random.default_rng(rng)
+    if rng is None:
+        return np.random.default_rng()
+    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
+        if rng < 0:
+            raise OptionError(f"seed: must be a non-negative integer, got {rng}")
+        return np.random.default_rng(int(rng))
     raise OptionError(f"rng: expected a numpy Generator, an int seed or None, got {type(rng).__name__}")
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import random
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -67,16 +67,17 @@ def python_rng(rng: np.random.Generator) -> random.Random:
     return random.Random(int(rng.integers(0, 2**63 - 1)))
 
 
-def roulette(cand: list[int], ps: list[float], total: float, rand: Callable[[], float]) -> int:
-    """Pick one of ``cand`` with probability ``ps[i] / total``; uniformly if every weight underflowed."""
+def roulette(cand: list[tuple[int, float]], total: float, rand: Callable[[], float]) -> int:
+    """Pick a CSR entry from ``cand`` (entry, weight) with probability weight / ``total``;
+    uniformly if every weight underflowed."""
     if total > 0.0:
         r = rand() * total
-        for k, p in zip(cand, ps):
+        for k, p in cand:
             r -= p
             if r <= 0.0:
                 return k
-        return cand[-1]
-    return cand[int(rand() * len(cand))]
+        return cand[-1][0]
+    return cand[int(rand() * len(cand))][0]
 
 
 def walk(start: int, goal: int, indices: list[int], visited: bytearray, choose: Callable[[int], int],
@@ -120,10 +121,10 @@ class ColonyLog:
         self.converged_iteration: int | None = None
         self.moves = 0
 
-    def iterate(self, query: RouteQuery, n_agents: int, walk_one: Callable[[int], Walk],
+    def iterate(self, query: RouteQuery, n_agents: int, walks: Iterator[Walk],
                 cost_of: Callable[[list[int], float], float]
                 ) -> tuple[list[list[int] | None], list[float], list[list[int]], bool]:
-        """Walk agents ``0 .. n_agents - 1`` (fewer once time runs out) and log the iteration.
+        """Run one iteration: take the ``n_agents`` lazy ``walks`` (fewer once time runs out) and log it.
 
         Returns the routes (None: no route), their costs, the CSR entries each used and
         whether the time limit was reached.
@@ -133,8 +134,7 @@ class ColonyLog:
         costs: list[float] = []
         used_all: list[list[int]] = []
         timed_out = False
-        for i in range(n_agents):
-            route, used, moves = walk_one(i)
+        for route, used, moves in walks:
             self.moves += moves
             routes.append(route)
             used_all.append(used)

@@ -11,22 +11,28 @@ every ant reaches the goal whenever the goal is reachable.
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from ._colony import ColonyLog, Walk, check_choice, check_float, check_int, cost_function, python_rng, roulette, \
-    unreachable, walk
+from ._colony import (
+    ColonyLog,
+    Walk,
+    check_choice,
+    check_float,
+    check_int,
+    cost_function,
+    python_rng,
+    roulette,
+    unreachable,
+    walk,
+)
 from .base import RouteQuery, RouteResult
 
 log = logging.getLogger(__name__)
 
 DEAD_END_RULES = ("backtrack", "discard")
-
-
-# --- Ant System ------------------------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class ACOOptions:
@@ -71,15 +77,13 @@ def ant_walk(start: int, goal: int, indptr: list[int], indices: list[int], weigh
     """
     def choose(w: int) -> int:
         total = 0.0
-        cand: list[int] = []
-        ps: list[float] = []
+        cand: list[tuple[int, float]] = []
         for k in range(indptr[w], indptr[w + 1]):
             if not visited[indices[k]]:
                 p = weight[k]
                 total += p
-                cand.append(k)
-                ps.append(p)
-        return roulette(cand, ps, total, rand) if cand else -1
+                cand.append((k, p))
+        return roulette(cand, total, rand) if cand else -1
 
     return walk(start, goal, indices, visited, choose, backtrack, query)
 
@@ -104,12 +108,12 @@ def aco(query: RouteQuery, options: ACOOptions, rng: np.random.Generator) -> Rou
     cost_of = cost_function(query)
     backtrack = options.dead_end == "backtrack"
     book = ColonyLog()
+    timed_out = False
     for _ in range(options.iterations):
         weight = (tau[edge_of] ** options.alpha * eta_beta).tolist()
-        routes, costs, used_all, timed_out = book.iterate(
-            query, options.ants,
-            lambda _ant: ant_walk(start, goal, indptr, indices, weight, bytearray(g.n_nodes), rand, backtrack, query),
-            cost_of)
+        ants = (ant_walk(start, goal, indptr, indices, weight, bytearray(g.n_nodes), rand, backtrack, query)
+                for _ant in range(options.ants))
+        routes, costs, used_all, timed_out = book.iterate(query, options.ants, ants, cost_of)
         tau *= 1.0 - options.rho
         for route, used, c in zip(routes, used_all, costs):
             if route is not None and used:

@@ -9,7 +9,8 @@ over the reach (steps); both are admissible and consistent.
 Optimal routes are often not unique (the paper truss has two of exactly
 4509.902 mm from 9 to 21). For ``length`` and ``steps`` the search drains the
 plateau of equal cost, keeps every tied parent, and returns the tied route with
-the lowest Eq. 20 index (then the smallest node ids), so the answer does not
+the lowest Eq. 20 index (then the smallest node ids) — or, with too many ties to
+rank, the one through the smallest-id tied predecessors — so the answer does not
 depend on search order and A* and Dijkstra agree route for route.
 """
 
@@ -148,8 +149,17 @@ def _best_tied(query: RouteQuery, parent: dict[int, int], ties: dict[int, list[i
         ps = preds(v)
         count[v] = 1 if not ps else min(cap, sum(count[p] for p in ps))
     total = count[query.goal]
-    if total <= 1 or total >= cap:
+    if total <= 1:
         return first, total
+    g = query.graph
+    if total >= cap:
+        # too many to rank: follow the smallest-id tied predecessor back from the goal,
+        # which does not depend on the search order either
+        ids = g.truss.node_ids
+        rev = [query.goal]
+        while ps := preds(rev[-1]):
+            rev.append(min(ps, key=lambda p: ids[p]))
+        return rev[::-1], total
     routes: list[list[int]] = []
     partial = [[query.goal]]
     while partial:

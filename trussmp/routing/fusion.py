@@ -40,13 +40,22 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import OptionError
-from .aco import ColonyLog, check_choice, check_float, check_int, cost_function, python_rng, unreachable
+from ._colony import (
+    ColonyLog,
+    Walk,
+    check_choice,
+    check_float,
+    check_int,
+    cost_function,
+    python_rng,
+    roulette,
+    unreachable,
+    walk,
+)
 from .base import RouteQuery, RouteResult
 from .gsa import GSAOptions, run_gsa
 
 log = logging.getLogger(__name__)
-
-_CHECK_EVERY = 1024
 
 
 @dataclass(frozen=True)
@@ -193,50 +202,24 @@ def schedule(nc: int, nc_max: int, x0: float, printed: bool = False) -> float:
 
 def fusion_walk(start: int, goal: int, indptr: list[int], indices: list[int], tier: list[int],
                 node_w: list[float], edge_w: list[float], n_nodes: int, rand: Callable[[], float],
-                query: RouteQuery
-                ) -> tuple[list[int] | None, list[int], int]:
+                query: RouteQuery) -> Walk:
     """One ant: Eq. 13 over the narrowest non-empty candidate tier, backtracking at dead ends."""
     visited = bytearray(n_nodes)
-    visited[start] = 1
-    path = [start]
-    used: list[int] = []
-    moves = 0
-    while path[-1] != goal:
-        w = path[-1]
+
+    def choose(w: int) -> int:
         tiers: list[list[int]] = [[], [], [], []]
         for k in range(indptr[w], indptr[w + 1]):
             if not visited[indices[k]]:
                 tiers[tier[k]].append(k)
-        moves += 1
-        if moves % _CHECK_EVERY == 0 and query.out_of_time():
-            return None, used, moves
         cand = tiers[0] or tiers[1] or tiers[2] or tiers[3]
         if not cand:
-            if len(path) == 1:
-                return None, used, moves
-            path.pop()
-            used.pop()
-            continue
+            return -1
         if len(cand) == 1:
-            k = cand[0]
-        else:
-            ps = [node_w[indices[k]] * edge_w[k] for k in cand]
-            total = math.fsum(ps)
-            k = cand[-1]
-            if total > 0.0:
-                r = rand() * total
-                for kk, p in zip(cand, ps):
-                    r -= p
-                    if r <= 0.0:
-                        k = kk
-                        break
-            else:
-                k = cand[int(rand() * len(cand))]
-        j = indices[k]
-        visited[j] = 1
-        path.append(j)
-        used.append(k)
-    return path, used, moves
+            return cand[0]
+        weighted = [(k, node_w[indices[k]] * edge_w[k]) for k in cand]
+        return roulette(weighted, math.fsum(p for _, p in weighted), rand)
+
+    return walk(start, goal, indices, visited, choose, query=query)
 
 
 def fusion_aco(query: RouteQuery, options: FusionOptions, rng: np.random.Generator) -> RouteResult:
@@ -247,7 +230,7 @@ def fusion_aco(query: RouteQuery, options: FusionOptions, rng: np.random.Generat
         return early
     g = query.graph
     n = g.n_nodes
-    indptr, indices, weights = g.adjacency_lists
+    indptr, indices, _ = g.adjacency_lists
     start, goal = query.start, query.goal
     rand = python_rng(rng).random
     tau = np.full(n, float(options.tau0))
@@ -270,18 +253,9 @@ def fusion_aco(query: RouteQuery, options: FusionOptions, rng: np.random.Generat
             break
         xi = schedule(nc, nc_max, options.xi0, printed_xi)
         node_w = (tau ** options.alpha * prep.node_static * (1.0 / (prep.phi + xi)) ** options.beta).tolist()
-        routes: list[list[int] | None] = []
-        costs: list[float] = []
-        for _ant in range(options.ants):
-            route, used, moves = fusion_walk(start, goal, indptr, indices, prep.tier, node_w, prep.edge_factor, n,
-                                             rand, query)
-            book.moves += moves
-            routes.append(route)
-            costs.append(cost_of(route, math.fsum(weights[k] for k in used)) if route is not None else math.inf)
-            if query.out_of_time():
-                timed_out = True
-                break
-        book.record(routes, costs, options.ants)
+        ants = (fusion_walk(start, goal, indptr, indices, prep.tier, node_w, prep.edge_factor, n, rand, query)
+                for _ant in range(options.ants))
+        routes, costs, _, timed_out = book.iterate(query, options.ants, ants, cost_of)
         rho = schedule(nc, nc_max, options.rho0)
         done = [(c, r) for c, r in zip(costs, routes) if r is not None]
         if done:

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .aco import ColonyLog, check_choice, check_float, check_int, cost_function, unreachable
+from ._colony import ColonyLog, Walk, check_choice, check_float, check_int, cost_function, unreachable, walk
 from .base import RouteQuery, RouteResult
 
 log = logging.getLogger(__name__)
@@ -56,18 +56,14 @@ class GSAOptions:
 
 
 def decode(start: int, goal: int, indptr: list[int], indices: list[int], weights: list[float],
-           d_goal: list[float], pull: list[float], n_nodes: int) -> tuple[list[int] | None, float, int]:
+           d_goal: list[float], pull: list[float], n_nodes: int) -> Walk:
     """Greedy walk with backtracking; ``pull[j] = exp(-key_weight * x_j)``.
 
-    Returns (route or None, length in metres, moves made).
+    Returns (route or None, CSR entries used, moves made).
     """
     visited = bytearray(n_nodes)
-    visited[start] = 1
-    path = [start]
-    steps: list[float] = []
-    moves = 0
-    while path[-1] != goal:
-        w = path[-1]
+
+    def choose(w: int) -> int:
         best_k = -1
         best_s = math.inf
         for k in range(indptr[w], indptr[w + 1]):
@@ -76,18 +72,9 @@ def decode(start: int, goal: int, indptr: list[int], indices: list[int], weights
                 s = (weights[k] + d_goal[j]) * pull[j]
                 if s < best_s:
                     best_s, best_k = s, k
-        moves += 1
-        if best_k < 0:
-            if len(path) == 1:
-                return None, math.inf, moves
-            path.pop()
-            steps.pop()
-            continue
-        j = indices[best_k]
-        visited[j] = 1
-        path.append(j)
-        steps.append(weights[best_k])
-    return path, math.fsum(steps), moves
+        return best_k
+
+    return walk(start, goal, indices, visited, choose)
 
 
 def masses(fit: np.ndarray, rule: str) -> np.ndarray:
@@ -122,17 +109,8 @@ def run_gsa(query: RouteQuery, options: GSAOptions, rng: np.random.Generator) ->
     timed_out = False
     for t in range(t_max):
         pulls = np.exp(-options.key_weight * x)
-        routes: list[list[int] | None] = []
-        costs: list[float] = []
-        for i in range(a_n):
-            route, length, moves = decode(start, goal, indptr, indices, weights, d_goal, pulls[i].tolist(), n)
-            book.moves += moves
-            routes.append(route)
-            costs.append(cost_of(route, length) if route is not None else math.inf)
-            if query.out_of_time():
-                timed_out = True
-                break
-        book.record(routes, costs, a_n)
+        agents = (decode(start, goal, indptr, indices, weights, d_goal, pull.tolist(), n) for pull in pulls)
+        _, costs, _, timed_out = book.iterate(query, a_n, agents, cost_of)
         if timed_out:
             break
         fit = np.asarray(costs)

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ..cli import seed_type
 from ..errors import OptionError
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_ROUTE = 0, 2, 3
@@ -76,7 +77,7 @@ def _found(results: dict[str, Any]) -> dict[str, Any]:
 # ---- view ---------------------------------------------------------------------------------
 def cmd_view(args: argparse.Namespace) -> int:
     """``trussmp view``: a static HTML file (``--html``) or a live viewer until Ctrl-C."""
-    from ..motion.trajectory import load_trajectory
+    from ..motion.trajectory import check_nodes, load_trajectory
     from ..robot import load_robot
     from ..truss import load_truss
     from .scene import save_html, show
@@ -85,6 +86,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     if args.trajectory is not None:
         trajectory = load_trajectory(args.trajectory)
         truss = load_truss(args.truss if args.truss else trajectory.truss_path)
+        check_nodes(trajectory, truss, str(args.trajectory))
     elif args.truss is not None:
         truss = load_truss(args.truss)
     else:
@@ -134,7 +136,7 @@ def _query_args(p: argparse.ArgumentParser, planners_default: str) -> None:
     p.add_argument("--goal", type=int, required=True, help="goal node id")
     p.add_argument("--planners", default=planners_default,
                    help=f"comma-separated planners (default {planners_default})")
-    p.add_argument("--seed", type=int, default=None, help="random seed for randomised planners")
+    p.add_argument("--seed", type=seed_type, default=None, help="random seed for randomised planners")
     p.add_argument("--ants", type=int, default=None, help="ants per iteration (metaheuristics)")
     p.add_argument("--iterations", type=int, default=None, help="iterations (metaheuristics)")
     _reach(p)
@@ -222,7 +224,7 @@ def register(sub: Any) -> None:
                    help="also plan and draw routes with these planners, e.g. astar,aco")
     v.add_argument("--start", type=int, default=None, help="start node for --routes-from-planners")
     v.add_argument("--goal", type=int, default=None, help="goal node for --routes-from-planners")
-    v.add_argument("--seed", type=int, default=None, help="random seed for randomised planners")
+    v.add_argument("--seed", type=seed_type, default=None, help="random seed for randomised planners")
     _reach(v)
     v.add_argument("--html", default=None, metavar="FILE", help="write a static HTML file instead of serving")
     v.add_argument("--paused-at", type=float, default=None, metavar="T",
