@@ -64,8 +64,11 @@ def test_time_limit(paper_graph):
     assert r.status in (Status.FOUND, Status.TIME_LIMIT)
     assert r.message.startswith("time limit")
     assert r.iterations < 500 and len(r.history) == r.iterations
-    if r.found:
+    if r.status is Status.FOUND:
         assert_valid_route(g, r.nodes, 1, t.n_nodes)
+        assert r.history[-1]["best_so_far"] == pytest.approx(r.cost)
+    else:  # no ant finished before the limit
+        assert r.nodes == [] and all(math.isinf(h["best_so_far"]) for h in r.history)
 
 
 def test_unreachable_when_called_directly():
@@ -79,11 +82,27 @@ def test_unreachable_when_called_directly():
 
 
 def test_discard_mode_and_turns(paper_graph):
-    r = plan_route(paper_graph, 9, 21, "aco", options=ACOOptions(dead_end="discard"), rng=1, objective="turns")
-    assert r.objective == "turns"
-    if r.found:
-        assert_valid_route(paper_graph, r.nodes, 9, 21)
-        assert r.cost == pytest.approx(r.length + 0.25 * r.turns)
+    found = 0
+    for seed in range(10):
+        r = plan_route(paper_graph, 9, 21, "aco", options=ACOOptions(dead_end="discard"), rng=seed, objective="turns")
+        assert r.objective == "turns"
+        if r.status is Status.FOUND:
+            found += 1
+            assert_valid_route(paper_graph, r.nodes, 9, 21)
+            assert r.cost == pytest.approx(r.length + 0.25 * r.turns)
+        else:
+            assert r.status is Status.NO_ROUTE and r.nodes == [] and r.message == "no agent reached the goal"
+    assert found >= 9
+
+
+def test_discard_mode_drops_ants(paper_graph):
+    """With two ants and one iteration, discarded ants leave some seeds without a route; backtracking never does."""
+    def n_found(dead_end):
+        opts = ACOOptions(ants=2, iterations=1, dead_end=dead_end)
+        return sum(plan_route(paper_graph, 9, 21, "aco", options=opts, rng=s).found for s in range(40))
+
+    assert n_found("backtrack") == 40
+    assert 20 <= n_found("discard") < 40
 
 
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -93,8 +112,12 @@ def test_valid_and_complete(q, seed):
     exact = plan_route(g, s, e, "astar")
     r = plan_route(g, s, e, "aco", options=ACOOptions(ants=3, iterations=3), rng=seed)
     assert r.status is exact.status
-    if r.found:
+    if exact.status is Status.FOUND:  # backtracking ants reach the goal whenever A* does
+        assert r.status is Status.FOUND
         assert_valid_route(g, r.nodes, s, e)
         assert r.length >= exact.length - 1e-9
         assert len(r.history) == r.iterations == 3
         assert math.isfinite(r.history[-1]["best_so_far"])
+    else:
+        assert exact.status is Status.NO_ROUTE
+        assert r.status is Status.NO_ROUTE and r.nodes == [] and r.iterations == 0

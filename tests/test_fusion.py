@@ -70,7 +70,7 @@ def test_goal_behind_obstacle_wall():
     g = build_step_graph(t.with_blocked(wall), 0.0, 1.0)
     exact = plan_route(g, int(ids[0, 0, 0]), int(ids[0, 6, 0]), "astar")
     r = plan_route(g, int(ids[0, 0, 0]), int(ids[0, 6, 0]), "fusion-aco", rng=0)
-    assert exact.found and r.found
+    assert exact.status is Status.FOUND and r.status is Status.FOUND
     assert_valid_route(g, r.nodes, int(ids[0, 0, 0]), int(ids[0, 6, 0]))
 
 
@@ -94,6 +94,10 @@ def test_time_limit():
                    time_limit=0.1)
     assert r.status in (Status.FOUND, Status.TIME_LIMIT) and r.message.startswith("time limit")
     assert r.iterations < 2000 and len(r.history) == r.iterations
+    if r.status is Status.FOUND:
+        assert_valid_route(g, r.nodes, 1, t.n_nodes)
+    else:  # neither GSA nor any ant finished before the limit
+        assert r.nodes == [] and r.extra["gsa_route"] is None
 
 
 def test_unreachable_when_called_directly():
@@ -107,6 +111,7 @@ def test_paper_truss_other_pairs():
     g = build_step_graph(load_truss("paper"), 0.0, 1.41)
     for s, e in [(21, 9), (1, 24), (13, 4)]:
         r = plan_route(g, s, e, "fusion-aco", rng=0)
+        assert r.status is Status.FOUND
         assert_valid_route(g, r.nodes, s, e)
         assert r.length >= plan_route(g, s, e).length - 1e-9
 
@@ -119,10 +124,14 @@ def test_valid_and_complete(q, seed, objective):
     r = plan_route(g, s, e, "fusion-aco", options=FusionOptions(ants=3, iterations=3, gsa_iterations=2), rng=seed,
                    objective=objective)
     assert r.status is exact.status
-    if r.found:
+    if exact.status is Status.FOUND:  # the ants backtrack, so they reach the goal whenever A* does
+        assert r.status is Status.FOUND
         assert_valid_route(g, r.nodes, s, e)
         assert r.cost >= exact.cost - 1e-9
         assert len(r.history) == r.iterations == 3
+    else:
+        assert exact.status is Status.NO_ROUTE
+        assert r.status is Status.NO_ROUTE and r.nodes == [] and r.iterations == 0
 
 
 def test_time_limit_during_gsa_returns_its_route():

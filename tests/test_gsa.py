@@ -49,6 +49,7 @@ def test_time_limit():
     r = plan_route(g, 1, t.n_nodes, "gsa", options=GSAOptions(agents=20, iterations=2000), rng=0, time_limit=0.05)
     assert r.status is Status.FOUND and r.message.startswith("time limit")
     assert r.iterations < 2000 and len(r.history) == r.iterations
+    assert_valid_route(g, r.nodes, 1, t.n_nodes)
 
 
 def test_unreachable_when_called_directly():
@@ -65,7 +66,11 @@ def test_valid_and_complete(q, seed, objective):
     exact = plan_route(g, s, e, "astar", objective=objective)
     r = plan_route(g, s, e, "gsa", options=GSAOptions(agents=4, iterations=3), rng=seed, objective=objective)
     assert r.status is exact.status
-    if r.found:
+    if exact.status is Status.FOUND:  # the decoder backtracks, so every agent reaches the goal when A* does
+        assert r.status is Status.FOUND
         assert_valid_route(g, r.nodes, s, e)
         assert r.cost >= exact.cost - 1e-9
         assert len(r.history) == r.iterations == 3
+    else:
+        assert exact.status is Status.NO_ROUTE
+        assert r.status is Status.NO_ROUTE and r.nodes == [] and r.iterations == 0

@@ -17,6 +17,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -42,13 +43,21 @@ class GripSolution:
     branch: str
 
 
+def _unit(v: np.ndarray) -> np.ndarray:
+    a = np.asarray(v, dtype=float)
+    return a / np.linalg.norm(a)
+
+
+def _base_frame(base_pose: np.ndarray | None) -> np.ndarray:
+    return np.eye(4) if base_pose is None else np.asarray(base_pose, dtype=float)
+
+
 def grip_residual(
     robot: Robot, q: np.ndarray, stance: str, base_pose: np.ndarray | None, target_pos: np.ndarray, approach: np.ndarray
 ) -> tuple[float, float]:
     """(position error m, axis error rad) of the free docking frame against a grip target."""
     T = robot.dock_pose(q, stance, base_pose)
-    a = np.asarray(approach, dtype=float)
-    a = a / np.linalg.norm(a)
+    a = _unit(approach)
     pe = float(np.linalg.norm(T[:3, 3] - np.asarray(target_pos, dtype=float)))
     ae = float(np.arccos(np.clip(T[:3, 2] @ a, -1.0, 1.0)))
     return pe, ae
@@ -63,10 +72,9 @@ def reach_ok(
     margin: float = 1e-6,
 ) -> bool:
     """Quick necessary condition: the two grippers' first bending joints can be that far apart."""
-    B = np.eye(4) if base_pose is None else np.asarray(base_pose, dtype=float)
+    B = _base_frame(base_pose)
     hold, free = ("A", "B") if stance == "A" else ("B", "A")
-    a = np.asarray(approach, dtype=float)
-    a = a / np.linalg.norm(a)
+    a = _unit(approach)
     s = B[:3, 3] + robot.dock_offset(hold) * B[:3, 2]
     w = np.asarray(target_pos, dtype=float) + robot.dock_offset(free) * a
     return bool(np.linalg.norm(w - s) <= robot.max_reach + margin)
@@ -141,10 +149,9 @@ def solve_grip_ik_detailed(
     An empty list means no converged solution within the joint limits.
     """
     _check_stance(stance)
-    B = np.eye(4) if base_pose is None else np.asarray(base_pose, dtype=float)
+    B = _base_frame(base_pose)
     p_t = np.asarray(target_pos, dtype=float).reshape(3)
-    a_t = np.asarray(approach, dtype=float).reshape(3)
-    a_t = a_t / np.linalg.norm(a_t)
+    a_t = _unit(np.asarray(approach, dtype=float).reshape(3))
     if not reach_ok(robot, stance, B, p_t, a_t, margin=10 * tol_pos):
         log.debug("grip target %s out of reach", p_t)
         return []
@@ -189,27 +196,13 @@ def solve_grip_ik(
     approach: np.ndarray,
     q0: np.ndarray | None = None,
     rng: np.random.Generator | int | None = None,
-    max_solutions: int = 4,
-    tol_pos: float = TOL_POS,
-    tol_ang: float = TOL_ANG,
+    **options: Any,
 ) -> list[np.ndarray]:
     """Joint vectors that dock the free gripper at ``target_pos`` along ``approach``.
 
     ``approach`` points from the target ball out into the robot. Up to ``max_solutions``
-    distinct branches within joint limits, each within ``tol_pos`` m and ``tol_ang`` rad
-    (defaults 0.1 mm, 0.05 deg); ``[]`` if none converged. Residuals and branch labels:
-    :func:`solve_grip_ik_detailed`.
+    (default 4) distinct branches within joint limits, each within ``tol_pos`` m and
+    ``tol_ang`` rad (defaults 0.1 mm, 0.05 deg); ``[]`` if none converged. ``options``
+    are those of :func:`solve_grip_ik_detailed`, which also gives residuals and branch labels.
     """
-    sols = solve_grip_ik_detailed(
-        robot,
-        stance,
-        base_pose,
-        target_pos,
-        approach,
-        q0=q0,
-        rng=rng,
-        max_solutions=max_solutions,
-        tol_pos=tol_pos,
-        tol_ang=tol_ang,
-    )
-    return [s.q for s in sols]
+    return [s.q for s in solve_grip_ik_detailed(robot, stance, base_pose, target_pos, approach, q0, rng, **options)]

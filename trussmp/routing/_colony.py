@@ -68,8 +68,10 @@ def python_rng(rng: np.random.Generator) -> random.Random:
 
 
 def roulette(cand: list[tuple[int, float]], total: float, rand: Callable[[], float]) -> int:
-    """Pick a CSR entry from ``cand`` (entry, weight) with probability weight / ``total``;
-    uniformly if every weight underflowed."""
+    """Pick an entry of ``cand`` ((entry, weight) pairs) with probability weight / ``total``.
+
+    Uniform when every weight underflowed (``total`` 0).
+    """
     if total > 0.0:
         r = rand() * total
         for k, p in cand:
