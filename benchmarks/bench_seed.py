@@ -27,10 +27,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from trussmp import build_step_graph, load_truss, plan_route, triangular_prism
+from trussmp.files import atomic_write_text
 from trussmp.routing.aco import ACOOptions
 from trussmp.routing.fusion import FusionOptions
 from trussmp.routing.gsa import GSAOptions
-from trussmp.files import atomic_write_text
 
 log = logging.getLogger("bench_seed")
 
