@@ -142,12 +142,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     graph = build_step_graph(truss, args.reach_min, args.reach_max)
     route_options = _parse_options(args.planner, args.option, {"ants": args.ants, "iterations": args.iterations})
     options = RefineOptions(swing=SwingOptions(planner=args.swing_planner, time_limit=args.swing_time))
-    if args.swing_planner != "RRTConnect":
-        from .motion.swing import ompl_planners
+    from .motion.swing import check_planner
 
-        if args.swing_planner not in ompl_planners():
-            raise OptionError(f"--swing-planner: unknown OMPL planner {args.swing_planner!r} "
-                              f"(known: {', '.join(ompl_planners())})")
+    check_planner(args.swing_planner)
     from .progress import progress
 
     with progress(total=None, desc="swings", unit="swing", enabled=False if args.json else None) as bar:

@@ -50,11 +50,27 @@ def _ompl():
     return ob, og, ou
 
 
+#: planners of ompl 2.0.1's Python bindings that fail on this problem, and how (benchmarks/results/motion.md)
+BROKEN_PLANNERS = {
+    "AORRTC": "crashes the process (segmentation fault inside solve) in ompl 2.0.1's Python bindings",
+    "SORRTstar": "does not return from solve within its time limit in ompl 2.0.1's Python bindings",
+}
+
+
 def ompl_planners() -> list[str]:
     """Names of the OMPL geometric planners usable as swing planners."""
     _, og, _ = _ompl()
     skip = {"SimpleSetup", "PathGeometric", "PathSimplifier", "Discretization", "DiscretizationCellData"}
-    return sorted(n for n in dir(og) if n[:1].isupper() and n not in skip and callable(getattr(og, n)))
+    return sorted(n for n in dir(og) if n[:1].isupper() and n not in skip and n not in BROKEN_PLANNERS
+                  and callable(getattr(og, n)))
+
+
+def check_planner(name: str) -> None:
+    """Raise :class:`OptionError` unless ``name`` is a usable OMPL geometric planner."""
+    if name in BROKEN_PLANNERS:
+        raise OptionError(f"swing planner {name}: {BROKEN_PLANNERS[name]}")
+    if name not in ompl_planners():
+        raise OptionError(f"swing planner: unknown OMPL planner {name!r} (known: {', '.join(ompl_planners())})")
 
 
 def seed_ompl(seed: int) -> None:
@@ -137,9 +153,7 @@ def plan_swing(checker: Checker, q_start: np.ndarray, q_goal: np.ndarray, lower:
         return SwingResult(True, np.stack([q_start, q_goal]), "direct", time.perf_counter() - t0)
     ob, og, _ = _ompl()
     n = len(q_start)
-    if not hasattr(og, options.planner):
-        known = ", ".join(ompl_planners())
-        raise OptionError(f"swing planner: unknown OMPL planner {options.planner!r} (known: {known})")
+    check_planner(options.planner)
     space = ob.RealVectorStateSpace(n)
     bounds = ob.RealVectorBounds(n)
     for i in range(n):
