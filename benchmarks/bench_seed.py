@@ -80,16 +80,10 @@ VARIANTS = [Variant("ACO (eta = 1/d_ij)", "aco", "aco"), Variant("ACO, goal-dire
 
 
 def machine() -> dict[str, str]:
-    cpu = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"cpu": cpu, "cores": str(os.cpu_count()), "python": platform.python_version(), "numpy": np.__version__,
-            "platform": platform.platform()}
+    from _common import cpu_model
+
+    return {"cpu": cpu_model(), "cores": str(os.cpu_count()), "python": platform.python_version(),
+            "numpy": np.__version__, "platform": platform.platform()}
 
 
 def run(graph, s, e, v: Variant, opts, seed: int) -> tuple[Any, float]:
