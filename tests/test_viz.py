@@ -274,7 +274,8 @@ def test_view_truss_preview_html(tmp_path):
 
 
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc")
-def test_view_live_until_ctrl_c(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_view_live_until_stopped(tmp_path, sig):
     script = tmp_path / "run.py"
     script.write_text(CLI_SCRIPT, encoding="utf-8")
     env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
@@ -287,7 +288,7 @@ def test_view_live_until_ctrl_c(tmp_path):
         assert _get(m.group(1)) == 200
         servers = _server_children(p.pid)
         assert len(servers) == 1
-        p.send_signal(signal.SIGINT)
+        p.send_signal(sig)
         assert p.wait(timeout=20) == 0, p.stderr.read()
         deadline = time.time() + 5
         while _alive(servers[0]) and time.time() < deadline:

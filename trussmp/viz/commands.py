@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import signal
 import sys
 import time
 from pathlib import Path
@@ -117,6 +118,11 @@ def cmd_view(args: argparse.Namespace) -> int:
         print(f"wrote {path}")
         return EXIT_OK
     viewer = show(truss, routes or None, robot, trajectory, fps=args.fps)
+
+    def _terminate(signum: int, frame: Any) -> None:  # SIGTERM: stop like Ctrl-C, server included
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         print(f"meshcat viewer at {viewer.url}  (Ctrl-C to stop)", flush=True)
         while viewer.running:
@@ -126,6 +132,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         return EXIT_OK
     finally:
+        signal.signal(signal.SIGTERM, previous)
         viewer.close()
 
 
