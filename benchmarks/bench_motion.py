@@ -407,13 +407,34 @@ def report(args, seeds, e2e, e2e_sw, ompl_rows, planners, route_rows, aco_seeds,
     return "\n".join(L) + "\n"
 
 
+def figures() -> None:
+    """Figs. 19-22 (joint angle, velocity, acceleration) of the 9 -> 21 plan and of the crate scene."""
+    try:
+        from trussmp.viz.figures import plot_joints, plot_routes
+    except ImportError as exc:  # matplotlib missing
+        print(f"no figures: {exc}")
+        return
+    robot = tm.load_robot("default")
+    paper = tm.load_truss("paper")
+    plan = tm.plan_motion(paper, START, GOAL, robot, rng=1)
+    plot_joints(plan.trajectory, RESULTS / "motion_joints.png", title="joint motion, route 9 -> 21 (seed 1)")
+    truss, s, g, _ = hard_scenes()[next(iter(hard_scenes()))]
+    crate = tm.plan_motion(truss, s, g, robot, rng=1)
+    plot_routes(truss, {"A* without the crate": plan.route.nodes, "refined around the crate": crate.route.nodes},
+                RESULTS / "motion_crate_routes.png")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--figures-only", action="store_true", help="only redraw the figures")
     ap.add_argument("--ompl-worker", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.ompl_worker:
         ompl_worker(int(args.ompl_worker[0]), args.ompl_worker[1].split(","))
+        return
+    if args.figures_only:
+        figures()
         return
     n1, n2 = (3, 2) if args.quick else (15, 10)
     seeds1, seeds2 = list(range(1, n1 + 1)), list(range(1, n2 + 1))
@@ -464,7 +485,9 @@ def main() -> None:
                   f"fusion-aco {fusion_seeds}, aco {aco_seeds or 'not run with --quick'}",
                   hard_rows, hard_desc)
     text += f"\nWall time of this run: {time.perf_counter() - t_all:.0f} s.\n"
+    text += "\nFigures: `motion_joints.png` (Figs. 19-22 for the 9 -> 21 plan), `motion_crate_routes.png`.\n"
     atomic_write(RESULTS / "motion.md", text)
+    figures()
     print(text)
 
 
