@@ -4,8 +4,10 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from trussmp import Box, build_step_graph
+from trussmp import Box, build_step_graph, triangular_prism
 from trussmp.motion import (
     MotionStatus,
     RefineOptions,
@@ -155,3 +157,32 @@ def test_blocked_start_grip_stops_at_once(paper, robot):
     assert mp.status is MotionStatus.NO_MOTION
     assert len(mp.routes_tried) == 1 and [f.reason for f in mp.failures] == ["start grip blocked"]
     assert mp.message.startswith("start node 9:")
+
+
+@st.composite
+def motion_query(draw):
+    t = triangular_prism(draw(st.integers(1, 3)), draw(st.integers(1, 3)), draw(st.integers(2, 3)))
+    ids = t.node_ids.tolist()
+    s = draw(st.sampled_from(ids))
+    g = draw(st.sampled_from([i for i in ids if i != s]))
+    blocked = draw(st.sets(st.sampled_from([i for i in ids if i not in (s, g)]), max_size=3))
+    return t.with_blocked(blocked), s, g
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(motion_query(), st.integers(0, 1000))
+def test_random_trusses_plan_or_say_why(robot, q, seed):
+    """On random trusses a plan is either verified by the independent check, or a status with reasons."""
+    truss, s, g = q
+    opts = RefineOptions(swing=SwingOptions(time_limit=0.2, attempts=1), max_replans=6)
+    mp = plan_motion(truss, s, g, robot, rng=seed, options=opts)
+    if mp.found:
+        tr = mp.trajectory
+        assert tr.route[0] == s and tr.route[-1] == g and not set(tr.route) & truss.blocked_nodes
+        check = check_trajectory(tr, truss, robot)
+        assert check.ok, check.summary()
+    else:
+        assert mp.status in (MotionStatus.NO_ROUTE, MotionStatus.NO_MOTION) and mp.trajectory is None
+        assert mp.message
+        if mp.status is MotionStatus.NO_MOTION:
+            assert mp.failures
