@@ -21,7 +21,7 @@ from trussmp.motion.trajectory import Trajectory, load_trajectory
 from trussmp.progress import progress
 from trussmp.robot import load_robot, solve_grip_ik
 from trussmp.viz import figures
-from trussmp.viz.commands import plan_routes, register
+from trussmp.viz.cli import plan_routes, register
 from trussmp.viz.scene import LiveViewer, OfflineWindow, save_html, scene, show, tubes_mesh
 
 REPO = Path(__file__).resolve().parents[1]
@@ -219,7 +219,7 @@ def _cli(argv: list[str]) -> int:
 CLI_SCRIPT = """
 import argparse, sys
 import trussmp.cli as cli
-from trussmp.viz.commands import register
+from trussmp.viz.cli import register
 choices = next(a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction)).choices
 if "view" not in choices:
     cli._EXTRA_COMMANDS.append(register)

@@ -190,7 +190,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             print(check.summary())
         print(f"wrote {out_dir / 'trajectory.json'}, {out_dir / 'trajectory.csv'}, {urdf}")
     if args.html or args.view:
-        from .viz.commands import cmd_view
+        from .viz.cli import cmd_view
 
         view_args = argparse.Namespace(trajectory=str(out_dir / "trajectory.json"), truss=None, robot=args.robot,
                                        route=None, routes_from_planners=None, start=None, goal=None, seed=args.seed,
@@ -271,7 +271,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _register_viz(sub: Any) -> None:
-    from .viz.commands import register
+    from .viz.cli import register
 
     register(sub)
 
