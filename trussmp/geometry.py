@@ -50,13 +50,3 @@ def rpy_matrix(rpy: np.ndarray) -> np.ndarray:
             [-sp, cp * sr, cp * cr],
         ]
     )
-
-
-def turn_angles(points: np.ndarray) -> np.ndarray:
-    """Angle (rad) between consecutive segment directions of a polyline of (k, 3) points."""
-    seg = np.diff(np.asarray(points, dtype=float), axis=0)
-    if len(seg) < 2:
-        return np.zeros(0)
-    a, b = seg[:-1], seg[1:]
-    cos = np.einsum("ij,ij->i", a, b) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
-    return np.arccos(np.clip(cos, -1.0, 1.0))

@@ -119,7 +119,7 @@ def cmd_view(args: argparse.Namespace) -> int:
         return EXIT_OK
     viewer = show(truss, routes or None, robot, trajectory, fps=args.fps)
 
-    def _terminate(signum: int, frame: Any) -> None:  # SIGTERM: stop like Ctrl-C, server included
+    def _terminate(_signum: int, _frame: Any) -> None:  # SIGTERM: stop like Ctrl-C, server included
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, _terminate)

@@ -350,8 +350,8 @@ def trajectory_state(trajectory: Any, time: float) -> tuple[np.ndarray, str, np.
     return np.asarray(q, float), trajectory.stance[k], trajectory.base_pose[k]
 
 
-def _draw_robot(vis: meshcat.Visualizer, robot: Any, trajectory: Any | None, truss: Truss, fps: float,
-                root_path: str) -> Animation | None:
+def _draw_robot(vis: meshcat.Visualizer, robot: Any, trajectory: Any | None, truss: Truss,
+                fps: float) -> Animation | None:
     shapes = robot.collision_shapes()
     names = [f"{s.index:02d}_{_safe(s.name)}" for s in shapes]
     for s, name in zip(shapes, names):
@@ -445,7 +445,7 @@ def scene(
         _draw_routes(root["routes"], truss, route_map)
     anim = None
     if robot is not None:
-        anim = _draw_robot(root["robot"], robot, trajectory, truss, fps, ROOT)
+        anim = _draw_robot(root["robot"], robot, trajectory, truss, fps)
     if trajectory is not None and trajectory.grips:
         _draw_grips(root["grips"], truss, trajectory, anim, fps)
     if anim is not None:
