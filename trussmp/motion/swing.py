@@ -107,7 +107,7 @@ class SwingOptions:
     planning_resolution: float = 0.03
     direct_first: bool = True
     simplify_time: float = 0.0
-    attempts: int = 3
+    attempts: int = 2
     planner_range: float = 0.0
 
     def __post_init__(self) -> None:
