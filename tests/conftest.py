@@ -10,6 +10,14 @@ def paper():
 
 
 @pytest.fixture(scope="session")
+def robot():
+    """The default cellular biped (models/cellular_biped.yaml)."""
+    from trussmp.robot import load_robot
+
+    return load_robot("default")
+
+
+@pytest.fixture(scope="session")
 def paper_graph(paper):
     return build_step_graph(paper, 0.0, 1.41)
 

@@ -6,9 +6,8 @@ import pytest
 from trussmp.collision import Scene, Stance
 from trussmp.geometry import rot_z_to
 from trussmp.obstacles import Box
-from trussmp.robot.model import load_robot
 from trussmp.robot.shapes import LinkShape
-from trussmp.truss import Truss, load_truss
+from trussmp.truss import Truss
 from trussmp.verify import Verifier
 
 
@@ -104,13 +103,8 @@ class StandInRobot:
 
 
 @pytest.fixture(scope="module")
-def robot():
-    return load_robot("default")
-
-
-@pytest.fixture(scope="module")
-def truss():
-    return load_truss("paper")
+def truss(paper):
+    return paper
 
 
 @pytest.fixture(scope="module")

@@ -4,15 +4,10 @@ import numpy as np
 import pytest
 
 from trussmp.geometry import rot_z_to
-from trussmp.robot import grip_residual, load_robot, reach_ok, solve_grip_ik, solve_grip_ik_detailed
+from trussmp.robot import grip_residual, reach_ok, solve_grip_ik, solve_grip_ik_detailed
 
 UP = np.array([0.0, 0.0, 1.0])
 TOL_ANG = math.radians(0.05)
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot("default")
 
 
 def check(robot, sols, stance, base, p, a):

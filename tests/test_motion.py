@@ -18,12 +18,6 @@ from trussmp.motion import (
     refine_route,
     time_parameterise,
 )
-from trussmp.robot import load_robot
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot("default")
 
 
 @pytest.fixture(scope="module")

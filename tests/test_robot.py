@@ -14,7 +14,6 @@ from trussmp.robot import (
     LinkShape,
     Robot,
     RobotSpec,
-    load_robot,
     load_robot_spec,
     reversed_spec,
     robot_spec_from_dict,
@@ -58,11 +57,6 @@ def with_module(i, **over):
         else:
             m[k] = v
     return d
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot("default")
 
 
 def random_pose(rng):

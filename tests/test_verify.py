@@ -9,19 +9,12 @@ from test_collision import OUT9, StandInRobot, _thin_strut_truss, pose
 
 from trussmp.collision import Stance
 from trussmp.errors import TrussmpError
-from trussmp.robot.model import load_robot
-from trussmp.truss import load_truss
 from trussmp.verify import Verifier, verify_configurations
 
 
 @pytest.fixture(scope="module")
-def robot():
-    return load_robot("default")
-
-
-@pytest.fixture(scope="module")
-def truss():
-    return load_truss("paper")
+def truss(paper):
+    return paper
 
 
 def test_does_not_import_the_fcl_scene():
