@@ -26,6 +26,7 @@ import numpy as np
 from ..collision import Scene, Stance
 from ..errors import OptionError
 from ..robot import Robot, load_robot
+from ..robot.ik import solve_grip_ik_detailed
 from ..routing import as_rng, plan_route
 from ..routing.base import Objective, RouteResult
 from ..steps import DEFAULT_REACH, StepGraph, build_step_graph
@@ -148,7 +149,6 @@ class _Refiner:
         self.opt, self.rng = options, rng
         self.failure: StepFailure | None = None
         self.deepest = -1
-        self.ik_calls = 0
         self.budget = max(2, int(options.budget_per_swing * (len(route) - 1)))
 
     def p(self, node: int) -> np.ndarray:
@@ -164,9 +164,6 @@ class _Refiner:
 
     def ik(self, holder: str, base: np.ndarray, target: np.ndarray, approach: np.ndarray, q0, n: int,
            restarts: int) -> list[np.ndarray]:
-        self.ik_calls += 1
-        from ..robot.ik import solve_grip_ik_detailed
-
         sols = solve_grip_ik_detailed(self.robot, holder, base, target, approach, q0=q0, rng=self.rng,
                                       max_solutions=n, restarts=restarts)
         return [s.q for s in sols]
