@@ -43,18 +43,6 @@ register("astar", astar, ExactOptions, "A* with a straight-line heuristic (exact
 register("dijkstra", dijkstra, ExactOptions, "Dijkstra's algorithm (exact)", exact=True)
 
 
-def _load_metaheuristics() -> None:
-    """Register the seed's planners if their modules are present."""
-    import importlib
-
-    for mod in ("aco", "gsa", "fusion"):
-        try:
-            importlib.import_module(f"{__name__}.{mod}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"{__name__}.{mod}":
-                raise
-
-
 def list_planners() -> list[PlannerInfo]:
     return [PLANNERS[k] for k in sorted(PLANNERS)]
 
@@ -117,7 +105,15 @@ def plan_route(graph: StepGraph, start: int, goal: int, planner: str = "astar", 
     return info.fn(query, options, gen)
 
 
-_load_metaheuristics()
+# the seed's planners (their modules need nothing from this one but ``base``)
+from .aco import ACOOptions, aco  # noqa: E402
+from .fusion import FusionOptions, fusion_aco  # noqa: E402
+from .gsa import GSAOptions, gsa  # noqa: E402
+
+register("aco", aco, ACOOptions, "traditional ant colony (Ant System, edge pheromone; the seed's ACO)")
+register("gsa", gsa, GSAOptions, "gravitational search over random-key routes (the seed's Sec. 3.4)")
+register("fusion-aco", fusion_aco, FusionOptions,
+         "GSA-seeded layered multi-heuristic ant colony with node pheromone (the seed's N-ACO)")
 
 __all__ = ["PLANNERS", "Objective", "PlannerInfo", "RouteQuery", "RouteResult", "Status", "as_rng",
            "get_planner", "list_planners", "make_query", "plan_route", "register", "route_metrics"]

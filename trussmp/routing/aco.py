@@ -122,12 +122,3 @@ def aco(query: RouteQuery, options: ACOOptions, rng: np.random.Generator) -> Rou
             break
     log.debug("aco: best %.6g after %d iterations", book.best_cost, len(book.history))
     return book.result(query, name, timed_out)
-
-
-def _register() -> None:
-    from . import register
-
-    register("aco", aco, ACOOptions, "traditional ant colony (Ant System, edge pheromone; the seed's ACO)")
-
-
-_register()

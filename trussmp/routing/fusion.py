@@ -272,13 +272,3 @@ def fusion_aco(query: RouteQuery, options: FusionOptions, rng: np.random.Generat
         book.best_route, book.best_cost = gsa_route, gsa_cost
     gsa_nodes = g.truss.node_ids[np.asarray(gsa_route)].tolist() if gsa_route is not None else None
     return book.result(query, name, timed_out, gsa_route=gsa_nodes, gsa_cost=gsa_cost)
-
-
-def _register() -> None:
-    from . import register
-
-    register("fusion-aco", fusion_aco, FusionOptions,
-             "GSA-seeded layered multi-heuristic ant colony with node pheromone (the seed's N-ACO)")
-
-
-_register()

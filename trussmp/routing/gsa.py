@@ -138,12 +138,3 @@ def gsa(query: RouteQuery, options: GSAOptions, rng: np.random.Generator) -> Rou
     book, timed_out = run_gsa(query, options, rng)
     log.debug("gsa: best %.6g after %d iterations", book.best_cost, len(book.history))
     return book.result(query, name, timed_out)
-
-
-def _register() -> None:
-    from . import register
-
-    register("gsa", gsa, GSAOptions, "gravitational search over random-key routes (the seed's Sec. 3.4)")
-
-
-_register()
