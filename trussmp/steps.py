@@ -160,17 +160,10 @@ class StepGraph:
         drop = {tuple(sorted((int(a), int(b)))) for a, b in pairs}
         if not drop:
             return self
-        ids = self.step_pairs_ids()
-        ids_sorted = np.sort(ids, axis=1)
-        keep = np.ones(len(self.edges), dtype=bool)
-        lookup = {p: k for k, p in enumerate(map(tuple, ids_sorted.tolist()))} if len(drop) > 64 else None
-        for p in drop:
-            if lookup is not None:
-                k = lookup.get(p)
-                if k is not None:
-                    keep[k] = False
-            else:
-                keep &= ~((ids_sorted[:, 0] == p[0]) & (ids_sorted[:, 1] == p[1]))
+        # edges are index pairs (smaller first): one int64 code per pair, matched in one pass
+        idx = np.sort(self.truss.indices(np.array(sorted(drop), dtype=np.int64).ravel()).reshape(-1, 2), axis=1)
+        n = self.n_nodes
+        keep = ~np.isin(self.edges[:, 0] * n + self.edges[:, 1], idx[:, 0] * n + idx[:, 1])
         return _from_edges(self.truss, self.reach_min, self.reach_max, self.clearance, self.usable,
                            self.edges[keep], self.lengths[keep], self.removed_steps | frozenset(drop))
 
