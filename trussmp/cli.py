@@ -208,7 +208,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _add_reach(p: argparse.ArgumentParser) -> None:
+def add_reach(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reach-min", type=float, default=0.0, help="shortest step in metres (default 0)")
     p.add_argument("--reach-max", type=float, default=1.41, help="longest step in metres (default 1.41)")
 
@@ -223,7 +223,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--start", type=int, help="start node id")
     r.add_argument("--goal", type=int, help="goal node id")
     r.add_argument("--planner", default="astar", help="route planner (see --list-planners)")
-    _add_reach(r)
+    add_reach(r)
     r.add_argument("--objective", default="length", help="length | steps | turns")
     r.add_argument("--turn-penalty", type=float, default=0.25, help="metres added per turn (objective turns)")
     r.add_argument("--seed", type=seed_type, default=None, help="random seed for randomised planners")
@@ -239,7 +239,7 @@ def build_parser() -> argparse.ArgumentParser:
     tsub = t.add_subparsers(dest="truss_command", required=True, parser_class=_Parser)
     ti = tsub.add_parser("info", help="counts, bounds and step count of a truss")
     ti.add_argument("file", help="truss JSON file, or 'paper'")
-    _add_reach(ti)
+    add_reach(ti)
     ti.add_argument("--json", action="store_true")
     ti.set_defaults(func=_cmd_truss_info)
 
@@ -251,7 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--robot", default="default", help="robot module file (default: models/cellular_biped.yaml)")
     pl.add_argument("--swing-planner", default="RRTConnect", help="OMPL geometric planner for the swings")
     pl.add_argument("--swing-time", type=float, default=0.5, help="seconds per OMPL attempt (default 0.5)")
-    _add_reach(pl)
+    add_reach(pl)
     pl.add_argument("--objective", default="length", help="length | steps | turns")
     pl.add_argument("--seed", type=seed_type, default=1, help="random seed (route metaheuristics, IK restarts, OMPL)")
     pl.add_argument("--ants", type=int, default=None, help="ants per iteration (metaheuristics)")

@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..cli import seed_type
+from ..cli import add_reach, seed_type
 from ..errors import OptionError
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_ROUTE = 0, 2, 3
@@ -146,12 +146,7 @@ def _query_args(p: argparse.ArgumentParser, planners_default: str) -> None:
     p.add_argument("--seed", type=seed_type, default=None, help="random seed for randomised planners")
     p.add_argument("--ants", type=int, default=None, help="ants per iteration (metaheuristics)")
     p.add_argument("--iterations", type=int, default=None, help="iterations (metaheuristics)")
-    _reach(p)
-
-
-def _reach(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--reach-min", type=float, default=0.0, help="shortest step in metres (default 0)")
-    p.add_argument("--reach-max", type=float, default=1.41, help="longest step in metres (default 1.41)")
+    add_reach(p)
 
 
 def _out(p: argparse.ArgumentParser) -> None:
@@ -232,7 +227,7 @@ def register(sub: Any) -> None:
     v.add_argument("--start", type=int, default=None, help="start node for --routes-from-planners")
     v.add_argument("--goal", type=int, default=None, help="goal node for --routes-from-planners")
     v.add_argument("--seed", type=seed_type, default=None, help="random seed for randomised planners")
-    _reach(v)
+    add_reach(v)
     v.add_argument("--html", default=None, metavar="FILE", help="write a static HTML file instead of serving")
     v.add_argument("--paused-at", type=float, default=None, metavar="T",
                    help="with --html: open the animation paused at T seconds")
