@@ -132,11 +132,16 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .motion import RefineOptions, SwingOptions, check_trajectory, plan_motion
+    from .planfolder import check_output_dir, check_output_file, save_plan
     from .robot import load_robot
     from .routing.base import Objective
     from .steps import build_step_graph
     from .truss import load_truss
 
+    out_dir = Path(args.out or f"plan_{args.start}_{args.goal}")
+    check_output_dir(out_dir, "--out")  # every output path is checked before planning
+    if args.html:
+        check_output_file(args.html, out_dir, "--html")
     truss = load_truss(args.truss)
     robot = load_robot(args.robot)
     graph = build_step_graph(truss, args.reach_min, args.reach_max)
@@ -166,11 +171,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     traj = mp.trajectory
     assert traj is not None
     check = check_trajectory(traj, truss, robot) if args.verify else None
-    out_dir = Path(args.out or f"plan_{args.start}_{args.goal}")
-    urdf = robot.write_urdf(out_dir / f"{robot.spec.name}.urdf")
-    traj.robot_urdf_path = urdf
-    traj.save(out_dir / "trajectory.json", out_dir / "trajectory.csv")
+    folder = save_plan(mp, out_dir, truss, robot, html=args.html)  # the whole set, or nothing
     out |= {"out": str(out_dir), "trajectory": str(out_dir / "trajectory.json"),
+            "files": [str(p.relative_to(folder.path)) for p in folder.files() if p.is_relative_to(folder.path)],
+            "html": str(args.html) if args.html else None,
             "verified": None if check is None else check.ok,
             "verification": None if check is None else check.summary()}
     if args.json:
@@ -188,18 +192,18 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         print(f"trajectory {traj.duration:.1f} s, {len(traj)} samples; planned in {mp.time_s:.2f} s")
         if check is not None:
             print(check.summary())
-        print(f"wrote {out_dir / 'trajectory.json'}, {out_dir / 'trajectory.csv'}, {urdf}")
-    if args.html or args.view:
+        names = [str(p.relative_to(folder.path)) for p in folder.files() if p.is_relative_to(folder.path)]
+        print(f"wrote {out_dir}/: " + ", ".join(names))
+        if folder.html is not None and not folder.html.is_relative_to(folder.path):
+            print(f"wrote {args.html}")
+    if args.view:
         from .viz.cli import cmd_view
 
-        view_args = argparse.Namespace(trajectory=str(out_dir / "trajectory.json"), truss=None, robot=args.robot,
+        view_args = argparse.Namespace(trajectory=str(out_dir / "trajectory.json"), truss=None, robot=None,
                                        route=None, routes_from_planners=None, start=None, goal=None, seed=args.seed,
-                                       reach_min=args.reach_min, reach_max=args.reach_max, html=args.html,
+                                       reach_min=args.reach_min, reach_max=args.reach_max, html=None,
                                        paused_at=None, fps=30.0)
         rc = cmd_view(view_args)
-        if args.html and args.view:
-            view_args.html = None
-            rc = cmd_view(view_args)
         if rc != EXIT_OK:
             return rc
     if check is not None and not check.ok:
@@ -257,7 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--ants", type=int, default=None, help="ants per iteration (metaheuristics)")
     pl.add_argument("--iterations", type=int, default=None, help="iterations (metaheuristics)")
     pl.add_argument("--option", action="append", default=[], metavar="KEY=VALUE", help="any route planner option")
-    pl.add_argument("--out", default=None, help="output folder (default plan_START_GOAL)")
+    pl.add_argument("--out", default=None, help="output folder, written whole or not at all; a previous plan "
+                    "folder there is replaced (default plan_START_GOAL)")
     pl.add_argument("--no-verify", dest="verify", action="store_false",
                     help="skip the independent (Pinocchio/coal) check of the trajectory")
     pl.add_argument("--html", default=None, metavar="FILE", help="also write a static HTML preview")

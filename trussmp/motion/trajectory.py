@@ -3,7 +3,7 @@
 ``trajectory.json`` (format ``trussmp.trajectory/1``)::
 
     {"format": "trussmp.trajectory/1",
-     "truss": "paper_truss.json",          # path, relative to this file (or absolute)
+     "truss": "truss.json",                # path, relative to this file's folder (or absolute)
      "robot": "cellular_biped.yaml",       # robot module file, relative or absolute
      "robot_urdf": "cellular_biped.urdf",  # the same robot as URDF, for other tools
      "joint_names": ["j1", ...],
@@ -84,11 +84,10 @@ class Trajectory:
             if p is None:
                 return None
             p = Path(p).resolve()
-            if base_dir is not None:
-                try:
-                    return os.path.relpath(p, Path(base_dir).resolve())
-                except ValueError:
-                    pass
+            if base_dir is not None:  # files inside the folder by relative name, others absolute
+                base = Path(base_dir).resolve()
+                if p.is_relative_to(base):
+                    return p.relative_to(base).as_posix()
             return str(p)
 
         samples = [
@@ -109,7 +108,8 @@ class Trajectory:
         return buf.getvalue()
 
     def save(self, json_path: str | os.PathLike, csv_path: str | os.PathLike | None = None) -> None:
-        """Write the JSON (and CSV) atomically; paths inside are relative to the JSON's folder."""
+        """Write the JSON (and CSV) atomically. Files inside the JSON's folder are named relative
+        to it, others by absolute path; :func:`trussmp.save_plan` writes a self-contained folder."""
         json_path = Path(json_path)
         text = json.dumps(self.to_dict(json_path.parent)) + "\n"
         csv_text = self.csv_text() if csv_path is not None else None
@@ -124,7 +124,9 @@ def _field(d: dict, key: str, where: str) -> Any:
     return d[key]
 
 
-def _resolve(value: Any, base: Path, where: str, key: str, required: bool = True) -> Path | None:
+def _resolve(value: Any, base: Path, where: str, key: str, required: bool = True,
+             must_exist: bool = True) -> Path | None:
+    """A file named in the trajectory, relative to its folder ``base``."""
     if value is None and not required:
         return None
     if not isinstance(value, str) or not value:
@@ -132,22 +134,26 @@ def _resolve(value: Any, base: Path, where: str, key: str, required: bool = True
     p = Path(value)
     if not p.is_absolute():
         p = base / p
-    if not p.is_file():
+    if must_exist and not p.is_file():
         raise TrajectoryFileError(f"{where}: {key}: no such file {str(p)!r}")
     return p
 
 
-def trajectory_from_dict(d: Any, where: str = "<trajectory>", base_dir: Path | None = None) -> Trajectory:
-    """Validate a parsed trajectory file; referenced files must exist."""
+def trajectory_from_dict(d: Any, where: str = "<trajectory>", base_dir: Path | None = None,
+                         require_files: bool = True) -> Trajectory:
+    """Validate a parsed trajectory file; referenced files (relative to ``base_dir``) must
+    exist unless ``require_files`` is false (a caller that overrides them)."""
     base = Path(base_dir) if base_dir is not None else Path.cwd()
     if not isinstance(d, dict):
         raise TrajectoryFileError(f"{where}: expected a JSON object at top level")
     fmt = _field(d, "format", where)
     if fmt != FORMAT:
         raise TrajectoryFileError(f"{where}: format: unknown format {fmt!r} (expected {FORMAT!r})")
-    truss_path = _resolve(_field(d, "truss", where), base, where, "truss")
-    robot_path = _resolve(d.get("robot"), base, where, "robot", required=False)
-    urdf_path = _resolve(d.get("robot_urdf"), base, where, "robot_urdf", required=robot_path is None)
+    must = require_files
+    truss_path = _resolve(_field(d, "truss", where), base, where, "truss", must_exist=must)
+    robot_path = _resolve(d.get("robot"), base, where, "robot", required=False, must_exist=must)
+    urdf_path = _resolve(d.get("robot_urdf"), base, where, "robot_urdf", required=robot_path is None,
+                         must_exist=must)
     names = _field(d, "joint_names", where)
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
         raise TrajectoryFileError(f"{where}: joint_names: expected a non-empty list of strings")
@@ -233,7 +239,11 @@ def check_nodes(traj: Trajectory, truss: Any, where: str = "trajectory") -> None
             raise TrajectoryFileError(f"{where}: {what} {n} is not a node of truss {truss.name!r}")
 
 
-def load_trajectory(path: str | os.PathLike) -> Trajectory:
-    """Read ``trajectory.json``; raises :class:`TrajectoryFileError` naming the file and field."""
+def load_trajectory(path: str | os.PathLike, require_files: bool = True) -> Trajectory:
+    """Read ``trajectory.json``; raises :class:`TrajectoryFileError` naming the file and field.
+
+    The files it names are found relative to its own folder, from any current directory;
+    ``require_files=False`` accepts missing ones (for a caller that supplies its own)."""
     p = Path(path)
-    return trajectory_from_dict(read_json(p, TrajectoryFileError, "trajectory"), str(p), p.resolve().parent)
+    return trajectory_from_dict(read_json(p, TrajectoryFileError, "trajectory"), str(p), p.resolve().parent,
+                                require_files)

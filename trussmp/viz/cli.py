@@ -76,18 +76,34 @@ def _found(results: dict[str, Any]) -> dict[str, Any]:
 
 
 # ---- view ---------------------------------------------------------------------------------
+def _named_file(path: Path | None, trajectory: str, key: str, flag: str) -> Path:
+    """A file the trajectory names, which must exist unless ``flag`` overrides it."""
+    from ..errors import TrajectoryFileError
+
+    if path is None:
+        raise TrajectoryFileError(f"{trajectory}: {key}: the trajectory names no {key} file (give {flag})")
+    if not Path(path).is_file():
+        raise TrajectoryFileError(f"{trajectory}: {key}: no such file {str(path)[-80:]!r} (give {flag})")
+    return Path(path)
+
+
 def cmd_view(args: argparse.Namespace) -> int:
     """``trussmp view``: a static HTML file (``--html``) or a live viewer until Ctrl-C."""
     from ..motion.trajectory import check_nodes, load_trajectory
     from ..robot import load_robot
     from ..truss import load_truss
-    from .scene import save_html, show
+    from .scene import LOCALHOST, save_html, show
 
     trajectory = robot = None
     if args.trajectory is not None:
-        trajectory = load_trajectory(args.trajectory)
-        truss = load_truss(args.truss if args.truss else trajectory.truss_path)
+        # files named in the trajectory are relative to its folder; --truss/--robot override them
+        overridden = args.truss is not None or args.robot is not None
+        trajectory = load_trajectory(args.trajectory, require_files=not overridden)
+        truss = load_truss(args.truss if args.truss else
+                           _named_file(trajectory.truss_path, args.trajectory, "truss", "--truss"))
         check_nodes(trajectory, truss, str(args.trajectory))
+        if args.robot is None:
+            robot = load_robot(_named_file(trajectory.robot_path, args.trajectory, "robot", "--robot"))
     elif args.truss is not None:
         truss = load_truss(args.truss)
     else:
@@ -117,7 +133,11 @@ def cmd_view(args: argparse.Namespace) -> int:
         path = save_html(args.html, truss, routes or None, robot, trajectory, fps=args.fps, paused_at=args.paused_at)
         print(f"wrote {path}")
         return EXIT_OK
-    viewer = show(truss, routes or None, robot, trajectory, fps=args.fps)
+    host = getattr(args, "host", None) or LOCALHOST
+    if host != LOCALHOST:
+        sys.stderr.write(f"trussmp: warning: the viewer's web server listens on {host}: anyone who can reach "
+                         "this address can open it\n")
+    viewer = show(truss, routes or None, robot, trajectory, fps=args.fps, host=host)
 
     def _terminate(_signum: int, _frame: Any) -> None:  # SIGTERM: stop like Ctrl-C, server included
         raise KeyboardInterrupt
@@ -209,7 +229,7 @@ def cmd_plot_joints(args: argparse.Namespace) -> int:
     from .figures import plot_joints
 
     _check_output(args.output)
-    print(f"wrote {plot_joints(load_trajectory(args.trajectory), args.output)}")
+    print(f"wrote {plot_joints(load_trajectory(args.trajectory, require_files=False), args.output)}")
     return EXIT_OK
 
 
@@ -232,6 +252,9 @@ def register(sub: Any) -> None:
     v.add_argument("--paused-at", type=float, default=None, metavar="T",
                    help="with --html: open the animation paused at T seconds")
     v.add_argument("--fps", type=float, default=30.0, help="animation frames per second (default 30)")
+    v.add_argument("--host", default=None, metavar="ADDR",
+                   help="address the live viewer's web server listens on (default 127.0.0.1; another "
+                        "address, e.g. 0.0.0.0, opens it to the network, with a warning)")
     v.set_defaults(func=cmd_view)
 
     p = sub.add_parser("plot", help="figures: routes, convergence, parameter sweep, joint motion")

@@ -9,7 +9,8 @@ footprint is centred on the viewer's origin and its lowest node rests on the gri
 
 * :func:`scene` fills a visualizer (offline by default).
 * :func:`save_html` writes one self-contained HTML file (viewer JS inlined, no network).
-* :func:`show` starts meshcat's server on 127.0.0.1 and returns a :class:`LiveViewer`.
+* :func:`show` starts meshcat's server on 127.0.0.1 and returns a :class:`LiveViewer`; the
+  server (:mod:`meshcat_server`) listens on 127.0.0.1 only and ends with this process.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from __future__ import annotations
 import base64
 import logging
 import os
+import subprocess
+import sys
 import threading
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
@@ -32,7 +35,7 @@ with warnings.catch_warnings():  # meshcat 0.3.2 imports the deprecated zmq.even
     import meshcat.geometry as mg
     from meshcat.animation import Animation
     from meshcat.servers.tree import SceneTree, find_node, walk
-    from meshcat.servers.zmqserver import VIEWER_ROOT, start_zmq_server_as_subprocess
+    from meshcat.servers.zmqserver import VIEWER_ROOT
     from meshcat.visualizer import ViewerWindow
 
 from ..errors import QueryError, TrussmpError
@@ -494,11 +497,45 @@ def save_html(
 
 
 # ---- live server ------------------------------------------------------------------------
+LOCALHOST = "127.0.0.1"
+
+
+def start_server(host: str = LOCALHOST) -> tuple[subprocess.Popen, str, str]:
+    """Start meshcat's server (``meshcat_server.py``): ``(process, zmq_url, web_url)``.
+
+    The web server listens on ``host`` only, ZMQ on 127.0.0.1; the process has its own
+    session (Ctrl-C in a terminal does not reach it) and ends when this process ends,
+    even by SIGKILL (it watches a pipe from us; on Linux also PR_SET_PDEATHSIG).
+    """
+    script = Path(__file__).with_name("meshcat_server.py")
+    cmd = [sys.executable, "-u", str(script), "--host", str(host), "--parent", str(os.getpid())]
+    if threading.current_thread() is threading.main_thread():
+        cmd.append("--pdeathsig")  # the death signal follows the spawning thread: only the main one lives on
+    env = dict(os.environ)
+    meshcat_root = str(Path(meshcat.__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (meshcat_root, env.get("PYTHONPATH")) if p)
+    proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
+                            start_new_session=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    urls: dict[str, str] = {}
+    while len(urls) < 2:
+        line = proc.stdout.readline().decode("utf-8", "replace").strip()
+        if not line and proc.poll() is not None:
+            err = proc.stderr.read().decode("utf-8", "replace").strip().splitlines()
+            proc.wait()
+            raise TrussmpError(f"the meshcat server exited with code {proc.returncode}"
+                               + (f": {err[-1][:200]}" if err else ""))
+        key, sep, value = line.partition("=")
+        if sep and key in ("zmq_url", "web_url"):
+            urls[key] = value
+    return proc, urls["zmq_url"], urls["web_url"]
+
+
 class _ServerWindow(ViewerWindow):
     """meshcat's window with its own server process, without printing the URL."""
 
-    def __init__(self) -> None:
-        self.server_proc, self.zmq_url, self.web_url = start_zmq_server_as_subprocess()
+    def __init__(self, host: str = LOCALHOST) -> None:
+        self.server_proc, self.zmq_url, self.web_url = start_server(host)
         for stream in (self.server_proc.stdout, self.server_proc.stderr):
             threading.Thread(target=_drain, args=(stream,), daemon=True).start()
         self.connect_zmq()
@@ -514,14 +551,15 @@ def _drain(stream: Any) -> None:
 
 
 class LiveViewer:
-    """A running meshcat server on 127.0.0.1 and its visualizer; a context manager.
+    """A running meshcat server on 127.0.0.1 (or ``host``) and its visualizer; a context manager.
 
     ``url`` is the address the server actually listens on (meshcat takes the next free
-    port when the default one is in use). :meth:`close` stops the server process.
+    port when the default one is in use). :meth:`close` stops the server process; it
+    also ends by itself when this process ends.
     """
 
-    def __init__(self) -> None:
-        self._window = _ServerWindow()
+    def __init__(self, host: str = LOCALHOST) -> None:
+        self._window = _ServerWindow(host)
         self.vis = meshcat.Visualizer(window=self._window)
         self.url: str = self._window.web_url
         self.zmq_url: str = self._window.zmq_url
@@ -539,6 +577,11 @@ class LiveViewer:
         except Exception:  # socket already closed
             pass
         p = self.process
+        if p.stdin is not None:
+            try:
+                p.stdin.close()
+            except OSError:
+                pass
         if p.poll() is None:
             p.terminate()
             try:
@@ -570,12 +613,14 @@ def show(
     trajectory: Any | None = None,
     *,
     fps: float = DEFAULT_FPS,
+    host: str = LOCALHOST,
 ) -> LiveViewer:
     """Start a meshcat server on 127.0.0.1, draw the scene, return the running :class:`LiveViewer`.
 
     Nothing is printed: read ``viewer.url``. Stop it with ``viewer.close()`` or a ``with`` block.
+    ``host``: the web server's address; anything but 127.0.0.1 opens it to other machines.
     """
-    viewer = LiveViewer()
+    viewer = LiveViewer(host)
     try:
         scene(truss, routes, robot, trajectory, vis=viewer.vis, fps=fps)
     except BaseException:
