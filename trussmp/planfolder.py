@@ -142,7 +142,7 @@ def _copy_meshes(truss: Truss, folder: Path) -> tuple[Truss, list[str]]:
         if ob.path is not None and Path(ob.path).is_file():
             stem, ext = Path(ob.path).stem, Path(ob.path).suffix
         else:
-            stem, ext = _safe(ob.name), ".ply"
+            stem, ext = _safe(ob.name), ".obj"
         name = stem + ext
         if name in used:
             name = f"{stem}_{k}{ext}"
@@ -151,13 +151,16 @@ def _copy_meshes(truss: Truss, folder: Path) -> tuple[Truss, list[str]]:
         if ob.path is not None and Path(ob.path).is_file():
             shutil.copyfile(ob.path, dest)
             obstacles.append(dataclasses.replace(ob, file=f"{MESH_DIR}/{name}", path=dest))
-        else:  # built in code: export its triangles, in metres
+        else:  # built in code: export its triangles in metres, every digit kept
             import trimesh
+            from trimesh.exchange.obj import export_obj
 
-            trimesh.Trimesh(ob.vertices, ob.faces, process=False).export(dest)
+            mesh = trimesh.Trimesh(ob.vertices, ob.faces, process=False)
+            dest.write_text(export_obj(mesh, include_normals=False, include_color=False, include_texture=False,
+                                       digits=17, header=None), encoding="utf-8")
             obstacles.append(dataclasses.replace(ob, file=f"{MESH_DIR}/{name}", path=dest, units="m"))
         names.append(f"{MESH_DIR}/{name}")
-    return truss.with_obstacles(obstacles), names
+    return dataclasses.replace(truss, obstacles=tuple(obstacles)), names
 
 
 def _safe(name: str) -> str:
