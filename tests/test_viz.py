@@ -167,7 +167,7 @@ def _server_children(parent: int) -> list[int]:
         except OSError:
             continue
         ppid = int(stat.rsplit(")", 1)[1].split()[1])
-        if b"meshcat.servers.zmqserver" in cmd and ppid == parent:
+        if b"meshcat_server.py" in cmd and ppid == parent:
             out.append(int(d.name))
     return out
 
@@ -298,6 +298,96 @@ def test_view_live_until_stopped(tmp_path, sig):
         if p.poll() is None:
             p.kill()
             p.wait()
+
+
+def _listening(pids: list[int]) -> list[tuple[str, int]]:
+    """(address, port) of every TCP socket in LISTEN state held by ``pids``, from /proc."""
+    import ipaddress
+
+    inodes = set()
+    for pid in pids:
+        try:
+            for fd in Path(f"/proc/{pid}/fd").iterdir():
+                try:
+                    link = os.readlink(fd)
+                except OSError:
+                    continue
+                if link.startswith("socket:["):
+                    inodes.add(link[8:-1])
+        except OSError:
+            continue
+    out = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            lines = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            f = line.split()
+            if f[3] != "0A" or f[9] not in inodes:  # 0A = LISTEN
+                continue
+            hexaddr, hexport = f[1].split(":")
+            raw = bytes.fromhex(hexaddr)
+            raw = b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4))  # little-endian words
+            out.append((str(ipaddress.ip_address(raw)), int(hexport, 16)))
+    return out
+
+
+def _start_view(tmp_path: Path, *extra: str) -> tuple[subprocess.Popen, str]:
+    env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    p = subprocess.Popen([sys.executable, "-m", "trussmp", "view", "--truss", "paper", *extra], cwd=tmp_path,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    line = p.stdout.readline()
+    if "meshcat viewer at" not in line:
+        p.kill()
+        pytest.fail(f"no viewer URL: {line!r} {p.communicate()[1][-2000:]}")
+    return p, line
+
+
+@pytest.mark.skipif(not Path("/proc/net/tcp").is_file(), reason="needs /proc/net")
+def test_view_listens_on_localhost_only_and_dies_with_its_parent(tmp_path):
+    p, line = _start_view(tmp_path)
+    try:
+        port = int(re.search(r"http://127\.0\.0\.1:(\d+)/static/", line).group(1))
+        servers = _server_children(p.pid)
+        assert len(servers) == 1
+        socks = _listening([p.pid, *servers])
+        ports = {pt for _, pt in socks}
+        assert port in ports and len(ports) >= 2, socks  # the web server and ZMQ
+        assert {addr for addr, _ in socks} == {"127.0.0.1"}, socks
+        assert _get(line.split()[3]) == 200
+        p.kill()  # SIGKILL: no chance to stop the server itself
+        p.wait(timeout=10)
+        deadline = time.monotonic() + 15  # safety stop, not a speed requirement
+        while _alive(servers[0]) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _alive(servers[0]), "meshcat server outlived its parent"
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+        p.stdout.close()
+        p.stderr.close()
+
+
+@pytest.mark.skipif(not Path("/proc/net/tcp").is_file(), reason="needs /proc/net")
+def test_view_host_opens_the_web_server_with_a_warning(tmp_path):
+    p, _ = _start_view(tmp_path, "--host", "0.0.0.0")
+    try:
+        servers = _server_children(p.pid)
+        socks = _listening([p.pid, *servers])
+        assert ("0.0.0.0" in {a for a, _ in socks}) and ("127.0.0.1" in {a for a, _ in socks}), socks  # ZMQ local
+        assert sum(a == "0.0.0.0" for a, _ in socks) == 1, socks
+        p.send_signal(signal.SIGTERM)
+        assert p.wait(timeout=20) == 0
+        err = p.stderr.read()
+        assert "warning" in err and "0.0.0.0" in err, err
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+        p.stdout.close()
+        p.stderr.close()
 
 
 # ---- figures ----------------------------------------------------------------------------
