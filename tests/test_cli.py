@@ -88,7 +88,8 @@ def test_plan_writes_files(tmp_path, capsys):
     code, text, _ = run(capsys, "plan", "--truss", "paper", "--start", "9", "--goal", "21", "--out", str(out))
     assert code == 0, text
     assert "verified: collision-free" in text
-    assert {p.name for p in out.iterdir()} == {"trajectory.json", "trajectory.csv", "cellular_biped.urdf"}
+    assert {p.name for p in out.iterdir()} == {"trajectory.json", "trajectory.csv", "truss.json",
+                                               "cellular_biped.yaml", "cellular_biped.urdf"}
     d = json.loads((out / "trajectory.json").read_text())
     assert d["route"] == [9, 16, 18, 19, 21] and (out / d["robot_urdf"]).is_file() and (out / d["truss"]).is_file()
 

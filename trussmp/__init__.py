@@ -7,7 +7,7 @@ The public API; a user never needs deeper imports::
     graph = tm.build_step_graph(truss, reach_max=1.41)
     route = tm.plan_route(graph, 9, 21, planner="astar")
     plan = tm.plan_motion(truss, 9, 21)          # route + collision-checked trajectory
-    plan.trajectory.save("trajectory.json", "trajectory.csv")
+    tm.save_plan(plan, "plan_9_21", truss)       # self-contained folder, written whole
 
 Heavier pieces (robot, collision scene, motion) load on first use.
 """
@@ -40,6 +40,7 @@ _LAZY = {
     "plan_motion": "trussmp.motion", "refine_route": "trussmp.motion", "MotionPlan": "trussmp.motion",
     "MotionStatus": "trussmp.motion", "RefineOptions": "trussmp.motion", "SwingOptions": "trussmp.motion",
     "Trajectory": "trussmp.motion", "load_trajectory": "trussmp.motion", "check_trajectory": "trussmp.motion",
+    "save_plan": "trussmp.planfolder", "PlanFolder": "trussmp.planfolder",
 }
 
 
