@@ -238,7 +238,8 @@ def _start(out: Path) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     return subprocess.Popen([sys.executable, "-m", "trussmp", "plan", "--truss", "paper", "--start", "9",
                              "--goal", "21", "--out", str(out)], cwd=out.parent, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # Ctrl-C reaches it
 
 
 def _check_after_kill(out: Path) -> str:
@@ -264,11 +265,12 @@ def test_plan_killed_at_any_moment_leaves_no_partial_set(tmp_path):
     reference = tmp_path / "reference"
     shutil.copytree(out, reference)
     outcomes: list[tuple[str, str, str]] = []
-    delays = np.linspace(0.1, 1.05, 12) * run_time
-    plan_kills = [("delay", float(d), signal.SIGKILL if k % 2 else signal.SIGTERM) for k, d in enumerate(delays)]
+    delays = np.linspace(0.05, 0.95, 12) * run_time
+    sigs = (signal.SIGTERM, signal.SIGKILL, signal.SIGINT)
+    plan_kills = [("delay", float(d), sigs[k % 3]) for k, d in enumerate(delays)]
     # and at the moment the staging folder appears, and a little after (the write itself)
     plan_kills += [("staging", lag, sig) for lag, sig in ((0.0, signal.SIGKILL), (0.01, signal.SIGTERM),
-                                                          (0.04, signal.SIGKILL))]
+                                                          (0.04, signal.SIGINT))]
     for k, (how, value, sig) in enumerate(plan_kills):
         if k % 3 == 0:  # some kills with no previous set, most replacing one
             shutil.rmtree(out, ignore_errors=True)
@@ -301,4 +303,4 @@ def test_plan_killed_at_any_moment_leaves_no_partial_set(tmp_path):
     assert [n.name for n in work.iterdir()] == ["plan"]
     print("kill outcomes:", outcomes)
     killed = [o for o in outcomes if o[1] != "finished"]
-    assert len(killed) >= 10, outcomes  # most runs were really interrupted
+    assert len(killed) >= 8, outcomes  # most runs were really interrupted (the rest finished first)

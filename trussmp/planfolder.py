@@ -235,7 +235,7 @@ def save_plan(plan: Any, out_dir: str | os.PathLike, truss: Truss | None = None,
 
     outside_tmp: str | None = None
     try:
-        with AtomicDirectory(target) as tmp, _output_errors(target):
+        with AtomicDirectory(target) as tmp, _output_errors(target, tmp):
             staged, meshes = _copy_meshes(truss, tmp)
             save_truss(staged, tmp / TRUSS_FILE)
             module_path = None
@@ -281,10 +281,12 @@ def save_plan(plan: Any, out_dir: str | os.PathLike, truss: Truss | None = None,
 
 
 @contextlib.contextmanager
-def _output_errors(target: Path) -> Iterator[None]:
-    """OS errors while staging (a full disk, say) become one-line :class:`OutputError`."""
+def _output_errors(target: Path, staging: Path) -> Iterator[None]:
+    """Errors while staging (a full disk, say) become one-line :class:`OutputError` naming the target."""
     try:
         yield
+    except OutputError as exc:
+        raise OutputError(str(exc).replace(str(staging), str(target))) from None
     except OSError as exc:
         raise OutputError(f"{target}: cannot write: {exc.strerror or exc}") from None
 
