@@ -84,6 +84,11 @@ def test_copied_folder_reopens_from_any_cwd(plan, paper, robot, tmp_path, monkey
     code, _, err = _cli(capsys, "plot", "joints", str(moved / "trajectory.json"), "-o", "j.png")
     assert code == 0, err
     assert (elsewhere / "j.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the independent check, on the files the moved folder names
+    traj = load_trajectory(moved / "trajectory.json")
+    assert traj.truss_path.parent == moved.resolve() and traj.robot_path.parent == moved.resolve()
+    check = tm.check_trajectory(traj, tm.load_truss(traj.truss_path), tm.load_robot(traj.robot_path))
+    assert check.ok, check.summary()
     # a relative path to the trajectory works too
     monkeypatch.chdir(tmp_path / "b")
     code, _, err = _cli(capsys, "view", "plan/trajectory.json", "--html", str(elsewhere / "w.html"))
