@@ -152,7 +152,7 @@ def test_malformed(tmp_path, text, ext, words):
 
 
 def test_missing_file_and_extension(tmp_path):
-    with pytest.raises(RobotFileError, match="cannot read"):
+    with pytest.raises(RobotFileError, match="no such robot file"):
         load_robot_spec(tmp_path / "nope.yaml")
     p = tmp_path / "r.txt"
     p.write_text("x")

@@ -8,6 +8,7 @@ folder, which then replaces the target (``os.replace``). Failures become
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from collections.abc import Callable
@@ -53,17 +54,36 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
 
 
 def read_json(path: str | os.PathLike, error: type[TrussmpError], what: str) -> Any:
-    """Parse a JSON file; missing, unreadable or malformed files raise ``error`` naming the path."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise error(f"{p}: no such {what} file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise error(f"{p}: cannot read: {getattr(exc, 'strerror', None) or exc}") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise error(f"{p}: malformed JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
-    except RecursionError:
-        raise error(f"{p}: JSON nested too deeply") from None
+    """Parse a JSON file; missing, unreadable, oversized, non-UTF-8, too deep or malformed files
+    raise ``error`` naming the path (see :mod:`trussmp.safe_input`)."""
+    from .safe_input import load_json_file
+
+    return load_json_file(path, error, what)
+
+
+def dumps_strict(obj: Any, **kw: Any) -> str:
+    """``json.dumps`` that always writes strict JSON: non-finite floats become ``null``.
+
+    numpy scalars and arrays and paths are converted; other objects go through ``float``.
+    """
+    return json.dumps(_finite(obj), allow_nan=False, **kw)
+
+
+def _finite(obj: Any) -> Any:
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, (str, int, bool)) or obj is None:
+        return obj
+    import numpy as np
+
+    if isinstance(obj, np.ndarray):
+        return _finite(obj.tolist())
+    if isinstance(obj, np.generic):
+        return _finite(obj.item())
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    return _finite(float(obj))  # as json.dumps(default=float); raises TypeError if it is no number

@@ -15,6 +15,7 @@ import numpy as np
 
 from .errors import TrussFileError
 from .geometry import rot_z_to, rpy_matrix
+from .safe_input import real, short
 
 #: file units per metre (shared with the truss format)
 UNITS: dict[str, float] = {"m": 1.0, "mm": 1000.0}
@@ -26,17 +27,15 @@ def _vec3(value: Any, where: str) -> np.ndarray:
         or len(value) != 3
         or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
     ):
-        raise TrussFileError(f"{where}: expected a list of 3 numbers, got {value!r}")
-    arr = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        raise TrussFileError(f"{where}: coordinates must be finite, got {value!r}")
-    return arr
+        raise TrussFileError(f"{where}: expected a list of 3 numbers, got {short(value)}")
+    return np.array([real(v, where, TrussFileError) for v in value])
 
 
 def _positive(value: Any, where: str) -> float:
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not np.isfinite(value) or value <= 0:
-        raise TrussFileError(f"{where}: expected a positive finite number, got {value!r}")
-    return float(value)
+    v = real(value, where, TrussFileError)
+    if v <= 0:
+        raise TrussFileError(f"{where}: expected a positive finite number, got {short(value)}")
+    return v
 
 
 def _num_out(values: np.ndarray, per_m: float) -> list[float]:
@@ -219,15 +218,17 @@ def obstacle_from_json(d: Any, where: str, per_m: float, base_dir: Path | None) 
         raise TrussFileError(f"{where}: expected an object, got {type(d).__name__}")
     name = d.get("name")
     if not isinstance(name, str) or not name:
-        raise TrussFileError(f"{where}.name: expected a non-empty string, got {name!r}")
+        raise TrussFileError(f"{where}.name: expected a non-empty string, got {short(name)}")
     kind = d.get("type")
+    if not isinstance(kind, str):
+        raise TrussFileError(f"{where}.type: expected box, sphere, cylinder or mesh, got {short(kind)}")
     fields = {"box": {"center", "size", "rpy_deg"}, "sphere": {"center", "radius"},
               "cylinder": {"start", "end", "radius"}, "mesh": {"file", "units"}}
     if kind in fields:
         extra = sorted(set(d) - fields[kind] - {"name", "type"})
         if extra:
             known = ", ".join(sorted(fields[kind] | {"name", "type"}))
-            raise TrussFileError(f"{where}: unknown field {extra[0]!r} for a {kind} obstacle (known: {known})")
+            raise TrussFileError(f"{where}: unknown field {short(extra[0])} for a {kind} obstacle (known: {known})")
 
     def need(key: str) -> Any:
         if key not in d:
@@ -237,7 +238,7 @@ def obstacle_from_json(d: Any, where: str, per_m: float, base_dir: Path | None) 
     if kind == "box":
         size = _vec3(need("size"), f"{where}.size") / per_m
         if np.any(size <= 0):
-            raise TrussFileError(f"{where}.size: every side must be positive, got {d['size']!r}")
+            raise TrussFileError(f"{where}.size: every side must be positive, got {short(d['size'])}")
         rpy = _vec3(d.get("rpy_deg", [0, 0, 0]), f"{where}.rpy_deg")
         return Box(name, _vec3(need("center"), f"{where}.center") / per_m, size, rpy)
     if kind == "sphere":
@@ -251,24 +252,30 @@ def obstacle_from_json(d: Any, where: str, per_m: float, base_dir: Path | None) 
         return Cylinder(name, start, end, _positive(need("radius"), f"{where}.radius") / per_m)
     if kind == "mesh":
         mesh_units = d.get("units")
-        if mesh_units is not None and mesh_units not in UNITS:
-            raise TrussFileError(f"{where}.units: unknown units {mesh_units!r} (known: {', '.join(UNITS)})")
+        if mesh_units is not None and (not isinstance(mesh_units, str) or mesh_units not in UNITS):
+            raise TrussFileError(f"{where}.units: unknown units {short(mesh_units)} (known: {', '.join(UNITS)})")
         mesh_per_m = UNITS[mesh_units] if mesh_units is not None else per_m
         file_units = next(u for u, v in UNITS.items() if v == per_m)
         rel = need("file")
-        if not isinstance(rel, str) or not rel:
-            raise TrussFileError(f"{where}.file: expected a file name, got {rel!r}")
+        if not isinstance(rel, str) or not rel or "\0" in rel:
+            raise TrussFileError(f"{where}.file: expected a file name, got {short(rel)}")
         path = Path(rel) if base_dir is None or Path(rel).is_absolute() else base_dir / rel
-        if not path.is_file():
-            raise TrussFileError(f"{where}.file: no such mesh file {str(path)!r}")
+        try:
+            is_file = path.is_file()
+        except (OSError, ValueError):  # e.g. a name too long for the file system
+            is_file = False
+        if not is_file:
+            raise TrussFileError(f"{where}.file: no such mesh file {short(str(path), 80)}")
         import trimesh
 
         try:
             mesh = trimesh.load(path, force="mesh")
         except Exception as exc:  # trimesh raises many kinds
-            raise TrussFileError(f"{where}.file: trimesh cannot read {str(path)!r}: {exc}") from None
+            raise TrussFileError(f"{where}.file: trimesh cannot read {short(str(path), 80)}: "
+                                 f"{short(str(exc).splitlines()[0] if str(exc) else type(exc).__name__, 80)[1:-1]}"
+                                 ) from None
         if len(mesh.faces) == 0:
-            raise TrussFileError(f"{where}.file: mesh {str(path)!r} has no triangles")
+            raise TrussFileError(f"{where}.file: mesh {short(str(path), 80)} has no triangles")
         return MeshObstacle(name, rel, np.asarray(mesh.vertices, float) / mesh_per_m,
                             np.asarray(mesh.faces, dtype=np.int64), path.resolve(), mesh_units or file_units)
-    raise TrussFileError(f"{where}.type: unknown obstacle type {kind!r} (known: box, sphere, cylinder, mesh)")
+    raise TrussFileError(f"{where}.type: unknown obstacle type {short(kind)} (known: box, sphere, cylinder, mesh)")

@@ -19,6 +19,7 @@ import numpy as np
 from .errors import QueryError, TrussFileError
 from .files import atomic_write_text, read_json
 from .obstacles import UNITS, MeshObstacle, Obstacle, obstacle_from_json
+from .safe_input import real, short
 
 FORMAT = "trussmp.truss/1"
 DEFAULT_NODE_RADIUS = 0.04
@@ -95,7 +96,7 @@ class Truss:
     source: Path | None = None
 
     def __post_init__(self) -> None:
-        where = str(self.source) if self.source else f"truss {self.name!r}"
+        where = str(self.source) if self.source else f"truss {short(self.name)}"
         self.node_ids = np.asarray(self.node_ids, dtype=np.int64).reshape(-1)
         self.xyz = np.asarray(self.xyz, dtype=float)
         if self.xyz.shape != (len(self.node_ids), 3):
@@ -113,12 +114,13 @@ class Truss:
         self._order = order
         self._sorted_ids = sorted_ids
         self.struts = np.asarray(self.struts, dtype=np.int64).reshape(-1, 2)
-        if self.units not in UNITS:
-            raise TrussFileError(f"{where}: units: unknown units {self.units!r} (known: {', '.join(UNITS)})")
+        if not isinstance(self.units, str) or self.units not in UNITS:
+            raise TrussFileError(f"{where}: units: unknown units {short(self.units)} (known: {', '.join(UNITS)})")
         for key in ("node_radius", "strut_radius"):
-            v = getattr(self, key)
-            if not np.isfinite(v) or v <= 0:
+            v = real(getattr(self, key), f"{where}: {key}", TrussFileError, MAX_COORD_M)
+            if v <= 0:
                 raise TrussFileError(f"{where}: {key}: expected a positive finite number, got {v!r}")
+            setattr(self, key, v)
         if len(self.struts):
             idx = self._lookup(self.struts.reshape(-1))
             if np.any(idx < 0):
@@ -144,7 +146,7 @@ class Truss:
         names = [o.name for o in self.obstacles]
         if len(set(names)) != len(names):
             dupe = next(n for n in names if names.count(n) > 1)
-            raise TrussFileError(f"{where}: obstacles: duplicate obstacle name {dupe!r}")
+            raise TrussFileError(f"{where}: obstacles: duplicate obstacle name {short(dupe)}")
         self.obstacles = tuple(self.obstacles)
 
     # ---- look-ups ------------------------------------------------------------------
@@ -159,10 +161,12 @@ class Truss:
     def index(self, node_id: int, role: str = "node") -> int:
         """Array index of a node id; raises :class:`QueryError` naming the node if unknown."""
         if isinstance(node_id, bool) or not isinstance(node_id, (int, np.integer)):
-            raise QueryError(f"{role} {node_id!r}: node ids are integers")
+            raise QueryError(f"{role} {short(node_id)}: node ids are integers")
+        if not -(2**63) <= node_id < 2**63:
+            raise QueryError(f"{role} node {short(node_id)} is not in truss {short(self.name)}")
         i = self._id_map.get(int(node_id), -1) if self.n_nodes <= 200_000 else int(self._lookup(np.array([node_id]))[0])
         if i < 0:
-            raise QueryError(f"{role} node {node_id} is not in truss {self.name!r}")
+            raise QueryError(f"{role} node {node_id} is not in truss {short(self.name)}")
         return i
 
     @cached_property
@@ -173,7 +177,7 @@ class Truss:
         idx = self._lookup(np.asarray(node_ids, dtype=np.int64))
         if np.any(idx < 0):
             bad = np.asarray(node_ids)[idx < 0][0]
-            raise QueryError(f"node {int(bad)} is not in truss {self.name!r}")
+            raise QueryError(f"node {int(bad)} is not in truss {short(self.name)}")
         return idx
 
     @property
@@ -225,18 +229,15 @@ class Truss:
 
 # ---- JSON ------------------------------------------------------------------------------
 def _num(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise TrussFileError(f"{where}: expected a number, got {value!r}")
-    if not np.isfinite(value):
-        raise TrussFileError(f"{where}: expected a finite number, got {value!r}")
-    return float(value)
+    """A finite number of sane magnitude (file units); anything else names ``where``."""
+    return real(value, where, TrussFileError)
 
 
 def _int(value: Any, where: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
-        raise TrussFileError(f"{where}: expected an integer node id, got {value!r}")
+        raise TrussFileError(f"{where}: expected an integer node id, got {short(value)}")
     if not -(2**63) <= value < 2**63:
-        raise TrussFileError(f"{where}: node id {value} is out of the 64-bit range")
+        raise TrussFileError(f"{where}: node id {short(value)} is out of the 64-bit range")
     return value
 
 
@@ -249,7 +250,7 @@ TOP_FIELDS = {"format", "name", "note", "units", "nodes", "struts", "node_radius
 def _no_unknown(d: dict, allowed: set[str], where: str) -> None:
     extra = sorted(set(d) - allowed)
     if extra:
-        raise TrussFileError(f"{where}: unknown field {extra[0]!r} (known: {', '.join(sorted(allowed))})")
+        raise TrussFileError(f"{where}: unknown field {short(extra[0])} (known: {', '.join(sorted(allowed))})")
 
 
 def truss_from_dict(d: Any, source: str | Path | None = None) -> Truss:
@@ -263,12 +264,12 @@ def truss_from_dict(d: Any, source: str | Path | None = None) -> Truss:
     if fmt is None:
         raise TrussFileError(f"{src}: format: missing field (expected {FORMAT!r})")
     if fmt != FORMAT:
-        raise TrussFileError(f"{src}: format: unknown format {fmt!r} (expected {FORMAT!r})")
+        raise TrussFileError(f"{src}: format: unknown format {short(fmt)} (expected {FORMAT!r})")
     units = d.get("units")
     if units is None:
         raise TrussFileError(f"{src}: units: missing field (expected one of {', '.join(UNITS)})")
-    if units not in UNITS:
-        raise TrussFileError(f"{src}: units: unknown units {units!r} (expected one of {', '.join(UNITS)})")
+    if not isinstance(units, str) or units not in UNITS:
+        raise TrussFileError(f"{src}: units: unknown units {short(units)} (expected one of {', '.join(UNITS)})")
     per_m = UNITS[units]
     nodes = d.get("nodes")
     if nodes is None:
@@ -289,7 +290,7 @@ def truss_from_dict(d: Any, source: str | Path | None = None) -> Truss:
         ids[k] = _int(nd["id"], f"{src}: nodes[{k}].id")
         p = nd["xyz"]
         if not isinstance(p, list) or len(p) != 3:
-            raise TrussFileError(f"{src}: nodes[{k}].xyz (node {ids[k]}): expected [x, y, z], got {p!r}")
+            raise TrussFileError(f"{src}: nodes[{k}].xyz (node {ids[k]}): expected [x, y, z], got {short(p)}")
         for c in range(3):
             xyz[k, c] = _num(p[c], f"{src}: nodes[{k}].xyz (node {ids[k]})")
     struts_in = d.get("struts", [])
@@ -298,13 +299,15 @@ def truss_from_dict(d: Any, source: str | Path | None = None) -> Truss:
     struts = np.empty((len(struts_in), 2), dtype=np.int64)
     for k, s in enumerate(struts_in):
         if not isinstance(s, list) or len(s) != 2:
-            raise TrussFileError(f"{src}: struts[{k}]: expected [a, b], got {s!r}")
+            raise TrussFileError(f"{src}: struts[{k}]: expected [a, b], got {short(s)}")
         struts[k] = (_int(s[0], f"{src}: struts[{k}]"), _int(s[1], f"{src}: struts[{k}]"))
     radii = {}
     for key, default in (("node_radius", DEFAULT_NODE_RADIUS * per_m), ("strut_radius", DEFAULT_STRUT_RADIUS * per_m)):
         v = _num(d.get(key, default), f"{src}: {key}")
         if v <= 0:
             raise TrussFileError(f"{src}: {key}: expected a positive number, got {v!r}")
+        if v / per_m > MAX_COORD_M:
+            raise TrussFileError(f"{src}: {key}: beyond {MAX_COORD_M:g} m (check the units)")
         radii[key] = v / per_m
     obstacles_in = d.get("obstacles", [])
     if not isinstance(obstacles_in, list):
@@ -318,7 +321,7 @@ def truss_from_dict(d: Any, source: str | Path | None = None) -> Truss:
     blocked = frozenset(_int(b, f"{src}: blocked_nodes[{k}]") for k, b in enumerate(blocked_in))
     name = d.get("name", Path(src).stem if source is not None else "truss")
     if not isinstance(name, str):
-        raise TrussFileError(f"{src}: name: expected a string, got {name!r}")
+        raise TrussFileError(f"{src}: name: expected a string, got {short(name)}")
     note = d.get("note")
     if note is not None and not isinstance(note, str):
         raise TrussFileError(f"{src}: note: expected a string")
@@ -334,8 +337,8 @@ def truss_from_dict(d: Any, source: str | Path | None = None) -> Truss:
 def truss_to_dict(truss: Truss, units: str | None = None, base_dir: str | os.PathLike | None = None) -> dict[str, Any]:
     """The JSON object of ``truss`` in ``units``; mesh files are named relative to ``base_dir``."""
     units = units or truss.units
-    if units not in UNITS:
-        raise TrussFileError(f"units: unknown units {units!r} (known: {', '.join(UNITS)})")
+    if not isinstance(units, str) or units not in UNITS:
+        raise TrussFileError(f"units: unknown units {short(units)} (known: {', '.join(UNITS)})")
     per_m = UNITS[units]
     xyz = to_file_units(truss.xyz, per_m).tolist()
     d: dict[str, Any] = {"format": FORMAT, "name": truss.name, "units": units}

@@ -8,7 +8,6 @@ always in degrees) and is converted at the boundary.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import re
@@ -16,9 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from ..errors import RobotFileError
+from ..safe_input import parse_json, parse_yaml, read_text, short
 from ..truss import models_dir
 
 FORMAT = "trussmp.robot/1"
@@ -51,7 +49,19 @@ _REQUIRED = {
     "rot360": ("name", "length", "radius", "mass", "axis", "max_speed_deg_s", "max_accel_deg_s2"),
 }
 _TOP = {"format", "name", "units", "notes", "modules"}
-_NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
+#: a robot's name is also a file name (its URDF) and an XML attribute
+_ROBOT_NAME_RE = re.compile(r"[^\x00-\x1f\x7f/\\.][^\x00-\x1f\x7f/\\]{0,63}")
+#: largest robot module file read (bytes)
+MAX_FILE_BYTES = 4 * 1024 * 1024
+#: most cells in one chain
+MAX_MODULES = 256
+#: accepted ranges: lengths (m), masses (kg), speeds (deg/s), accelerations (deg/s^2), torques (N m)
+LENGTH_RANGE = (1e-6, 100.0)
+MASS_RANGE = (1e-6, 1e6)
+SPEED_RANGE = (1e-6, 1e6)
+ACCEL_RANGE = (1e-6, 1e9)
+TORQUE_RANGE = (1e-6, 1e9)
 _RESERVED = {"dock_a", "dock_b"}
 
 
@@ -119,15 +129,23 @@ def _fail(where: str, msg: str) -> RobotFileError:
     return RobotFileError(f"{where}: {msg}")
 
 
-def _number(value: Any, where: str, *, positive: bool = True) -> float:
+def _number(value: Any, where: str, *, positive: bool = True, bounds: tuple[float, float] | None = None,
+            per: float = 1.0) -> float:
+    """A finite number; with ``bounds``, ``value / per`` must lie in them (SI units)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _fail(where, f"must be a number, got {value!r}")
+        raise _fail(where, f"must be a number, got {short(value)}")
+    if (isinstance(value, int) and abs(value) > 1e300) or not math.isfinite(value):
+        raise _fail(where, f"must be finite, got {short(value)}")
     v = float(value)
-    if not math.isfinite(v):
-        raise _fail(where, f"must be finite, got {value!r}")
     if positive and v <= 0:
-        raise _fail(where, f"must be positive, got {value!r}")
+        raise _fail(where, f"must be positive, got {short(value)}")
+    if bounds is not None and not bounds[0] <= v / per <= bounds[1]:
+        raise _fail(where, f"must lie in [{bounds[0] * per:g}, {bounds[1] * per:g}], got {short(value)}")
     return v
+
+
+def _key(key: Any) -> str:
+    return key if isinstance(key, str) and len(key) <= 40 else short(key)
 
 
 def _module_from_dict(d: Any, where: str, per_m: float) -> ModuleSpec:
@@ -136,51 +154,54 @@ def _module_from_dict(d: Any, where: str, per_m: float) -> ModuleSpec:
     if "type" not in d:
         raise _fail(f"{where}.type", "missing field")
     kind = d["type"]
-    if kind not in MODULE_TYPES:
-        raise _fail(f"{where}.type", f"unknown module type {kind!r} (expected one of {', '.join(MODULE_TYPES)})")
+    if not isinstance(kind, str) or kind not in MODULE_TYPES:
+        raise _fail(f"{where}.type",
+                    f"unknown module type {short(kind)} (expected one of {', '.join(MODULE_TYPES)})")
     for key in d:
         if key not in _ALLOWED[kind]:
             allowed = ", ".join(sorted(_ALLOWED[kind]))
-            raise _fail(f"{where}.{key}", f"unknown field for a {kind} cell (allowed: {allowed})")
+            raise _fail(f"{where}.{_key(key)}", f"unknown field for a {kind} cell (allowed: {allowed})")
     for key in _REQUIRED[kind]:
         if key not in d:
             raise _fail(f"{where}.{key}", f"missing field (required for a {kind} cell)")
     name = d["name"]
-    if not isinstance(name, str) or not _NAME_RE.match(name):
-        raise _fail(f"{where}.name", f"must be an identifier ([A-Za-z_][A-Za-z0-9_]*), got {name!r}")
+    if not isinstance(name, str) or not _NAME_RE.fullmatch(name):
+        raise _fail(f"{where}.name", f"must be an identifier ([A-Za-z_][A-Za-z0-9_]*, at most 64 characters), "
+                                     f"got {short(name)}")
     if name in _RESERVED:
         raise _fail(f"{where}.name", f"{name!r} is reserved for the docking frames")
-    length = _number(d["length"], f"{where}.length") / per_m
-    radius = _number(d["radius"], f"{where}.radius") / per_m
-    mass = _number(d["mass"], f"{where}.mass")
+    length = _number(d["length"], f"{where}.length", bounds=LENGTH_RANGE, per=per_m) / per_m
+    radius = _number(d["radius"], f"{where}.radius", bounds=LENGTH_RANGE, per=per_m) / per_m
+    mass = _number(d["mass"], f"{where}.mass", bounds=MASS_RANGE)
     if kind == "grab":
-        ball = _number(d["max_ball_radius"], f"{where}.max_ball_radius") / per_m
+        ball = _number(d["max_ball_radius"], f"{where}.max_ball_radius", bounds=LENGTH_RANGE, per=per_m) / per_m
         if length < ball + 2.0 * radius - 1e-12:
             raise _fail(
                 f"{where}.length",
-                f"must be at least max_ball_radius + 2*radius = {(ball + 2 * radius) * per_m:g}, got {d['length']!r}",
+                f"must be at least max_ball_radius + 2*radius = {(ball + 2 * radius) * per_m:g}, "
+                f"got {short(d['length'])}",
             )
         return ModuleSpec(kind, name, length, radius, mass, max_ball_radius=ball)
     if kind == "link":
         return ModuleSpec(kind, name, length, radius, mass)
     axis = d["axis"]
-    if axis not in AXES:
-        raise _fail(f"{where}.axis", f"must be one of {', '.join(AXES)}, got {axis!r}")
-    speed = math.radians(_number(d["max_speed_deg_s"], f"{where}.max_speed_deg_s"))
-    accel = math.radians(_number(d["max_accel_deg_s2"], f"{where}.max_accel_deg_s2"))
-    torque = _number(d.get("max_torque_nm", DEFAULT_MAX_TORQUE_NM), f"{where}.max_torque_nm")
+    if not isinstance(axis, str) or axis not in AXES:
+        raise _fail(f"{where}.axis", f"must be one of {', '.join(AXES)}, got {short(axis)}")
+    speed = math.radians(_number(d["max_speed_deg_s"], f"{where}.max_speed_deg_s", bounds=SPEED_RANGE))
+    accel = math.radians(_number(d["max_accel_deg_s2"], f"{where}.max_accel_deg_s2", bounds=ACCEL_RANGE))
+    torque = _number(d.get("max_torque_nm", DEFAULT_MAX_TORQUE_NM), f"{where}.max_torque_nm", bounds=TORQUE_RANGE)
     half = JOINT_RANGE_DEG[kind] / 2.0
     lo, hi = -half, half
     if "limits_deg" in d:
         lim = d["limits_deg"]
         if not isinstance(lim, (list, tuple)) or len(lim) != 2:
-            raise _fail(f"{where}.limits_deg", f"must be [lower, upper], got {lim!r}")
+            raise _fail(f"{where}.limits_deg", f"must be [lower, upper], got {short(lim)}")
         lo = _number(lim[0], f"{where}.limits_deg[0]", positive=False)
         hi = _number(lim[1], f"{where}.limits_deg[1]", positive=False)
         if not -half <= lo < hi <= half:
             raise _fail(
                 f"{where}.limits_deg",
-                f"must satisfy -{half:g} <= lower < upper <= {half:g} for a {kind} cell, got {lim!r}",
+                f"must satisfy -{half:g} <= lower < upper <= {half:g} for a {kind} cell, got {short(lim)}",
             )
     return ModuleSpec(
         kind,
@@ -204,24 +225,27 @@ def robot_spec_from_dict(d: Any, source: str | Path | None = None) -> RobotSpec:
         raise _fail(where, f"top level must be a mapping, got {type(d).__name__}")
     for key in d:
         if key not in _TOP:
-            raise _fail(f"{where}: {key}", f"unknown top-level field (allowed: {', '.join(sorted(_TOP))})")
+            raise _fail(f"{where}: {_key(key)}", f"unknown top-level field (allowed: {', '.join(sorted(_TOP))})")
     for key in ("format", "name", "modules"):
         if key not in d:
             raise _fail(f"{where}: {key}", "missing field")
     if d["format"] != FORMAT:
-        raise _fail(f"{where}: format", f"must be {FORMAT!r}, got {d['format']!r}")
+        raise _fail(f"{where}: format", f"must be {FORMAT!r}, got {short(d['format'])}")
     name = d["name"]
-    if not isinstance(name, str) or not name:
-        raise _fail(f"{where}: name", f"must be a non-empty string, got {name!r}")
+    if not isinstance(name, str) or not _ROBOT_NAME_RE.fullmatch(name):
+        raise _fail(f"{where}: name", "must be 1 to 64 characters without control characters, '/' or '\\', "
+                                      f"not starting with '.', got {short(name)}")
     units = d.get("units", "m")
-    if units not in UNITS:
-        raise _fail(f"{where}: units", f"must be one of {', '.join(UNITS)}, got {units!r}")
+    if not isinstance(units, str) or units not in UNITS:
+        raise _fail(f"{where}: units", f"must be one of {', '.join(UNITS)}, got {short(units)}")
     notes = d.get("notes", "")
     if not isinstance(notes, str):
         raise _fail(f"{where}: notes", f"must be a string, got {type(notes).__name__}")
     mods = d["modules"]
     if not isinstance(mods, list) or not mods:
         raise _fail(f"{where}: modules", "must be a non-empty list")
+    if len(mods) > MAX_MODULES:
+        raise _fail(f"{where}: modules", f"at most {MAX_MODULES} cells, got {len(mods)}")
     cells = tuple(_module_from_dict(m, f"{where}: modules[{i}]", UNITS[units]) for i, m in enumerate(mods))
     if cells[0].type != "grab":
         raise _fail(
@@ -261,24 +285,9 @@ def load_robot_spec(path: str | os.PathLike = "default") -> RobotSpec:
     ext = p.suffix.lower()
     if ext not in (".yaml", ".yml", ".json"):
         raise RobotFileError(f"{p}: unknown file extension {p.suffix!r} (expected .yaml, .yml or .json)")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise RobotFileError(f"{p}: cannot read: {exc.strerror or exc}") from None
-    if ext == ".json":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise RobotFileError(f"{p}: malformed JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
-    else:
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            at = f" at line {mark.line + 1} column {mark.column + 1}" if mark is not None else ""
-            problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-            raise RobotFileError(f"{p}: malformed YAML{at}: {problem}") from None
-    return robot_spec_from_dict(data, p)
+    text = read_text(p, RobotFileError, "robot", MAX_FILE_BYTES)
+    parse = parse_json if ext == ".json" else parse_yaml  # YAML: safe loader, no aliases, bounded depth
+    return robot_spec_from_dict(parse(text, str(p), RobotFileError), p)
 
 
 def reversed_spec(spec: RobotSpec) -> RobotSpec:
