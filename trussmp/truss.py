@@ -229,8 +229,8 @@ class Truss:
 
 # ---- JSON ------------------------------------------------------------------------------
 def _num(value: Any, where: str) -> float:
-    """A finite number of sane magnitude (file units); anything else names ``where``."""
-    return real(value, where, TrussFileError)
+    """A finite number (file units; the caller bounds magnitudes); anything else names ``where``."""
+    return real(value, where, TrussFileError, 1e300)
 
 
 def _int(value: Any, where: str) -> int:
