@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -230,7 +231,7 @@ class Truss:
 # ---- JSON ------------------------------------------------------------------------------
 def _num(value: Any, where: str) -> float:
     """A finite number (file units; the caller bounds magnitudes); anything else names ``where``."""
-    return real(value, where, TrussFileError, 1e300)
+    return real(value, where, TrussFileError, sys.float_info.max)
 
 
 def _int(value: Any, where: str) -> int:
