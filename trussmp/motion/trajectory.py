@@ -33,6 +33,7 @@ import numpy as np
 
 from ..errors import TrajectoryFileError
 from ..files import atomic_write_text, read_json
+from ..safe_input import real, short
 
 FORMAT = "trussmp.trajectory/1"
 
@@ -127,13 +128,17 @@ def _field(d: dict, key: str, where: str) -> Any:
 def _resolve(value: Any, base: Path, where: str, key: str, required: bool = True) -> Path | None:
     if value is None and not required:
         return None
-    if not isinstance(value, str) or not value:
-        raise TrajectoryFileError(f"{where}: {key}: expected a file path, got {value!r}")
+    if not isinstance(value, str) or not value or "\0" in value:
+        raise TrajectoryFileError(f"{where}: {key}: expected a file path, got {short(value)}")
     p = Path(value)
     if not p.is_absolute():
         p = base / p
-    if not p.is_file():
-        raise TrajectoryFileError(f"{where}: {key}: no such file {str(p)!r}")
+    try:
+        found = p.is_file()
+    except (OSError, ValueError):  # e.g. a name too long for the file system
+        found = False
+    if not found:
+        raise TrajectoryFileError(f"{where}: {key}: no such file {short(str(p), 80)}")
     return p
 
 
@@ -144,7 +149,7 @@ def trajectory_from_dict(d: Any, where: str = "<trajectory>", base_dir: Path | N
         raise TrajectoryFileError(f"{where}: expected a JSON object at top level")
     fmt = _field(d, "format", where)
     if fmt != FORMAT:
-        raise TrajectoryFileError(f"{where}: format: unknown format {fmt!r} (expected {FORMAT!r})")
+        raise TrajectoryFileError(f"{where}: format: unknown format {short(fmt)} (expected {FORMAT!r})")
     truss_path = _resolve(_field(d, "truss", where), base, where, "truss")
     robot_path = _resolve(d.get("robot"), base, where, "robot", required=False)
     urdf_path = _resolve(d.get("robot_urdf"), base, where, "robot_urdf", required=robot_path is None)
@@ -164,14 +169,11 @@ def trajectory_from_dict(d: Any, where: str = "<trajectory>", base_dir: Path | N
         w = f"{where}: samples[{k}]"
         if not isinstance(s, dict):
             raise TrajectoryFileError(f"{w}: expected an object")
-        tk = _field(s, "t", w)
-        if isinstance(tk, bool) or not isinstance(tk, (int, float)):
-            raise TrajectoryFileError(f"{w}.t: expected a number of seconds, got {tk!r}")
-        t[k] = float(tk)
+        t[k] = real(_field(s, "t", w), f"{w}.t", TrajectoryFileError)
         try:
             qk = np.asarray(_field(s, "q", w), dtype=float)
             pose = np.asarray(_field(s, "base_pose", w), dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise TrajectoryFileError(f"{w}: q and base_pose must be numbers") from None
         if qk.shape != (nq,):
             raise TrajectoryFileError(f"{w}.q: expected {nq} joint values, got shape {qk.shape}")
@@ -181,10 +183,10 @@ def trajectory_from_dict(d: Any, where: str = "<trajectory>", base_dir: Path | N
             raise TrajectoryFileError(f"{w}: values must be finite")
         st = _field(s, "stance", w)
         if st not in ("A", "B"):
-            raise TrajectoryFileError(f"{w}.stance: expected 'A' or 'B', got {st!r}")
+            raise TrajectoryFileError(f"{w}.stance: expected 'A' or 'B', got {short(st)}")
         node = _field(s, "stance_node", w)
-        if isinstance(node, bool) or not isinstance(node, int):
-            raise TrajectoryFileError(f"{w}.stance_node: expected a node id, got {node!r}")
+        if isinstance(node, bool) or not isinstance(node, int) or not -(2**63) <= node < 2**63:
+            raise TrajectoryFileError(f"{w}.stance_node: expected a node id, got {short(node)}")
         q[k], bp[k] = qk, pose
         stance.append(st)
         nodes.append(node)
@@ -197,8 +199,15 @@ def trajectory_from_dict(d: Any, where: str = "<trajectory>", base_dir: Path | N
     grips = _records(d.get("grips", []), f"{where}: grips", ("node", "gripper", "approach", "t"))
     for k, g in enumerate(grips):
         a = g["approach"]
-        if not (isinstance(a, list) and len(a) == 3 and all(isinstance(v, (int, float)) for v in a)):
-            raise TrajectoryFileError(f"{where}: grips[{k}].approach: expected [x, y, z], got {a!r}")
+        if not (isinstance(a, list) and len(a) == 3):
+            raise TrajectoryFileError(f"{where}: grips[{k}].approach: expected [x, y, z], got {short(a)}")
+        for v in a:
+            real(v, f"{where}: grips[{k}].approach", TrajectoryFileError)
+        real(g["t"], f"{where}: grips[{k}].t", TrajectoryFileError)
+        _id_list([g["node"]], f"{where}: grips[{k}].node")
+    for k, sw in enumerate(swings):
+        for key in ("t_start", "t_end"):
+            real(sw[key], f"{where}: swings[{k}].{key}", TrajectoryFileError)
     meta = {k: v for k, v in d.items() if k not in {"format", "truss", "robot", "robot_urdf", "joint_names",
                                                      "route", "samples", "swings", "grips"}}
     return Trajectory(list(names), t, q, stance, nodes, bp, swings, grips, route, meta, truss_path, robot_path,
@@ -206,8 +215,9 @@ def trajectory_from_dict(d: Any, where: str = "<trajectory>", base_dir: Path | N
 
 
 def _id_list(value: Any, where: str) -> list[int]:
-    if not isinstance(value, list) or not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
-        raise TrajectoryFileError(f"{where}: expected a list of node ids, got {value!r}")
+    if not isinstance(value, list) or not all(isinstance(v, int) and not isinstance(v, bool)
+                                              and -(2**63) <= v < 2**63 for v in value):
+        raise TrajectoryFileError(f"{where}: expected a list of node ids, got {short(value)}")
     return list(value)
 
 
@@ -216,7 +226,7 @@ def _records(value: Any, where: str, keys: tuple[str, ...]) -> list[dict[str, An
         raise TrajectoryFileError(f"{where}: expected a list of objects, got {type(value).__name__}")
     for k, rec in enumerate(value):
         if not isinstance(rec, dict):
-            raise TrajectoryFileError(f"{where}[{k}]: expected an object, got {rec!r}")
+            raise TrajectoryFileError(f"{where}[{k}]: expected an object, got {short(rec)}")
         for key in keys:
             if key not in rec:
                 raise TrajectoryFileError(f"{where}[{k}].{key}: missing field")
@@ -230,7 +240,7 @@ def check_nodes(traj: Trajectory, truss: Any, where: str = "trajectory") -> None
     named += [("grips node", g["node"]) for g in traj.grips]
     for what, n in named:
         if n not in known:
-            raise TrajectoryFileError(f"{where}: {what} {n} is not a node of truss {truss.name!r}")
+            raise TrajectoryFileError(f"{where}: {what} {n} is not a node of truss {short(truss.name)}")
 
 
 def load_trajectory(path: str | os.PathLike) -> Trajectory:
