@@ -14,6 +14,7 @@ from collections.abc import Callable, Iterator, Sequence
 import numpy as np
 
 from ..errors import OptionError
+from ..safe_input import short
 from .base import RouteQuery, RouteResult, Status, make_result, route_cost, route_metrics
 
 _COST_RTOL = 1e-9
@@ -26,10 +27,18 @@ Walk = tuple[list[int] | None, list[int], int]
 
 # --- option checks ---------------------------------------------------------------------------------------------
 
-def check_int(name: str, value: object, minimum: int = 1) -> None:
-    """Raise OptionError naming ``name`` unless ``value`` is an integer >= ``minimum``."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise OptionError(f"{name}: expected an integer >= {minimum}, got {value!r}")
+#: upper bounds of the size options, checked before any work
+MAX_ANTS = 100_000
+MAX_GSA_AGENTS = 10_000
+MAX_ITERATIONS = 1_000_000
+
+
+def check_int(name: str, value: object, minimum: int = 1, maximum: int | None = None) -> None:
+    """Raise OptionError naming ``name`` unless ``value`` is an integer in [``minimum``, ``maximum``]."""
+    if (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum
+            or (maximum is not None and value > maximum)):
+        upto = f" and <= {maximum}" if maximum is not None else ""
+        raise OptionError(f"{name}: expected an integer >= {minimum}{upto}, got {short(value)}")
 
 
 def check_float(name: str, value: object, lo: float = 0.0, hi: float = math.inf, lo_open: bool = False,
@@ -37,16 +46,16 @@ def check_float(name: str, value: object, lo: float = 0.0, hi: float = math.inf,
     """Raise OptionError naming ``name`` unless ``value`` is a finite number in the interval."""
     ok = not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating))
     if ok:
-        v = float(value)  # type: ignore[arg-type]
+        v = float(value) if abs(value) < 1e300 else math.inf  # type: ignore[arg-type]
         ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
     if not ok:
         lb, rb = "(" if lo_open else "[", ")" if hi_open or hi == math.inf else "]"
-        raise OptionError(f"{name}: expected a finite number in {lb}{lo}, {hi}{rb}, got {value!r}")
+        raise OptionError(f"{name}: expected a finite number in {lb}{lo}, {hi}{rb}, got {short(value)}")
 
 
 def check_choice(name: str, value: object, choices: Sequence[str]) -> None:
     if value not in choices:
-        raise OptionError(f"{name}: expected one of {', '.join(choices)}, got {value!r}")
+        raise OptionError(f"{name}: expected one of {', '.join(choices)}, got {short(value)}")
 
 
 # --- shared machinery ------------------------------------------------------------------------------------------

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._colony import (
+    MAX_ANTS,
+    MAX_ITERATIONS,
     ColonyLog,
     Walk,
     check_choice,
@@ -56,8 +58,8 @@ class ACOOptions:
     dead_end: str = "backtrack"
 
     def __post_init__(self) -> None:
-        check_int("ants", self.ants)
-        check_int("iterations", self.iterations)
+        check_int("ants", self.ants, 1, MAX_ANTS)
+        check_int("iterations", self.iterations, 1, MAX_ITERATIONS)
         check_float("alpha", self.alpha)
         check_float("beta", self.beta)
         check_float("rho", self.rho, 0.0, 1.0)

@@ -40,7 +40,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import OptionError
+from ..safe_input import short
 from ._colony import (
+    MAX_ANTS,
+    MAX_GSA_AGENTS,
+    MAX_ITERATIONS,
     ColonyLog,
     Walk,
     check_choice,
@@ -96,8 +100,8 @@ class FusionOptions:
     mass_rule: str = "standard"
 
     def __post_init__(self) -> None:
-        check_int("ants", self.ants)
-        check_int("iterations", self.iterations)
+        check_int("ants", self.ants, 1, MAX_ANTS)
+        check_int("iterations", self.iterations, 1, MAX_ITERATIONS)
         check_float("alpha", self.alpha)
         check_float("beta", self.beta)
         check_float("tau0", self.tau0, lo_open=True)
@@ -105,7 +109,7 @@ class FusionOptions:
         check_float("xi0", self.xi0, 0.0, 1.0)
         check_float("tau_g", self.tau_g)
         if self.nc_max is not None:
-            check_int("nc_max", self.nc_max)
+            check_int("nc_max", self.nc_max, 1, MAX_ITERATIONS)
         check_float("epsilon", self.epsilon, lo_open=True)
         check_float("q", self.q)
         check_float("x_max", self.x_max, 1.0)
@@ -115,9 +119,9 @@ class FusionOptions:
         if self.layer_thickness is not None:
             check_float("layer_thickness", self.layer_thickness, lo_open=True)
         if not isinstance(self.layered, bool):
-            raise OptionError(f"layered: expected True or False, got {self.layered!r}")
-        check_int("gsa_agents", self.gsa_agents)
-        check_int("gsa_iterations", self.gsa_iterations, 0)
+            raise OptionError(f"layered: expected True or False, got {short(self.layered)}")
+        check_int("gsa_agents", self.gsa_agents, 1, MAX_GSA_AGENTS)
+        check_int("gsa_iterations", self.gsa_iterations, 0, MAX_ITERATIONS)
         check_choice("q_reading", self.q_reading, ("target", "step"))
         check_choice("xi_schedule", self.xi_schedule, ("increasing", "printed"))
         check_choice("pheromone_rule", self.pheromone_rule, ("deposit", "printed"))

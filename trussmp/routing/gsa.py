@@ -24,12 +24,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._colony import ColonyLog, Walk, check_choice, check_float, check_int, cost_function, unreachable, walk
+from ..errors import OptionError
+from ._colony import (
+    MAX_GSA_AGENTS,
+    MAX_ITERATIONS,
+    ColonyLog,
+    Walk,
+    check_choice,
+    check_float,
+    check_int,
+    cost_function,
+    unreachable,
+    walk,
+)
 from .base import RouteQuery, RouteResult
 
 log = logging.getLogger(__name__)
 
 MASS_RULES = ("standard", "printed")
+#: most keys (agents x nodes) one search may hold; each of its few arrays takes 8 bytes a key
+MAX_KEYS = 20_000_000
+#: random numbers drawn at once for the attraction step
+_DRAW_BLOCK = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -46,8 +62,8 @@ class GSAOptions:
     eps: float = 1e-9
 
     def __post_init__(self) -> None:
-        check_int("agents", self.agents)
-        check_int("iterations", self.iterations)
+        check_int("agents", self.agents, 1, MAX_GSA_AGENTS)
+        check_int("iterations", self.iterations, 1, MAX_ITERATIONS)
         check_float("g0", self.g0)
         check_float("decay", self.decay)
         check_float("key_weight", self.key_weight)
@@ -56,10 +72,11 @@ class GSAOptions:
 
 
 def decode(start: int, goal: int, indptr: list[int], indices: list[int], weights: list[float],
-           d_goal: list[float], pull: list[float], n_nodes: int) -> Walk:
+           d_goal: list[float], pull: list[float], n_nodes: int, query: RouteQuery | None = None) -> Walk:
     """Greedy walk with backtracking; ``pull[j] = exp(-key_weight * x_j)``.
 
-    Returns (route or None, CSR entries used, moves made).
+    Returns (route or None, CSR entries used, moves made); with ``query`` the walk gives
+    up once its time limit has passed.
     """
     visited = bytearray(n_nodes)
 
@@ -74,7 +91,7 @@ def decode(start: int, goal: int, indptr: list[int], indices: list[int], weights
                     best_s, best_k = s, k
         return best_k
 
-    return walk(start, goal, indices, visited, choose)
+    return walk(start, goal, indices, visited, choose, query=query)
 
 
 def masses(fit: np.ndarray, rule: str) -> np.ndarray:
@@ -103,13 +120,15 @@ def run_gsa(query: RouteQuery, options: GSAOptions, rng: np.random.Generator) ->
     d_goal = np.linalg.norm(g.xyz - g.xyz[goal], axis=1).tolist()
     cost_of = cost_function(query)
     a_n, t_max = options.agents, options.iterations
+    if a_n * n > MAX_KEYS:
+        raise OptionError(f"agents: {a_n} agents x {n} nodes exceeds {MAX_KEYS} keys; use fewer agents")
     x = rng.random((a_n, n))
     v = np.zeros_like(x)
     book = ColonyLog()
     timed_out = False
     for t in range(t_max):
         pulls = np.exp(-options.key_weight * x)
-        agents = (decode(start, goal, indptr, indices, weights, d_goal, pull.tolist(), n) for pull in pulls)
+        agents = (decode(start, goal, indptr, indices, weights, d_goal, pull.tolist(), n, query) for pull in pulls)
         _, costs, _, timed_out = book.iterate(query, a_n, agents, cost_of)
         if timed_out:
             break
@@ -119,11 +138,18 @@ def run_gsa(query: RouteQuery, options: GSAOptions, rng: np.random.Generator) ->
         k_best = max(1, round(a_n - (a_n - 1) * t / max(1, t_max - 1)))
         heavy = np.argsort(-mass, kind="stable")[:k_best]
         acc = np.zeros_like(x)
-        r = rng.random((a_n, k_best))
-        for col, j in enumerate(heavy):
-            diff = x[j] - x
-            dist = np.sqrt(np.einsum("ij,ij->i", diff, diff) / n)
-            acc += (r[:, col] * mass[j] / (dist + options.eps))[:, None] * diff
+        # rows of the (agents, Kbest) random draw in blocks: the same numbers as one draw, bounded memory
+        rows = max(1, _DRAW_BLOCK // k_best)
+        for lo in range(0, a_n, rows):
+            hi = min(a_n, lo + rows)
+            r = rng.random((hi - lo, k_best))
+            xs = x[lo:hi]
+            for col, j in enumerate(heavy):
+                if query.out_of_time():
+                    return book, True
+                diff = x[j] - xs
+                dist = np.sqrt(np.einsum("ij,ij->i", diff, diff) / n)
+                acc[lo:hi] += (r[:, col] * mass[j] / (dist + options.eps))[:, None] * diff
         v = rng.random((a_n, 1)) * v + gt * acc
         x = x + v
     return book, timed_out
