@@ -9,7 +9,7 @@ The public API; a user never needs deeper imports::
     plan = tm.plan_motion(truss, 9, 21)          # route + collision-checked trajectory
     plan.trajectory.save("trajectory.json", "trajectory.csv")
 
-Heavier pieces (robot, collision scene, motion) load on first use.
+Everything but the exceptions loads on first use.
 """
 
 from __future__ import annotations
@@ -23,17 +23,21 @@ from .errors import (
     TrussFileError,
     TrussmpError,
 )
-from .generators import cubic_lattice, triangular_prism
-from .obstacles import Box, Cylinder, MeshObstacle, Obstacle, Sphere
-from .routing import PLANNERS, get_planner, list_planners, plan_route
-from .routing.base import IndexWeights, Objective, RouteResult, Status, route_metrics
-from .steps import StepGraph, build_step_graph
-from .truss import Truss, load_truss, models_dir, save_truss, truss_from_dict, truss_to_dict
 
 __version__ = "0.1.0"
 
-#: names resolved on first use (they import Pinocchio, FCL or OMPL)
+#: names resolved on first use: importing trussmp (and its command line) stays instant
 _LAZY = {
+    "cubic_lattice": "trussmp.generators", "triangular_prism": "trussmp.generators",
+    "Box": "trussmp.obstacles", "Cylinder": "trussmp.obstacles", "MeshObstacle": "trussmp.obstacles",
+    "Obstacle": "trussmp.obstacles", "Sphere": "trussmp.obstacles",
+    "PLANNERS": "trussmp.routing", "get_planner": "trussmp.routing", "list_planners": "trussmp.routing",
+    "plan_route": "trussmp.routing",
+    "IndexWeights": "trussmp.routing.base", "Objective": "trussmp.routing.base",
+    "RouteResult": "trussmp.routing.base", "Status": "trussmp.routing.base", "route_metrics": "trussmp.routing.base",
+    "StepGraph": "trussmp.steps", "build_step_graph": "trussmp.steps",
+    "Truss": "trussmp.truss", "load_truss": "trussmp.truss", "models_dir": "trussmp.truss",
+    "save_truss": "trussmp.truss", "truss_from_dict": "trussmp.truss", "truss_to_dict": "trussmp.truss",
     "Robot": "trussmp.robot", "load_robot": "trussmp.robot", "solve_grip_ik": "trussmp.robot",
     "Scene": "trussmp.collision", "Stance": "trussmp.collision", "Contact": "trussmp.collision",
     "verify_configurations": "trussmp.verify",

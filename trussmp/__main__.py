@@ -1,5 +1,11 @@
+"""``python -m trussmp``: the command line (Ctrl-C at any moment exits 130 with one line)."""
+
 import sys
 
-from .cli import main
+try:
+    from .cli import main
+except KeyboardInterrupt:
+    sys.stderr.write("trussmp: interrupted\n")
+    sys.exit(130)
 
 sys.exit(main())

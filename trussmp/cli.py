@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import logging
 import sys
 from typing import Any
@@ -17,9 +16,20 @@ from .errors import OptionError, TrussmpError
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_ROUTE = 0, 2, 3
 
 
+class UsageError(SystemExit):
+    """A command line argparse refuses; ``message`` is the one-line reason (exit 2)."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(EXIT_BAD_INPUT)
+        self.message = message
+
+
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2
-        self.exit(EXIT_BAD_INPUT, f"trussmp: error: {message}\n")
+    def error(self, message: str) -> None:  # one line, exit 2; argparse may quote a whole argument
+        message = " ".join(message.split())
+        message = message if len(message) <= 200 else message[:197] + "..."
+        sys.stderr.write(f"trussmp: error: {message}\n")
+        raise UsageError(message)
 
 
 def seed_type(text: str) -> int:
@@ -45,17 +55,19 @@ def _parse_options(planner: str, pairs: list[str], extra: dict[str, Any]) -> Any
             if key not in fields:
                 raise OptionError(f"--{key.replace('_', '-')}: planner {planner!r} has no option {key!r}")
             kw[key] = value
+    from .safe_input import parse_json, short
+
     for pair in pairs:
         if "=" not in pair:
-            raise OptionError(f"--option {pair!r}: expected key=value")
+            raise OptionError(f"--option {short(pair)}: expected key=value")
         key, raw = pair.split("=", 1)
         key = key.strip().replace("-", "_")
         if key not in fields:
             known = ", ".join(fields) or "none"
-            raise OptionError(f"--option {key}: planner {planner!r} has no such option (known: {known})")
+            raise OptionError(f"--option {short(key)}: planner {planner!r} has no such option (known: {known})")
         try:
-            kw[key] = json.loads(raw)
-        except json.JSONDecodeError:
+            kw[key] = parse_json(raw, f"--option {key}", OptionError)
+        except OptionError:  # not JSON: the text itself (a choice such as heuristic=goal)
             kw[key] = raw
     try:
         return cls(**kw)
@@ -64,7 +76,10 @@ def _parse_options(planner: str, pairs: list[str], extra: dict[str, Any]) -> Any
 
 
 def _print_json(obj: Any) -> None:
-    sys.stdout.write(json.dumps(obj, default=float) + "\n")
+    """Print ``obj`` as one line of strict JSON (non-finite numbers become null)."""
+    from .files import dumps_strict
+
+    sys.stdout.write(dumps_strict(obj) + "\n")
 
 
 def _cmd_route(args: argparse.Namespace) -> int:
@@ -280,15 +295,31 @@ def _register_viz(sub: Any) -> None:
 _EXTRA_COMMANDS: list = [_register_viz]
 
 
+def _bad_input(message: str, as_json: bool) -> int:
+    """Report bad input: one line on stderr and, with --json, one JSON object on stdout."""
+    if as_json:
+        _print_json({"status": "BAD_INPUT", "error": message})
+    return EXIT_BAD_INPUT
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(message)s")
+    """Run the command line; exit codes 0, 1 (check failed), 2 (bad input), 3 (no route), 130 (Ctrl-C)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    as_json = "--json" in argv[: argv.index("--")] if "--" in argv else "--json" in argv
     try:
+        parser = build_parser()
+        try:
+            args = parser.parse_args(argv)
+        except UsageError as exc:
+            return _bad_input(exc.message, as_json)
+        as_json = bool(getattr(args, "json", False))
+        logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                            format="%(levelname)s %(message)s")
         return int(args.func(args))
     except TrussmpError as exc:
-        sys.stderr.write(f"trussmp: error: {exc}\n")
-        return EXIT_BAD_INPUT
+        message = " ".join(str(exc).split())  # one line whatever the message holds
+        sys.stderr.write(f"trussmp: error: {message}\n")
+        return _bad_input(message, as_json)
     except KeyboardInterrupt:
         sys.stderr.write("trussmp: interrupted\n")
         return 130
