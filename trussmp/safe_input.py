@@ -125,6 +125,29 @@ def _json_too_deep(text: str, max_depth: int) -> int | None:
     return None
 
 
+_SURROGATE_ESCAPE = re.compile(r"\\(?:u|U0000)[dD][89a-fA-F][0-9a-fA-F]{2}")
+
+
+def _no_lone_surrogates(value: Any, text: str, where: str, error: type[TrussmpError]) -> Any:
+    """``value`` unless one of its strings holds a lone surrogate (only an escape can make one)."""
+    if not _SURROGATE_ESCAPE.search(text):
+        return value
+    stack = [value]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, dict):
+            stack.extend(v.keys())
+            stack.extend(v.values())
+        elif isinstance(v, list):
+            stack.extend(v)
+        elif isinstance(v, str):
+            try:
+                v.encode("utf-8")
+            except UnicodeEncodeError:
+                raise error(f"{where}: a string holds an unpaired surrogate escape (\\uD800-\\uDFFF)") from None
+    return value
+
+
 def parse_json(text: str, where: str, error: type[TrussmpError], max_depth: int = MAX_DEPTH) -> Any:
     """Parse JSON text; malformed, too deep or unconvertible input raises ``error`` naming ``where``."""
     if _bracket_depth_bound(text) > max_depth:  # only then can it nest too deeply
@@ -132,7 +155,7 @@ def parse_json(text: str, where: str, error: type[TrussmpError], max_depth: int 
         if pos is not None:
             raise error(f"{where}: JSON nested deeper than {max_depth} levels at {_line_col(text, pos)}")
     try:
-        return json.loads(text)
+        value = json.loads(text)
     except json.JSONDecodeError as exc:
         raise error(f"{where}: malformed JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
     except RecursionError:
@@ -141,6 +164,7 @@ def parse_json(text: str, where: str, error: type[TrussmpError], max_depth: int 
         m = _LONG_INT.search(text)
         at = f" at {_line_col(text, m.start())}" if m else ""
         raise error(f"{where}: a number{at} has more than {_MAX_INT_DIGITS} digits") from None
+    return _no_lone_surrogates(value, text, where, error)
 
 
 def _yaml_loader() -> type:
@@ -187,9 +211,10 @@ def parse_yaml(text: str, where: str, error: type[TrussmpError]) -> Any:
 
     if _LOADER is None:
         _LOADER = _yaml_loader()
-    loader = _LOADER(text)
+    loader = None
     try:
-        return loader.get_single_data()
+        loader = _LOADER(text)  # the reader refuses non-printable characters here
+        value = loader.get_single_data()
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1} column {mark.column + 1}" if mark is not None else ""
@@ -201,7 +226,9 @@ def parse_yaml(text: str, where: str, error: type[TrussmpError]) -> Any:
         raise error(f"{where}: malformed YAML: {_cut(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)}"
                     ) from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
+    return _no_lone_surrogates(value, text, where, error)
 
 
 def _cut(text: str, limit: int = 80) -> str:

@@ -232,8 +232,8 @@ def robot_spec_from_dict(d: Any, source: str | Path | None = None) -> RobotSpec:
     if d["format"] != FORMAT:
         raise _fail(f"{where}: format", f"must be {FORMAT!r}, got {short(d['format'])}")
     name = d["name"]
-    if not isinstance(name, str) or not _ROBOT_NAME_RE.fullmatch(name):
-        raise _fail(f"{where}: name", "must be 1 to 64 characters without control characters, '/' or '\\', "
+    if not isinstance(name, str) or not _ROBOT_NAME_RE.fullmatch(name) or not name.isprintable():
+        raise _fail(f"{where}: name", "must be 1 to 64 printable characters without '/' or '\\', "
                                       f"not starting with '.', got {short(name)}")
     units = d.get("units", "m")
     if not isinstance(units, str) or units not in UNITS:
