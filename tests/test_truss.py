@@ -154,3 +154,81 @@ def test_mesh_obstacle_survives_save_elsewhere_and_in_other_units(tmp_path):
         again = load_truss(save_truss(t, tmp_path / "elsewhere" / f"t_{units}.json", units=units))
         assert np.allclose(again.obstacles[0].aabb()[1], [0.05, 0.05, 0.05])
         assert np.allclose(again.xyz, t.xyz)
+
+
+# ------------------------------------------------------------------ hostile input
+BIG = 10**400
+
+
+@pytest.mark.parametrize("doc,field", [
+    (base_doc(units=["mm"]), "units"),
+    (base_doc(units={"mm": 1}), "units"),
+    (base_doc(obstacles=[{"name": "b", "type": ["box"], "center": [0, 0, 0], "size": [1, 1, 1]}]),
+     "obstacles[0].type"),
+    (base_doc(obstacles=[{"name": "m", "type": "mesh", "file": "x.stl", "units": ["m"]}]), "obstacles[0].units"),
+    (base_doc(nodes=[{"id": 1, "xyz": [BIG, 0, 0]}], struts=[]), "nodes[0].xyz (node 1)"),
+    (base_doc(nodes=[{"id": BIG, "xyz": [0, 0, 0]}], struts=[]), "nodes[0].id"),
+    (base_doc(node_radius=BIG), "node_radius"),
+    (base_doc(strut_radius=-BIG), "strut_radius"),
+    (base_doc(node_radius=1e300), "node_radius"),
+    (base_doc(obstacles=[{"name": "b", "type": "box", "center": [0, 0, 0], "size": [BIG, 1, 1]}]),
+     "obstacles[0].size"),
+    (base_doc(obstacles=[{"name": "s", "type": "sphere", "center": [0, 0, 0], "radius": BIG}]),
+     "obstacles[0].radius"),
+    (base_doc(obstacles=[{"name": "s", "type": "sphere", "center": [0, 0, 0], "radius": True}]),
+     "obstacles[0].radius"),
+    (base_doc(obstacles=[{"name": "m", "type": "mesh", "file": "a\x00b.stl"}]), "obstacles[0].file"),
+    (base_doc(obstacles=[{"name": "m", "type": "mesh", "file": "x" * 5000 + ".stl"}]), "obstacles[0].file"),
+    (base_doc(name="n" * 100_000, format="other"), "format"),
+    (base_doc(format="f" * 100_000), "format"),
+    (base_doc(**{"z" * 100_000: 1}), "unknown field"),
+])
+def test_hostile_values_name_the_field_briefly(tmp_path, doc, field):
+    with pytest.raises(TrussFileError) as err:
+        load_truss(write(tmp_path, doc))
+    msg = str(err.value)
+    assert field in msg and "\n" not in msg and len(msg) < 300, msg[:400]
+
+
+@pytest.mark.parametrize("text,words", [
+    ('{"format": "trussmp.truss/1", "units": "mm", "node_radius": ' + "9" * 5000 + "}",
+     "more than 4300 digits"),
+    ("[" * 100_000 + "]" * 100_000, "nested deeper than 64"),
+    ('{"a": ' * 3000 + "1" + "}" * 3000, "nested deeper than 64"),
+    ('{"name": "\\udcff"}', "surrogate"),
+])
+def test_hostile_text(tmp_path, text, words):
+    with pytest.raises(TrussFileError) as err:
+        load_truss(write(tmp_path, text))
+    msg = str(err.value)
+    assert words in msg and "t.json" in msg and len(msg) < 300, msg[:400]
+
+
+def test_invalid_utf8_and_oversized(tmp_path, monkeypatch):
+    p = tmp_path / "t.json"
+    p.write_bytes(json.dumps(base_doc()).encode()[:40] + b"\xff\xfe" + b"}")
+    with pytest.raises(TrussFileError, match=r"t.json: not UTF-8 text \(invalid byte at line 1"):
+        load_truss(p)
+    import trussmp.safe_input as si
+
+    p.write_text(json.dumps(base_doc()))
+    monkeypatch.setattr(si, "MAX_BYTES", 100)
+    with pytest.raises(TrussFileError, match="larger than 100 bytes"):
+        load_truss(p)
+    with pytest.raises(TrussFileError, match="is a folder"):
+        load_truss(tmp_path)
+
+
+def test_short_cuts_any_value():
+    from trussmp.safe_input import short
+
+    text = short("x" * 10_000)
+    assert len(text) <= 40 and text.startswith("'xxx") and "..." in text
+    assert short(10**5000) == "<integer of over 4000 digits>"
+    assert short(10**400) == "<integer of 401 digits>"
+    deep: list = []
+    for _ in range(100_000):
+        deep = [deep]
+    assert len(short(deep)) <= 40
+    assert len(short([10**5000, {"a": "b" * 10_000}])) <= 40
+    assert short("a\x00b") == "'a\\x00b'"

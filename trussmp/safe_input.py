@@ -236,6 +236,6 @@ def _cut(text: str, limit: int = 80) -> str:
 
 
 def load_json_file(path: str | os.PathLike, error: type[TrussmpError], what: str,
-                   max_bytes: int = MAX_BYTES) -> Any:
-    """Read and parse a JSON file with every bound of this module."""
-    return parse_json(read_text(path, error, what, max_bytes), str(path), error)
+                   max_bytes: int | None = None) -> Any:
+    """Read and parse a JSON file with every bound of this module (size: ``MAX_BYTES`` unless given)."""
+    return parse_json(read_text(path, error, what, MAX_BYTES if max_bytes is None else max_bytes), str(path), error)
