@@ -151,6 +151,120 @@ def test_malformed(tmp_path, text, ext, words):
     assert str(p) in str(ei.value)
 
 
+# ------------------------------------------------------------------ hostile module files
+def alias_bomb(levels: int = 9, width: int = 9) -> str:
+    """A billion-laughs YAML robot file: ``length`` expands to width**levels numbers."""
+    parts = ["&l0 [" + ",".join(["1"] * width) + "]"]
+    parts += [f"&l{i} [" + ",".join([f"*l{i - 1}"] * width) + "]" for i in range(1, levels)]
+    d = doc()
+    d["modules"][3]["length"] = 0.5
+    text = yaml.safe_dump(d)
+    return text.replace("length: 0.5", "length: [" + ", ".join(parts) + "]")
+
+
+@pytest.mark.parametrize("where", ["length", "name"])
+def test_alias_bomb_refused_fast_in_bounded_memory(tmp_path, where):
+    import resource
+    import time
+    import tracemalloc
+
+    text = alias_bomb()
+    if where == "name":
+        text = text.replace("length: [", "name: [").replace("name: l1\n", "")
+    p = write(tmp_path, text)
+    assert len(text) < 4000
+    load_robot_spec("default")  # imports done before measuring
+    cpu = time.process_time()
+    tracemalloc.start()
+    try:
+        with pytest.raises(RobotFileError, match=r"r.yaml: malformed YAML at line \d+ column \d+: aliases"):
+            load_robot_spec(p)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert time.process_time() - cpu < 1.0  # CPU seconds, not wall-clock: the expansion never starts
+    assert peak < 200e6 and resource.getrusage(resource.RUSAGE_SELF).ru_maxrss < 2_000_000  # kB
+
+
+def test_python_tags_never_execute(tmp_path):
+    marker = tmp_path / "ran"
+    text = yaml.safe_dump(doc()) + f'notes: !!python/object/apply:os.system ["touch {marker}"]\n'
+    with pytest.raises(RobotFileError, match="malformed YAML"):
+        load_robot_spec(write(tmp_path, text))
+    assert not marker.exists()
+    text = yaml.safe_dump(doc()).replace("name: t\n", "name: !!python/name:os.system\n")
+    with pytest.raises(RobotFileError, match="malformed YAML"):
+        load_robot_spec(write(tmp_path, text))
+
+
+def deep_yaml_block(levels: int) -> str:
+    return "".join(" " * k + f"k{k}:\n" for k in range(levels)) + " " * levels + "v\n"
+
+
+@pytest.mark.parametrize("text, ext, words", [
+    ("[" * 100_000 + "]" * 100_000, ".json", "nested deeper than 64"),
+    ("[" * 100_000 + "]" * 100_000, ".yaml", "nested deeper than 64"),
+    ("{a: " * 100_000 + "1" + "}" * 100_000, ".yaml", "nested deeper than 64"),
+    (deep_yaml_block(500), ".yaml", "nested deeper than 64"),
+    ("- " * 3000 + "x\n", ".yaml", "nested deeper than 64"),
+    ("format: trussmp.robot/1\nname: x\nlength: " + "9" * 5000 + "\n", ".yaml", "malformed YAML"),
+    ('{"format": "trussmp.robot/1", "name": ' + "9" * 5000 + "}", ".json", "more than 4300 digits"),
+    ("name: \"\\udcff\"\n", ".yaml", "surrogate"),
+    ("name: \"a\\0b\"\nformat: trussmp.robot/1\nmodules: [1]\n", ".yaml", "name: must be 1 to 64 printable"),
+])
+def test_hostile_text(tmp_path, text, ext, words):
+    p = tmp_path / f"r{ext}"
+    p.write_text(text)
+    with pytest.raises(RobotFileError) as ei:
+        load_robot_spec(p)
+    msg = str(ei.value)
+    assert words in msg and str(p) in msg and "\n" not in msg and len(msg) < 300, msg[:400]
+
+
+def test_invalid_utf8(tmp_path):
+    p = tmp_path / "r.yaml"
+    p.write_bytes(yaml.safe_dump(doc()).encode().replace(b"name: t", b"name: t\xff\xfe"))
+    with pytest.raises(RobotFileError, match=r"r.yaml: not UTF-8 text \(invalid byte at line \d+, byte offset"):
+        load_robot_spec(p)
+
+
+@pytest.mark.parametrize("d, field, words", [
+    (with_module(1, axis=["twist"]), "modules[1].axis", "must be one of"),
+    (doc(units=["m"]), "units", "must be one of"),
+    (doc(units={"m": 1}), "units", "must be one of"),
+    (with_module(3, type=["link"]), "modules[3].type", "unknown module type"),
+    (with_module(3, length=1e300), "modules[3].length", "must lie in [1e-06, 100]"),
+    (with_module(3, length=10**400), "modules[3].length", "must be finite, got <integer of 401 digits>"),
+    (with_module(3, length=1e-300), "modules[3].length", "must lie in"),
+    (with_module(3, mass=1e300), "modules[3].mass", "must lie in"),
+    (with_module(2, max_speed_deg_s=10**400), "modules[2].max_speed_deg_s", "must be finite"),
+    (with_module(2, limits_deg=[-(10**400), 0]), "modules[2].limits_deg[0]", "must be finite"),
+    (with_module(3, name="l1\n"), "modules[3].name", "must be an identifier"),
+    (with_module(3, name="x" * 100_000), "modules[3].name", "must be an identifier"),
+    (doc(name="a\x00b"), "name", "printable"),
+    (doc(name="../../etc/evil"), "name", "without '/'"),
+    (doc(name=".hidden"), "name", "not starting with '.'"),
+    (doc(name="n" * 65), "name", "1 to 64"),
+    (doc(format="f" * 100_000), "format", "must be"),
+    (doc(modules=[doc()["modules"][0]] * 300), "modules", "at most 256 cells"),
+    (doc(**{"z" * 100_000: 1}), "unknown top-level field", "allowed"),
+])
+def test_hostile_values(tmp_path, d, field, words):
+    p = write(tmp_path, d, "r.json")
+    with pytest.raises(RobotFileError) as ei:
+        load_robot_spec(p)
+    msg = str(ei.value)
+    assert field in msg and words in msg and "\n" not in msg and len(msg) < 300, msg[:400]
+
+
+def test_robot_name_with_xml_characters_builds(tmp_path):
+    """Names are XML-escaped in the URDF; a name that is a valid file name and XML text loads."""
+    from trussmp.robot import load_robot
+
+    robot = load_robot(load_robot_spec(write(tmp_path, doc(name='a<b>&"c d'), "r.json")))
+    assert robot.spec.name == 'a<b>&"c d' and ET.fromstring(robot.urdf).get("name") == 'a<b>&"c d'
+
+
 def test_missing_file_and_extension(tmp_path):
     with pytest.raises(RobotFileError, match="no such robot file"):
         load_robot_spec(tmp_path / "nope.yaml")
