@@ -7,9 +7,20 @@ import pytest
 from trussmp.cli import main
 
 
+def strict_json(text):
+    """Parse ``text`` as strict JSON: one object per output, no NaN or Infinity."""
+    def refuse(name):
+        raise AssertionError(f"non-standard JSON constant {name} in output")
+
+    assert text.endswith("\n") and text.count("\n") == 1, "--json prints one line"
+    return json.loads(text, parse_constant=refuse)
+
+
 def run(capsys, *argv):
     code = main(list(argv))
     out, err = capsys.readouterr()
+    if "--json" in argv:
+        strict_json(out)
     return code, out, err
 
 
@@ -142,3 +153,87 @@ def test_view_malformed_trajectory_exit_2(tmp_path, capsys):
     bad.write_text('{"format": "trussmp.trajectory/1", "truss": "missing.json"}')
     code, _, err = run(capsys, "view", str(bad), "--html", str(tmp_path / "x.html"))
     assert code == 2 and "missing.json" in err and not (tmp_path / "x.html").exists()
+
+
+# ------------------------------------------------------------------ hostile input, strict JSON, Ctrl-C
+ROUTE = ["route", "--truss", "paper", "--start", "9", "--goal", "21"]
+
+
+def test_non_finite_numbers_are_null(capsys):
+    code, out, _ = run(capsys, *ROUTE, "--planner", "fusion-aco", "--option", "gsa_iterations=0", "--seed", "1",
+                       "--json")
+    d = strict_json(out)
+    assert code == 0 and d["gsa_cost"] is None and d["gsa_route"] is None and d["history"]
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["route", "--truss", "nope.json", "--start", "9", "--goal", "21"], "no such truss file"),
+    ([*ROUTE, "--reach-max", "0"], "reach_max"),
+    (["route", "--truss", "paper", "--start", "x", "--goal", "21"], "invalid int"),
+    ([*ROUTE, "--planner", "aco", "--option", "alpha=" + "9" * 400], "alpha"),
+    ([*ROUTE, "--planner", "fusion-aco", "--option", "gsa_agents=10000000"], "gsa_agents"),
+    (["truss", "info", "nope.json"], "no such truss file"),
+    (["plan", "--truss", "paper", "--start", "9", "--goal", "21", "--robot", "nope.yaml"], "no such robot file"),
+])
+def test_bad_input_with_json_prints_one_object(capsys, argv, needle):
+    code, out, err = run(capsys, *argv, "--json")
+    d = strict_json(out)
+    assert code == 2 and d["status"] == "BAD_INPUT" and needle in d["error"]
+    assert err.count("\n") == 1 and needle in err
+
+
+@pytest.mark.parametrize("option, needle", [
+    ("alpha=" + "9" * 400, "alpha: expected a finite number"),
+    ("alpha=" + "9" * 5000, "alpha: expected a finite number"),
+    ("beta=" + "[" * 100_000, "beta: expected a finite number"),
+    ("ants=" + "9" * 400, "ants: expected an integer >= 1 and <= 100000"),
+    ("ants=1e400", "ants: expected an integer"),
+    ("iterations=10000001", "iterations: expected an integer >= 1 and <= 1000000"),
+    ("x" * 10_000 + "=1", "has no such option"),
+])
+def test_hostile_options_exit_2_in_one_short_line(capsys, option, needle):
+    code, _out, err = run(capsys, *ROUTE, "--planner", "aco", "--option", option)
+    assert code == 2 and needle in err and err.count("\n") == 1 and len(err) < 300, err[:400]
+
+
+@pytest.mark.parametrize("option", ["gsa_agents=10000000", "gsa_agents=10001", "gsa_iterations=10000000",
+                                    "ants=100001", "nc_max=10000000"])
+def test_size_options_are_bounded(capsys, option):
+    code, _, err = run(capsys, *ROUTE, "--planner", "fusion-aco", "--option", option, "--time-limit", "1")
+    assert code == 2 and option.split("=")[0] in err and "<=" in err
+
+
+def test_hostile_flag_values_are_cut(capsys):
+    code, _, err = run(capsys, *ROUTE, "--ants", "9" * 5000)
+    assert code == 2 and err.count("\n") == 1 and len(err) < 260
+    code, _, err = run(capsys, "route", "--truss", "paper", "--start", "9" * 400, "--goal", "21")
+    assert code == 2 and "start node <integer of 400 digits>" in err
+
+
+def test_time_limit_holds_in_the_gsa_seeding(capsys):
+    """A GSA seeding far beyond the limit stops at it: no ant iteration starts."""
+    code, out, _ = run(capsys, *ROUTE, "--planner", "fusion-aco", "--option", "gsa_agents=10000",
+                       "--option", "gsa_iterations=1000000", "--time-limit", "0.3", "--seed", "1", "--json")
+    d = strict_json(out)
+    assert code in (0, 3) and "time limit 0.3 s reached" in d["message"] and d["iterations"] == 0
+
+
+def test_ctrl_c_at_any_moment_is_one_line():
+    """SIGINT while trussmp imports, parses or plans: exit 130 and one line, never a traceback."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    boot = ("import runpy, sys; sys.argv = ['trussmp', 'route', '--truss', 'paper', '--start', '9', '--goal', '21',"
+            " '--planner', 'aco', '--ants', '1000', '--iterations', '100000']; sys.stderr.write('ready\\n');"
+            " sys.stderr.flush(); runpy.run_module('trussmp', run_name='__main__', alter_sys=True)")
+    for delay in (0.05, 0.2, 0.5, 1.0, 2.0):
+        p = subprocess.Popen([sys.executable, "-c", boot], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert p.stderr.readline() == "ready\n"
+        time.sleep(delay)  # a point in the run, not a measurement
+        p.send_signal(signal.SIGINT)
+        _out, err = p.communicate(timeout=60)
+        if p.returncode != 130 and "trussmp" not in err:  # interrupted in this boot line, before trussmp
+            continue
+        assert p.returncode == 130 and err == "trussmp: interrupted\n", (delay, err[-300:])
