@@ -17,7 +17,6 @@ import json
 import os
 import re
 import reprlib
-from pathlib import Path
 from typing import Any
 
 from .errors import TrussmpError
@@ -54,6 +53,13 @@ def short(value: Any, limit: int = SHORT) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+def short_path(path: str | os.PathLike, limit: int = 120) -> str:
+    """A file path for a message: whole up to ``limit`` characters, else its tail."""
+    text = os.fspath(path) if not isinstance(path, str) else path
+    text = str(text)
+    return text if len(text) <= limit else "..." + text[-(limit - 3):]
+
+
 def real(value: Any, where: str, error: type[TrussmpError], max_abs: float = MAX_ABS) -> float:
     """``value`` as a float if it is a finite int or float with ``|value| <= max_abs``.
 
@@ -70,9 +76,9 @@ def real(value: Any, where: str, error: type[TrussmpError], max_abs: float = MAX
 
 def read_text(path: str | os.PathLike, error: type[TrussmpError], what: str, max_bytes: int = MAX_BYTES) -> str:
     """The UTF-8 text of a file of at most ``max_bytes`` bytes; every failure raises ``error``."""
-    p = Path(path)
+    p = short_path(path)
     try:
-        with open(p, "rb") as fh:
+        with open(path, "rb") as fh:
             data = fh.read(max_bytes + 1)
     except FileNotFoundError:
         raise error(f"{p}: no such {what} file") from None
@@ -238,4 +244,5 @@ def _cut(text: str, limit: int = 80) -> str:
 def load_json_file(path: str | os.PathLike, error: type[TrussmpError], what: str,
                    max_bytes: int | None = None) -> Any:
     """Read and parse a JSON file with every bound of this module (size: ``MAX_BYTES`` unless given)."""
-    return parse_json(read_text(path, error, what, MAX_BYTES if max_bytes is None else max_bytes), str(path), error)
+    return parse_json(read_text(path, error, what, MAX_BYTES if max_bytes is None else max_bytes), short_path(path),
+                      error)

@@ -20,7 +20,7 @@ import numpy as np
 from .errors import QueryError, TrussFileError
 from .files import atomic_write_text, read_json
 from .obstacles import UNITS, MeshObstacle, Obstacle, obstacle_from_json
-from .safe_input import real, short
+from .safe_input import real, short, short_path
 
 FORMAT = "trussmp.truss/1"
 DEFAULT_NODE_RADIUS = 0.04
@@ -97,7 +97,7 @@ class Truss:
     source: Path | None = None
 
     def __post_init__(self) -> None:
-        where = str(self.source) if self.source else f"truss {short(self.name)}"
+        where = short_path(self.source) if self.source else f"truss {short(self.name)}"
         self.node_ids = np.asarray(self.node_ids, dtype=np.int64).reshape(-1)
         self.xyz = np.asarray(self.xyz, dtype=float)
         if self.xyz.shape != (len(self.node_ids), 3):
@@ -256,7 +256,7 @@ def _no_unknown(d: dict, allowed: set[str], where: str) -> None:
 
 def truss_from_dict(d: Any, source: str | Path | None = None) -> Truss:
     """Build a :class:`Truss` from parsed JSON, validating every field."""
-    src = str(source) if source is not None else "<truss data>"
+    src = short_path(source) if source is not None else "<truss data>"
     base_dir = Path(source).resolve().parent if source is not None else None
     if not isinstance(d, dict):
         raise TrussFileError(f"{src}: expected a JSON object at top level")

@@ -33,7 +33,7 @@ import numpy as np
 
 from ..errors import TrajectoryFileError
 from ..files import atomic_write_text, read_json
-from ..safe_input import real, short
+from ..safe_input import real, short, short_path
 
 FORMAT = "trussmp.trajectory/1"
 
@@ -246,4 +246,4 @@ def check_nodes(traj: Trajectory, truss: Any, where: str = "trajectory") -> None
 def load_trajectory(path: str | os.PathLike) -> Trajectory:
     """Read ``trajectory.json``; raises :class:`TrajectoryFileError` naming the file and field."""
     p = Path(path)
-    return trajectory_from_dict(read_json(p, TrajectoryFileError, "trajectory"), str(p), p.resolve().parent)
+    return trajectory_from_dict(read_json(p, TrajectoryFileError, "trajectory"), short_path(p), p.resolve().parent)

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import RobotFileError
-from ..safe_input import parse_json, parse_yaml, read_text, short
+from ..safe_input import parse_json, parse_yaml, read_text, short, short_path
 from ..truss import models_dir
 
 FORMAT = "trussmp.robot/1"
@@ -220,7 +220,7 @@ def _module_from_dict(d: Any, where: str, per_m: float) -> ModuleSpec:
 
 def robot_spec_from_dict(d: Any, source: str | Path | None = None) -> RobotSpec:
     """Validate a parsed module file; errors name ``source`` and the field."""
-    where = str(source) if source is not None else "<robot>"
+    where = short_path(source) if source is not None else "<robot>"
     if not isinstance(d, dict):
         raise _fail(where, f"top level must be a mapping, got {type(d).__name__}")
     for key in d:
@@ -284,10 +284,11 @@ def load_robot_spec(path: str | os.PathLike = "default") -> RobotSpec:
     p = resolve_robot_path(path)
     ext = p.suffix.lower()
     if ext not in (".yaml", ".yml", ".json"):
-        raise RobotFileError(f"{p}: unknown file extension {p.suffix!r} (expected .yaml, .yml or .json)")
+        raise RobotFileError(f"{short_path(p)}: unknown file extension {short(p.suffix)} "
+                             "(expected .yaml, .yml or .json)")
     text = read_text(p, RobotFileError, "robot", MAX_FILE_BYTES)
     parse = parse_json if ext == ".json" else parse_yaml  # YAML: safe loader, no aliases, bounded depth
-    return robot_spec_from_dict(parse(text, str(p), RobotFileError), p)
+    return robot_spec_from_dict(parse(text, short_path(p), RobotFileError), p)
 
 
 def reversed_spec(spec: RobotSpec) -> RobotSpec:
