@@ -177,6 +177,31 @@ def test_fuzz_robot_bytes(tmp_path, ext):
         expect_clean(load_robot_spec, p)
 
 
+def trajectory_doc():
+    eye = [[1.0 if i == j else 0.0 for j in range(4)] for i in range(4)]
+    m = models_dir()
+    return {"format": "trussmp.trajectory/1", "truss": str(m / "paper_truss.json"),
+            "robot": str(m / "cellular_biped.yaml"), "robot_urdf": str(m / "cellular_biped.urdf"),
+            "joint_names": ["j1", "j2", "j3", "j4", "j5"], "route": [9, 16], "route_planner": "astar",
+            "samples": [{"t": float(k), "q": [0.1 * k] * 5, "stance": "A", "stance_node": 9, "base_pose": eye}
+                        for k in range(3)],
+            "swings": [{"index": 1, "stance": "A", "holding_node": 9, "from_node": None, "to_node": 16,
+                        "t_start": 0.0, "t_end": 2.0}],
+            "grips": [{"node": 9, "gripper": "A", "approach": [0, 0, 1], "t": 0.0}]}
+
+
+def test_fuzz_trajectory_structure(paper):
+    from trussmp.motion.trajectory import check_nodes, trajectory_from_dict
+
+    rng = random.Random(13)
+    base = trajectory_doc()
+    assert len(trajectory_from_dict(copy.deepcopy(base), "t.json")) == 3
+    for _ in range(1000):
+        traj = expect_clean(trajectory_from_dict, mutate(base, rng), "t.json")
+        if traj is not None:
+            expect_clean(check_nodes, traj, paper)
+
+
 def test_valid_files_still_load():
     """The fuzz seeds are valid: the mutations, not the base files, are what fail."""
     assert truss_from_dict(copy.deepcopy(PAPER)).n_nodes == 24
