@@ -317,7 +317,8 @@ def main(argv: list[str] | None = None) -> int:
                             format="%(levelname)s %(message)s")
         return int(args.func(args))
     except TrussmpError as exc:
-        message = " ".join(str(exc).split())  # one line whatever the message holds
+        message = " ".join(str(exc).split())  # one line whatever the message holds, and a short one
+        message = message if len(message) <= 300 else message[:297] + "..."
         sys.stderr.write(f"trussmp: error: {message}\n")
         return _bad_input(message, as_json)
     except KeyboardInterrupt:

@@ -7,7 +7,6 @@ of the step graph, and dispatches to the named planner.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -16,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import OptionError, QueryError
+from ..safe_input import short
 from ..steps import StepGraph
 from .base import Objective, RouteQuery, RouteResult, Status, make_result, route_metrics
 from .exact import ExactOptions, astar, dijkstra
@@ -51,7 +51,7 @@ def get_planner(name: str) -> PlannerInfo:
     try:
         return PLANNERS[name]
     except KeyError:
-        raise OptionError(f"planner: unknown planner {name!r} (known: {', '.join(sorted(PLANNERS))})") from None
+        raise OptionError(f"planner: unknown planner {short(name)} (known: {', '.join(sorted(PLANNERS))})") from None
 
 
 def as_rng(rng: np.random.Generator | int | None) -> np.random.Generator:
@@ -81,8 +81,9 @@ def make_query(graph: StepGraph, start: int, goal: int, objective: Objective | s
             raise QueryError(f"{role} node {nid} is covered by an obstacle")
     if isinstance(objective, str):
         objective = Objective(objective)
-    if time_limit is not None and (not math.isfinite(time_limit) or time_limit <= 0):
-        raise OptionError(f"time_limit: must be a positive number of seconds, got {time_limit!r}")
+    if time_limit is not None and (isinstance(time_limit, bool) or not isinstance(time_limit, (int, float, np.integer))
+                                   or not 0 < time_limit < 1e300):
+        raise OptionError(f"time_limit: must be a positive number of seconds, got {short(time_limit)}")
     return RouteQuery(graph, s, g, objective, time_limit)
 
 
