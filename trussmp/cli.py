@@ -146,14 +146,17 @@ def _cmd_truss_info(args: argparse.Namespace) -> int:
 def _cmd_plan(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .motion import RefineOptions, SwingOptions, check_trajectory, plan_motion
-    from .robot import load_robot
-    from .routing.base import Objective
-    from .steps import build_step_graph
+    from .robot import load_robot, load_robot_spec
     from .truss import load_truss
 
     truss = load_truss(args.truss)
-    robot = load_robot(args.robot)
+    robot_spec = load_robot_spec(args.robot)  # bad files are refused before the planners load
+
+    from .motion import RefineOptions, SwingOptions, check_trajectory, plan_motion
+    from .routing.base import Objective
+    from .steps import build_step_graph
+
+    robot = load_robot(robot_spec)
     graph = build_step_graph(truss, args.reach_min, args.reach_max)
     route_options = _parse_options(args.planner, args.option, {"ants": args.ants, "iterations": args.iterations})
     options = RefineOptions(swing=SwingOptions(planner=args.swing_planner, time_limit=args.swing_time))

@@ -27,6 +27,8 @@ MAX_BYTES = 128 * 1024 * 1024
 MAX_DEPTH = 64
 #: most YAML nodes (scalars, lists, mappings) accepted in one file
 MAX_YAML_NODES = 200_000
+#: bytes read at a time
+_CHUNK = 1 << 20
 #: longest text :func:`short` returns
 SHORT = 40
 #: largest magnitude :func:`real` accepts by default
@@ -79,7 +81,14 @@ def read_text(path: str | os.PathLike, error: type[TrussmpError], what: str, max
     p = short_path(path)
     try:
         with open(path, "rb") as fh:
-            data = fh.read(max_bytes + 1)
+            chunks, size = [], 0
+            while size <= max_bytes:  # chunks: no buffer of the cap's size up front
+                chunk = fh.read(min(_CHUNK, max_bytes + 1 - size))
+                if not chunk:
+                    break
+                chunks.append(chunk)
+                size += len(chunk)
+            data = b"".join(chunks)
     except FileNotFoundError:
         raise error(f"{p}: no such {what} file") from None
     except IsADirectoryError:
