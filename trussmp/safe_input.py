@@ -22,7 +22,7 @@ from typing import Any
 from .errors import TrussmpError
 
 #: default cap on an input file's size (bytes)
-MAX_BYTES = 128 * 1024 * 1024
+MAX_BYTES = 256 * 1024 * 1024  # a 10^6-node lattice as save_truss writes it is 160 MB
 #: deepest nesting of lists/objects accepted in an input file
 MAX_DEPTH = 64
 #: most YAML nodes (scalars, lists, mappings) accepted in one file
@@ -114,16 +114,23 @@ _LONG_INT = re.compile(r"\d{" + str(_MAX_INT_DIGITS + 1) + ",}")
 
 
 def _bracket_depth_bound(text: str) -> int:
-    """An upper bound of the JSON nesting depth of ``text`` (brackets in strings count too), vectorised."""
+    """An upper bound of the JSON nesting depth of ``text`` (brackets in strings count too).
+
+    Vectorised over 1 MiB blocks, so the extra memory stays a few MiB whatever the size.
+    """
     import numpy as np
 
-    b = np.frombuffer(text.encode("utf-8", "surrogatepass"), dtype=np.uint8)
+    data = text.encode("utf-8", "surrogatepass")
     step = np.zeros(256, dtype=np.int64)
     step[[ord("["), ord("{")]] = 1
     step[[ord("]"), ord("}")]] = -1
-    if len(b) == 0:
-        return 0
-    return int(np.cumsum(step[b]).max(initial=0))
+    depth = best = 0
+    for lo in range(0, len(data), _CHUNK):
+        block = np.frombuffer(data, dtype=np.uint8, count=min(_CHUNK, len(data) - lo), offset=lo)
+        run = np.cumsum(step[block]) + depth
+        best = max(best, int(run.max()))
+        depth = int(run[-1])
+    return best
 
 
 def _json_too_deep(text: str, max_depth: int) -> int | None:
