@@ -195,7 +195,7 @@ def test_hostile_values_name_the_field_briefly(tmp_path, doc, field):
      "more than 4300 digits"),
     ("[" * 100_000 + "]" * 100_000, "nested deeper than 64"),
     ('{"a": ' * 3000 + "1" + "}" * 3000, "nested deeper than 64"),
-    ("[" * 40 + " " * (1 << 20) + "[" * 40 + "]" * 80, "nested deeper than 64 levels at line 1 column 1048617"),
+    ("[" * 40 + " " * (1 << 20) + "[" * 40 + "]" * 80, "nested deeper than 64 levels at line 1 column 1048641"),
     ('{"name": "\\udcff"}', "surrogate"),
 ])
 def test_hostile_text(tmp_path, text, words):
