@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import OptionError
+from ..safe_input import short
 from ..steps import StepGraph
 
 OBJECTIVES = ("length", "steps", "turns")
@@ -20,6 +21,10 @@ class Status(StrEnum):
     FOUND = "FOUND"
     NO_ROUTE = "NO_ROUTE"
     TIME_LIMIT = "TIME_LIMIT"
+
+
+def _number(value: object) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
 
 
 @dataclass(frozen=True)
@@ -36,12 +41,12 @@ class Objective:
     turn_tol_deg: float = 1.0
 
     def __post_init__(self) -> None:
-        if self.kind not in OBJECTIVES:
-            raise OptionError(f"objective: unknown objective {self.kind!r} (known: {', '.join(OBJECTIVES)})")
-        if not math.isfinite(self.turn_penalty) or self.turn_penalty < 0:
-            raise OptionError(f"turn_penalty: must be >= 0, got {self.turn_penalty!r}")
-        if not math.isfinite(self.turn_tol_deg) or not 0 <= self.turn_tol_deg < 180:
-            raise OptionError(f"turn_tol_deg: must be in [0, 180), got {self.turn_tol_deg!r}")
+        if not isinstance(self.kind, str) or self.kind not in OBJECTIVES:
+            raise OptionError(f"objective: unknown objective {short(self.kind)} (known: {', '.join(OBJECTIVES)})")
+        if not _number(self.turn_penalty) or not 0 <= self.turn_penalty < 1e300:
+            raise OptionError(f"turn_penalty: must be >= 0, got {short(self.turn_penalty)}")
+        if not _number(self.turn_tol_deg) or not 0 <= self.turn_tol_deg < 180:
+            raise OptionError(f"turn_tol_deg: must be in [0, 180), got {short(self.turn_tol_deg)}")
 
     @property
     def cos_tol(self) -> float:
