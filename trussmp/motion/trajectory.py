@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,7 +31,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import TrajectoryFileError
-from ..files import atomic_write_text, read_json
+from ..files import atomic_write_text, dumps_strict, read_json
+from ..safe_input import real, short, short_path
 
 FORMAT = "trussmp.trajectory/1"
 
@@ -111,7 +111,7 @@ class Trajectory:
         """Write the JSON (and CSV) atomically. Files inside the JSON's folder are named relative
         to it, others by absolute path; :func:`trussmp.save_plan` writes a self-contained folder."""
         json_path = Path(json_path)
-        text = json.dumps(self.to_dict(json_path.parent)) + "\n"
+        text = dumps_strict(self.to_dict(json_path.parent)) + "\n"
         csv_text = self.csv_text() if csv_path is not None else None
         atomic_write_text(json_path, text)
         if csv_path is not None and csv_text is not None:
@@ -129,13 +129,17 @@ def _resolve(value: Any, base: Path, where: str, key: str, required: bool = True
     """A file named in the trajectory, relative to its folder ``base``."""
     if value is None and not required:
         return None
-    if not isinstance(value, str) or not value:
-        raise TrajectoryFileError(f"{where}: {key}: expected a file path, got {value!r}")
+    if not isinstance(value, str) or not value or "\0" in value:
+        raise TrajectoryFileError(f"{where}: {key}: expected a file path, got {short(value)}")
     p = Path(value)
     if not p.is_absolute():
         p = base / p
-    if must_exist and not p.is_file():
-        raise TrajectoryFileError(f"{where}: {key}: no such file {str(p)!r}")
+    try:
+        found = p.is_file()
+    except (OSError, ValueError):  # e.g. a name too long for the file system
+        found = False
+    if must_exist and not found:
+        raise TrajectoryFileError(f"{where}: {key}: no such file {short(str(p), 80)}")
     return p
 
 
@@ -148,7 +152,7 @@ def trajectory_from_dict(d: Any, where: str = "<trajectory>", base_dir: Path | N
         raise TrajectoryFileError(f"{where}: expected a JSON object at top level")
     fmt = _field(d, "format", where)
     if fmt != FORMAT:
-        raise TrajectoryFileError(f"{where}: format: unknown format {fmt!r} (expected {FORMAT!r})")
+        raise TrajectoryFileError(f"{where}: format: unknown format {short(fmt)} (expected {FORMAT!r})")
     must = require_files
     truss_path = _resolve(_field(d, "truss", where), base, where, "truss", must_exist=must)
     robot_path = _resolve(d.get("robot"), base, where, "robot", required=False, must_exist=must)
@@ -170,14 +174,11 @@ def trajectory_from_dict(d: Any, where: str = "<trajectory>", base_dir: Path | N
         w = f"{where}: samples[{k}]"
         if not isinstance(s, dict):
             raise TrajectoryFileError(f"{w}: expected an object")
-        tk = _field(s, "t", w)
-        if isinstance(tk, bool) or not isinstance(tk, (int, float)):
-            raise TrajectoryFileError(f"{w}.t: expected a number of seconds, got {tk!r}")
-        t[k] = float(tk)
+        t[k] = real(_field(s, "t", w), f"{w}.t", TrajectoryFileError)
         try:
             qk = np.asarray(_field(s, "q", w), dtype=float)
             pose = np.asarray(_field(s, "base_pose", w), dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise TrajectoryFileError(f"{w}: q and base_pose must be numbers") from None
         if qk.shape != (nq,):
             raise TrajectoryFileError(f"{w}.q: expected {nq} joint values, got shape {qk.shape}")
@@ -187,10 +188,10 @@ def trajectory_from_dict(d: Any, where: str = "<trajectory>", base_dir: Path | N
             raise TrajectoryFileError(f"{w}: values must be finite")
         st = _field(s, "stance", w)
         if st not in ("A", "B"):
-            raise TrajectoryFileError(f"{w}.stance: expected 'A' or 'B', got {st!r}")
+            raise TrajectoryFileError(f"{w}.stance: expected 'A' or 'B', got {short(st)}")
         node = _field(s, "stance_node", w)
-        if isinstance(node, bool) or not isinstance(node, int):
-            raise TrajectoryFileError(f"{w}.stance_node: expected a node id, got {node!r}")
+        if isinstance(node, bool) or not isinstance(node, int) or not -(2**63) <= node < 2**63:
+            raise TrajectoryFileError(f"{w}.stance_node: expected a node id, got {short(node)}")
         q[k], bp[k] = qk, pose
         stance.append(st)
         nodes.append(node)
@@ -203,8 +204,15 @@ def trajectory_from_dict(d: Any, where: str = "<trajectory>", base_dir: Path | N
     grips = _records(d.get("grips", []), f"{where}: grips", ("node", "gripper", "approach", "t"))
     for k, g in enumerate(grips):
         a = g["approach"]
-        if not (isinstance(a, list) and len(a) == 3 and all(isinstance(v, (int, float)) for v in a)):
-            raise TrajectoryFileError(f"{where}: grips[{k}].approach: expected [x, y, z], got {a!r}")
+        if not (isinstance(a, list) and len(a) == 3):
+            raise TrajectoryFileError(f"{where}: grips[{k}].approach: expected [x, y, z], got {short(a)}")
+        for v in a:
+            real(v, f"{where}: grips[{k}].approach", TrajectoryFileError)
+        real(g["t"], f"{where}: grips[{k}].t", TrajectoryFileError)
+        _id_list([g["node"]], f"{where}: grips[{k}].node")
+    for k, sw in enumerate(swings):
+        for key in ("t_start", "t_end"):
+            real(sw[key], f"{where}: swings[{k}].{key}", TrajectoryFileError)
     meta = {k: v for k, v in d.items() if k not in {"format", "truss", "robot", "robot_urdf", "joint_names",
                                                      "route", "samples", "swings", "grips"}}
     return Trajectory(list(names), t, q, stance, nodes, bp, swings, grips, route, meta, truss_path, robot_path,
@@ -212,8 +220,9 @@ def trajectory_from_dict(d: Any, where: str = "<trajectory>", base_dir: Path | N
 
 
 def _id_list(value: Any, where: str) -> list[int]:
-    if not isinstance(value, list) or not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
-        raise TrajectoryFileError(f"{where}: expected a list of node ids, got {value!r}")
+    if not isinstance(value, list) or not all(isinstance(v, int) and not isinstance(v, bool)
+                                              and -(2**63) <= v < 2**63 for v in value):
+        raise TrajectoryFileError(f"{where}: expected a list of node ids, got {short(value)}")
     return list(value)
 
 
@@ -222,7 +231,7 @@ def _records(value: Any, where: str, keys: tuple[str, ...]) -> list[dict[str, An
         raise TrajectoryFileError(f"{where}: expected a list of objects, got {type(value).__name__}")
     for k, rec in enumerate(value):
         if not isinstance(rec, dict):
-            raise TrajectoryFileError(f"{where}[{k}]: expected an object, got {rec!r}")
+            raise TrajectoryFileError(f"{where}[{k}]: expected an object, got {short(rec)}")
         for key in keys:
             if key not in rec:
                 raise TrajectoryFileError(f"{where}[{k}].{key}: missing field")
@@ -236,7 +245,7 @@ def check_nodes(traj: Trajectory, truss: Any, where: str = "trajectory") -> None
     named += [("grips node", g["node"]) for g in traj.grips]
     for what, n in named:
         if n not in known:
-            raise TrajectoryFileError(f"{where}: {what} {n} is not a node of truss {truss.name!r}")
+            raise TrajectoryFileError(f"{where}: {what} {n} is not a node of truss {short(truss.name)}")
 
 
 def load_trajectory(path: str | os.PathLike, require_files: bool = True) -> Trajectory:
@@ -245,5 +254,5 @@ def load_trajectory(path: str | os.PathLike, require_files: bool = True) -> Traj
     The files it names are found relative to its own folder, from any current directory;
     ``require_files=False`` accepts missing ones (for a caller that supplies its own)."""
     p = Path(path)
-    return trajectory_from_dict(read_json(p, TrajectoryFileError, "trajectory"), str(p), p.resolve().parent,
+    return trajectory_from_dict(read_json(p, TrajectoryFileError, "trajectory"), short_path(p), p.resolve().parent,
                                 require_files)
