@@ -10,11 +10,27 @@
     </inertial>
     <visual>
       <origin xyz="0 0 0.0225" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.045" length="0.115"/></geometry>
+      <geometry><cylinder radius="0.045" length="0.025"/></geometry>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0.01" rpy="0 0 0"/>
+      <geometry><sphere radius="0.045"/></geometry>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0.035" rpy="0 0 0"/>
+      <geometry><sphere radius="0.045"/></geometry>
     </visual>
     <collision>
       <origin xyz="0 0 0.0225" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.045" length="0.115"/></geometry>
+      <geometry><cylinder radius="0.045" length="0.025"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.01" rpy="0 0 0"/>
+      <geometry><sphere radius="0.045"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.035" rpy="0 0 0"/>
+      <geometry><sphere radius="0.045"/></geometry>
     </collision>
   </link>
   <joint name="dock_a_to_grip_a" type="fixed">
@@ -30,11 +46,11 @@
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.1"/></geometry>
+      <geometry><sphere radius="0.05"/></geometry>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.1"/></geometry>
+      <geometry><sphere radius="0.05"/></geometry>
     </collision>
   </link>
   <joint name="j1" type="revolute">
@@ -52,11 +68,11 @@
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.1"/></geometry>
+      <geometry><sphere radius="0.05"/></geometry>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.1"/></geometry>
+      <geometry><sphere radius="0.05"/></geometry>
     </collision>
   </link>
   <joint name="j2" type="revolute">
@@ -74,11 +90,27 @@
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.04" length="0.72"/></geometry>
+      <geometry><cylinder radius="0.04" length="0.64"/></geometry>
+    </visual>
+    <visual>
+      <origin xyz="0 0 -0.32" rpy="0 0 0"/>
+      <geometry><sphere radius="0.04"/></geometry>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0.32" rpy="0 0 0"/>
+      <geometry><sphere radius="0.04"/></geometry>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.04" length="0.72"/></geometry>
+      <geometry><cylinder radius="0.04" length="0.64"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 -0.32" rpy="0 0 0"/>
+      <geometry><sphere radius="0.04"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.32" rpy="0 0 0"/>
+      <geometry><sphere radius="0.04"/></geometry>
     </collision>
   </link>
   <joint name="j2_to_l1" type="fixed">
@@ -106,7 +138,7 @@
     <child link="j3"/>
     <origin xyz="0 0 0.43" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.141592653589793" upper="3.141592653589793" effort="50" velocity="0.5235987755982988"/>
+    <limit lower="-2.356194490192345" upper="2.356194490192345" effort="50" velocity="0.5235987755982988"/>
   </joint>
   <link name="l2">
     <inertial>
@@ -116,11 +148,27 @@
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.04" length="0.72"/></geometry>
+      <geometry><cylinder radius="0.04" length="0.64"/></geometry>
+    </visual>
+    <visual>
+      <origin xyz="0 0 -0.32" rpy="0 0 0"/>
+      <geometry><sphere radius="0.04"/></geometry>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0.32" rpy="0 0 0"/>
+      <geometry><sphere radius="0.04"/></geometry>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.04" length="0.72"/></geometry>
+      <geometry><cylinder radius="0.04" length="0.64"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 -0.32" rpy="0 0 0"/>
+      <geometry><sphere radius="0.04"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.32" rpy="0 0 0"/>
+      <geometry><sphere radius="0.04"/></geometry>
     </collision>
   </link>
   <joint name="j3_to_l2" type="fixed">
@@ -136,11 +184,11 @@
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.1"/></geometry>
+      <geometry><sphere radius="0.05"/></geometry>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.1"/></geometry>
+      <geometry><sphere radius="0.05"/></geometry>
     </collision>
   </link>
   <joint name="j4" type="revolute">
@@ -158,11 +206,11 @@
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.1"/></geometry>
+      <geometry><sphere radius="0.05"/></geometry>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.1"/></geometry>
+      <geometry><sphere radius="0.05"/></geometry>
     </collision>
   </link>
   <joint name="j5" type="revolute">
@@ -180,11 +228,27 @@
     </inertial>
     <visual>
       <origin xyz="0 0 -0.0225" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.045" length="0.115"/></geometry>
+      <geometry><cylinder radius="0.045" length="0.025"/></geometry>
+    </visual>
+    <visual>
+      <origin xyz="0 0 -0.035" rpy="0 0 0"/>
+      <geometry><sphere radius="0.045"/></geometry>
+    </visual>
+    <visual>
+      <origin xyz="0 0 -0.01" rpy="0 0 0"/>
+      <geometry><sphere radius="0.045"/></geometry>
     </visual>
     <collision>
       <origin xyz="0 0 -0.0225" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.045" length="0.115"/></geometry>
+      <geometry><cylinder radius="0.045" length="0.025"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 -0.035" rpy="0 0 0"/>
+      <geometry><sphere radius="0.045"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 -0.01" rpy="0 0 0"/>
+      <geometry><sphere radius="0.045"/></geometry>
     </collision>
   </link>
   <joint name="j5_to_grip_b" type="fixed">

@@ -29,7 +29,8 @@ def _rot(axis, a):
 class StandInRobot:
     """A small numpy-FK robot with the scene's robot contract: 5 joints (z y y y z), six capsules.
 
-    ``radius_error`` perturbs the URDF's radii (to test the verifier's consistency check).
+    Its URDF writes each capsule exactly: a cylinder over the segment plus a sphere at each end.
+    ``radius_error`` grows the URDF's radii (the verifier must then see a bigger robot).
     """
 
     joint_names = ("j1", "j2", "j3", "j4", "j5")
@@ -83,8 +84,11 @@ class StandInRobot:
         def coll(ln):
             sh = next(s for s in self.collision_shapes() if s.link == ln)
             r, L = sh.dims
-            return (f'<collision><origin xyz="0 0 {sh.offset[2, 3]}"/><geometry>'
-                    f'<cylinder radius="{r + self.radius_error}" length="{L + 2 * r}"/></geometry></collision>')
+            z, r = sh.offset[2, 3], r + self.radius_error
+            return (f'<collision><origin xyz="0 0 {z}"/><geometry><cylinder radius="{r}" length="{L}"/>'
+                    '</geometry></collision>'
+                    + "".join(f'<collision><origin xyz="0 0 {z + e}"/><geometry><sphere radius="{r}"/></geometry>'
+                              '</collision>' for e in (-L / 2, L / 2)))
 
         s = f'<robot name="standin"><link name="gA">{coll("gA")}</link>'
         prev = "gA"
@@ -269,7 +273,9 @@ def test_scene_and_verifier_agree_on_random_configs(truss, robot, scene, gripper
     v_lo = Verifier(truss, robot, scene.margin - 1e-4, end_zone=scene.end_zone)
     v_hi = Verifier(truss, robot, scene.margin + 1e-4, end_zone=scene.end_zone)
     rng = np.random.default_rng(20240)
-    Q = rng.uniform(robot.lower, robot.upper, (600, robot.nq))
+    lo, hi = robot.lower.copy(), robot.upper.copy()
+    lo[2], hi[2] = -np.pi, np.pi  # the knee past its limits: self-collisions agree too
+    Q = rng.uniform(lo, hi, (600, robot.nq))
     ch = scene.checker(st)
     fcl_ok = np.array([ch.is_valid(q) for q in Q])
     coal_ok = np.array([v.is_valid(q, st) for q in Q])

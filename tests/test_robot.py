@@ -165,12 +165,13 @@ def test_urdf_loads_in_pinocchio(robot):
     urdf = spec_to_urdf(load_robot_spec())
     model = pin.buildModelFromXML(urdf)
     assert model.nq == 5 and [model.names[i] for i in range(1, 6)] == ["j1", "j2", "j3", "j4", "j5"]
-    np.testing.assert_allclose(np.degrees(model.upperPositionLimit), [180, 90, 180, 90, 180])
-    np.testing.assert_allclose(np.degrees(model.lowerPositionLimit), [-180, -90, -180, -90, -180])
+    np.testing.assert_allclose(np.degrees(model.upperPositionLimit), [180, 90, 135, 90, 180])
+    np.testing.assert_allclose(np.degrees(model.lowerPositionLimit), [-180, -90, -135, -90, -180])
     np.testing.assert_allclose(np.degrees(model.velocityLimit), 30)
     geom = pin.buildGeomFromUrdfString(model, urdf, pin.GeometryType.COLLISION)
     vis = pin.buildGeomFromUrdfString(model, urdf, pin.GeometryType.VISUAL)
-    assert geom.ngeoms == 9 and vis.ngeoms == 9
+    # capsules (grippers, links) are a cylinder + 2 spheres, the rest one element each
+    assert geom.ngeoms == 17 and vis.ngeoms == 17
     assert model.existFrame("dock_a") and model.existFrame("dock_b")
     assert robot.nq == 5 and robot.joint_names == ("j1", "j2", "j3", "j4", "j5")
     np.testing.assert_allclose(robot.max_acceleration, math.radians(60))
@@ -191,8 +192,82 @@ def test_urdf_structure():
             assert lk.find("inertial") is None
             continue
         assert lk.find("inertial/mass") is not None
-        assert lk.find("visual/geometry/cylinder") is not None and lk.find("collision/geometry/cylinder") is not None
+        kinds = [[g.tag for g in lk.findall(f"{tag}/geometry/*")] for tag in ("visual", "collision")]
+        assert kinds[0] == kinds[1] and kinds[0] in (["cylinder"], ["sphere"], ["cylinder", "sphere", "sphere"])
     assert "capsule" not in ET.tostring(root, encoding="unicode")
+
+
+def _capsule_elements(s):
+    """(kind, radius, length, centre, axis) of the URDF elements an exact capsule/cylinder/sphere is made of."""
+    c, z = s.offset[:3, 3], s.offset[:3, 2]
+    if s.kind == "sphere":
+        return [("sphere", s.dims[0], 0.0, c, None)]
+    out = [("cylinder", s.dims[0], s.dims[1], c, z)]
+    if s.kind == "capsule":
+        out += [("sphere", s.dims[0], 0.0, c + e * z * s.dims[1] / 2, None) for e in (-1, 1)]
+    return out
+
+
+@pytest.mark.parametrize("which", ["default", "yaw"])
+def test_urdf_describes_exactly_the_planned_shapes(robot, which):
+    """Pinocchio's reading of the URDF, element by element, is the planner's collision shapes."""
+    robot = robot if which == "default" else yaw_robot()
+    model = pin.buildModelFromXML(robot.urdf)
+    data = model.createData()
+    for tag in (pin.GeometryType.COLLISION, pin.GeometryType.VISUAL):
+        gm = pin.buildGeomFromUrdfString(model, robot.urdf, tag)
+        q = robot.random_q(np.random.default_rng(2))
+        pin.framesForwardKinematics(model, data, q)
+        gd = pin.GeometryData(gm)
+        pin.updateGeometryPlacements(model, data, gm, gd)
+        got = []
+        for i, go in enumerate(gm.geometryObjects):
+            M = gd.oMg[i]
+            g = go.geometry
+            kind = type(g).__name__.lower()
+            length = 2 * g.halfLength if kind == "cylinder" else 0.0
+            got.append((model.frames[go.parentFrame].name, kind, g.radius, length, M.translation, M.rotation[:, 2]))
+        want = []
+        for s, T in zip(robot.collision_shapes(), robot.shape_placements(q, "A")):
+            moved = LinkShape(s.name, s.link, s.kind, s.dims, T, s.gripper, s.index)
+            want += [(s.link, *e) for e in _capsule_elements(moved)]
+        assert len(got) == len(want)
+        for a, b in zip(sorted(got, key=lambda x: (x[0], x[1], tuple(np.round(x[4], 9)))),
+                        sorted(want, key=lambda x: (x[0], x[1], tuple(np.round(x[4], 9)))), strict=True):
+            assert a[:4] == b[:4]
+            np.testing.assert_allclose(a[4], b[4], atol=1e-12)
+            if b[5] is not None:
+                assert abs(abs(a[5] @ b[5]) - 1.0) < 1e-12
+
+
+def test_neighbouring_bodies_never_interpenetrate(robot):
+    """Cells joined by one joint touch at most, at any q in range; the knee's links stay apart at its limit."""
+    import coal
+
+    model = pin.buildModelFromXML(robot.urdf)
+    data = model.createData()
+    gm = pin.buildGeomFromUrdfString(model, robot.urdf, pin.GeometryType.COLLISION)
+    gd = pin.GeometryData(gm)
+    index = {s.link: s.index for s in robot.collision_shapes()}
+    link = [model.frames[go.parentFrame].name for go in gm.geometryObjects]
+    pairs = [(a, b) for a in range(gm.ngeoms) for b in range(a + 1, gm.ngeoms)
+             if abs(index[link[a]] - index[link[b]]) == 1]
+    rng = np.random.default_rng(11)
+    Q = np.vstack([robot.random_q(rng) for _ in range(200)] + [np.radians([0, 90, 135, -90, 0])])
+    worst = np.inf
+    for q in Q:
+        pin.updateGeometryPlacements(model, data, gm, gd, q)
+        for a, b in pairs:
+            d = coal.distance(gm.geometryObjects[a].geometry, gd.oMg[a],
+                              gm.geometryObjects[b].geometry, gd.oMg[b],
+                              coal.DistanceRequest(), coal.DistanceResult())
+            worst = min(worst, d)
+    assert worst > -1e-6
+    # knee at its limits: l1 and l2 end spheres (0.11 m from the axis, r 0.04) 4.2 mm apart
+    for j3 in (robot.lower[2], robot.upper[2]):
+        P = robot.shape_placements(np.array([0, 0, j3, 0, 0]), "A")
+        ends = [P[k, :3, 3] + sgn * P[k, :3, 2] * 0.32 for k, sgn in ((3, 1), (5, -1))]
+        assert math.isclose(np.linalg.norm(ends[0] - ends[1]) - 0.08, 0.0042, abs_tol=1e-4)
 
 
 def test_shipped_urdf_reproducible(tmp_path, robot):
@@ -286,7 +361,7 @@ def test_collision_shapes(robot):
     assert [s.index for s in shapes] == list(range(9))
     assert shapes[0].gripper == "A" and shapes[-1].gripper == "B" and all(s.gripper is None for s in shapes[1:-1])
     for s in shapes:
-        assert s.kind in ("capsule", "cylinder") and all(x >= 0 for x in s.dims)
+        assert s.kind in ("capsule", "cylinder", "sphere") and all(x >= 0 for x in s.dims)
     l1 = shapes[3]
     assert l1.kind == "capsule" and math.isclose(l1.dims[0] * 2 + l1.dims[1], 0.72)
     # gripper bodies stay clear of the docked ball (radius 0.04)

@@ -1,5 +1,6 @@
 """The independent Pinocchio + coal verifier."""
 
+import json
 import subprocess
 import sys
 
@@ -76,10 +77,105 @@ def test_allowed_contacts_match_the_rule(robot):
     assert not Verifier(into, robot, 0.01).is_valid(q, allowed)
 
 
-def test_urdf_must_match_the_collision_shapes(truss):
-    with pytest.raises(TrussmpError, match="does not match"):
-        Verifier(truss, StandInRobot(radius_error=0.002))
-    Verifier(truss, StandInRobot())
+def test_radii_come_from_the_urdf(truss):
+    """The verifier sees what the URDF says, not the planner's shapes: a fatter URDF collides more."""
+    st = Stance("B", 16, pose(truss.xyz[truss.index(16)], [0.0, 0.0, 1.0]))
+    Q = np.random.default_rng(3).uniform(-3.1, 3.1, (200, 5))
+    thin = Verifier(truss, StandInRobot(), 0.0)
+    fat = Verifier(truss, StandInRobot(radius_error=0.02), 0.0)
+    ok_thin = np.array([thin.is_valid(q, st) for q in Q])
+    ok_fat = np.array([fat.is_valid(q, st) for q in Q])
+    assert not np.any(ok_fat & ~ok_thin) and np.sum(ok_thin & ~ok_fat) >= 5
+
+
+def _flat_urdf(robot):
+    """The robot's URDF with every capsule (cylinder + two end spheres) replaced by one flat cylinder."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(robot.urdf)
+    shapes = {s.link: s for s in robot.collision_shapes()}
+    for link in root.findall("link"):
+        s = shapes.get(link.get("name"))
+        if s is None or s.kind != "capsule":
+            continue
+        for tag in ("collision", "visual"):
+            for el in link.findall(tag):
+                if el.find("geometry/sphere") is not None:
+                    link.remove(el)
+                else:
+                    el.find("geometry/cylinder").set("length", repr(s.dims[1] + 2 * s.dims[0]))
+    return ET.tostring(root, encoding="unicode")
+
+
+def test_no_shape_substitution_a_flat_rim_is_seen(robot):
+    """A small ball just past the rim of l1's knee end: it hits a flat cylinder, not the capsule."""
+    from trussmp.truss import Truss
+
+    q = np.zeros(5)
+    end = robot.shape_placements(q, "A")[3] @ np.array([0.0, 0.0, 0.36, 1.0])  # l1's flat end centre
+    probe = end[:3] + np.array([0.043, 0.0, 0.003])
+    tr = Truss([1, 2, 3], [[3.0, 0.0, 0.0], probe, probe + np.array([1.0, 0.0, 0.0])], [[2, 3]], node_radius=0.005,
+               strut_radius=0.002)
+    st = Stance("A", 1, np.eye(4))
+    assert Verifier(tr, robot, 0.0).is_valid(q, st)
+    flat = Verifier(tr, _flat_urdf(robot), 0.0, joint_names=robot.joint_names)
+    assert flat.collisions(q, st) == ["link l1 <-> node 2"]
+
+
+def test_self_collision_two_joints_apart(truss, robot):
+    """l1 and l2 (one cell, the knee, between them) meet past 137.3 deg; neighbours never count."""
+    v = Verifier(truss, robot, 0.0)
+    far = Stance("A", 9, pose([50.0, 50.0, 50.0], [0.0, 0.0, 1.0]))
+    assert v.is_valid(np.radians([0, 0, 135, 0, 0]), far)
+    assert v.collisions(np.radians([0, 0, 139, 0, 0]), far) == ["self: link l1 <-> link l2"]
+
+
+def test_cost_follows_the_neighbourhood(robot):
+    """Per stance only the static shapes within reach are in the coal trees."""
+    from trussmp.generators import triangular_prism
+
+    big = triangular_prism(8, 8, 2)
+    v = Verifier(big, robot)
+    n0 = int(big.node_ids[0])
+    st = Stance("A", n0, pose(big.xyz[0], [0.0, 0.0, 1.0]))
+    v._activate(st)
+    near = len(v._near["body"])
+    assert 0 < near < len(v._sobjs) / 3
+    # nothing outside the reach bound can be touched: the bound covers the robot at any q
+    rng = np.random.default_rng(1)
+    for q in rng.uniform(robot.lower, robot.upper, (200, 5)):
+        P = robot.shape_placements(q, "A", st.base_pose)[:, :3, 3]
+        assert np.linalg.norm(P - st.base_pose[:3, 3], axis=1).max() < v._reach["A"]
+
+
+def test_check_files_paper_plan_at_margin_0(tmp_path, paper, robot):
+    """The written plan, read back from trajectory.json + truss + URDF alone, is collision-free at margin 0."""
+    from trussmp.motion import plan_motion
+    from trussmp.verify import check_files
+
+    mp = plan_motion(paper, 9, 21, robot, rng=1)
+    assert mp.found and mp.route.nodes == [9, 16, 18, 19, 21]
+    tr = mp.trajectory
+    tr.robot_urdf_path = robot.write_urdf(tmp_path / "robot.urdf")
+    tr.save(tmp_path / "trajectory.json")
+    assert check_files(tmp_path) == []
+    # the check reads the URDF file: a robot 3 cm fatter there fails the same trajectory
+    text = (tmp_path / "robot.urdf").read_text()
+    import re
+
+    fat = re.sub(r'radius="([0-9.]+)"', lambda m: f'radius="{float(m.group(1)) + 0.03!r}"', text)
+    (tmp_path / "robot.urdf").write_text(fat)
+    fails = check_files(tmp_path / "trajectory.json", resolution=None)
+    assert fails and all(f.t == 0.0 for f in fails)
+
+
+def test_check_files_names_a_missing_urdf(tmp_path, paper, robot):
+    from trussmp.errors import TrajectoryFileError
+    from trussmp.verify import check_files
+
+    (tmp_path / "trajectory.json").write_text(json.dumps({"truss": str(paper.source), "robot_urdf": "gone.urdf"}))
+    with pytest.raises(TrajectoryFileError, match="robot_urdf"):
+        check_files(tmp_path)
 
 
 def test_stances_length_checked(truss, robot):

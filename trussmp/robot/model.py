@@ -21,7 +21,7 @@ import pinocchio as pin
 from ..errors import QueryError, RobotFileError
 from .modules import RobotSpec, load_robot_spec, resolve_robot_path
 from .shapes import LinkShape
-from .urdf import cell_geometry, spec_to_urdf, write_urdf
+from .urdf import cell_primitive, spec_to_urdf, write_urdf
 
 log = logging.getLogger(__name__)
 
@@ -111,25 +111,21 @@ class Robot:
         n = len(self.spec.modules)
         out = []
         for i, m in enumerate(self.spec.modules):
-            g = cell_geometry(m, i, n)
-            if g.height >= 2.0 * g.radius:
-                kind, dims = "capsule", (g.radius, g.height - 2.0 * g.radius)
-            else:
-                kind, dims = "cylinder", (g.radius, g.height)
+            p = cell_primitive(m, i, n)
             grip = ("A" if i == 0 else "B") if m.type == "grab" else None
-            out.append(
-                LinkShape(name=m.name, link=m.name, kind=kind, dims=dims, offset=g.offset(), gripper=grip, index=i)
-            )
+            out.append(LinkShape(name=m.name, link=m.name, kind=p.kind, dims=p.dims, offset=p.offset(),
+                                 gripper=grip, index=i))
         return tuple(out)
 
     def collision_shapes(self) -> list[LinkShape]:
         """One primitive per cell, in chain order (``index`` = cell position, 0 = gripper A).
 
-        Links and twisting cells are capsules along the chain, pitch/yaw cells a hinge
-        barrel along their joint axis (a capsule, or a cylinder when short), grippers a
-        capsule from the surface of the largest grippable ball to the cell's end; each
-        capsule's overall length equals the URDF cylinder's. Shapes of neighbouring cells
-        touch by construction: skip pairs with ``|index_i - index_j| <= 1``.
+        Exactly the bodies the URDF describes (:func:`trussmp.robot.urdf.cell_primitive`,
+        where a capsule is written as a cylinder plus two end spheres): links and twisting
+        cells are capsules along the chain, pitch/yaw cells a hinge barrel along their joint
+        axis, grippers a capsule from the surface of the largest grippable ball to the
+        cell's end. Shapes of neighbouring cells touch by construction: skip pairs with
+        ``|index_i - index_j| <= 1``.
         """
         return list(self._shapes)
 

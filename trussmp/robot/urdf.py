@@ -8,10 +8,17 @@ fixed joints. The docking frames ``dock_a`` (the root link) and ``dock_b`` are m
 links: ``dock_a`` at gripper A's tip with z into the robot, ``dock_b`` at gripper B's
 tip with z into the robot (a half turn about x from gripper B's cell frame).
 
-Geometry is ``<cylinder>`` only (urdfdom has no capsule): a link or a twisting cell is
-a cylinder along the chain, a pitch/yaw cell is a hinge barrel along its joint axis
-(radius ``length/2``, length ``2*radius``), and a grabbing cell's body runs from the
-surface of the largest ball it grips (``max_ball_radius`` from the tip) to its end.
+Geometry: every cell's body is one primitive (:func:`cell_primitive`), the single source
+of the shapes the planner checks (``Robot.collision_shapes``), the independent verifier
+reads back from this URDF, and the viewer draws. A link or a twisting cell is a capsule
+along the chain of overall length ``length``, a pitch/yaw cell a hinge barrel along its
+joint axis (radius ``length/2``, overall length ``2*radius``), and a grabbing cell's
+body a capsule from the surface of the largest ball it grips (``max_ball_radius`` from
+the tip) to its end. A body shorter than its diameter is a flat cylinder, one exactly
+as long as its diameter a sphere. urdfdom has no capsule, so a capsule is written as what
+it is exactly: a ``<cylinder>`` over its segment plus a ``<sphere>`` at each end (three
+``<collision>`` and three ``<visual>`` elements of one link), which Pinocchio, MoveIt and
+any URDF reader understand without substitution.
 Regenerate a shipped file with ``regenerate_urdf("models/cellular_biped.yaml")``.
 """
 
@@ -48,17 +55,72 @@ class CellGeometry:
 
 
 def cell_geometry(m: ModuleSpec, index: int, n: int) -> CellGeometry:
-    """Cylinder of cell ``m`` at chain position ``index`` of ``n`` cells."""
+    """Envelope of cell ``m`` at chain position ``index`` of ``n`` cells: radius, overall length, pose."""
     if m.type == "grab":
         assert m.max_ball_radius is not None
-        h = m.length - m.max_ball_radius
-        zc = m.max_ball_radius / 2.0 if index == 0 else -m.max_ball_radius / 2.0
+        h = _clean(m.length - m.max_ball_radius)
+        zc = _clean(m.max_ball_radius / 2.0 if index == 0 else -m.max_ball_radius / 2.0)
         return CellGeometry(m.radius, h, (0.0, 0.0, zc), (0.0, 0.0, 0.0))
     if m.is_joint and m.axis == "pitch":
         return CellGeometry(m.length / 2.0, 2.0 * m.radius, (0.0, 0.0, 0.0), (math.pi / 2.0, 0.0, 0.0))
     if m.is_joint and m.axis == "yaw":
         return CellGeometry(m.length / 2.0, 2.0 * m.radius, (0.0, 0.0, 0.0), (0.0, math.pi / 2.0, 0.0))
     return CellGeometry(m.radius, m.length, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+
+
+@dataclass(frozen=True)
+class Primitive:
+    """A cell's collision body in its link frame, placed like :class:`CellGeometry`.
+
+    kind ``"capsule"`` (dims = radius, segment length), ``"cylinder"`` (radius, length)
+    or ``"sphere"`` (radius,); capsules and cylinders run along local z of the placement.
+    """
+
+    kind: str
+    dims: tuple[float, ...]
+    xyz: tuple[float, float, float]
+    rpy: tuple[float, float, float]
+
+    def offset(self) -> np.ndarray:
+        """4x4 placement of the body in the link frame."""
+        T = np.eye(4)
+        T[:3, :3] = rpy_matrix(np.array(self.rpy))
+        T[:3, 3] = self.xyz
+        return T
+
+    def urdf_elements(self) -> list[tuple[tuple[float, ...], tuple[float, ...], str]]:
+        """(xyz, rpy, URDF geometry) of the elements that make the body up, in the link frame.
+
+        A capsule is the cylinder over its segment plus a sphere at each end of the segment.
+        """
+        if self.kind == "sphere":
+            return [(self.xyz, self.rpy, f'<sphere radius="{_f(self.dims[0])}"/>')]
+        r, h = self.dims
+        out = [(self.xyz, self.rpy, f'<cylinder radius="{_f(r)}" length="{_f(h)}"/>')]
+        if self.kind == "capsule":
+            z = self.offset()[:3, 2]
+            for s in (-1.0, 1.0):
+                c = tuple(_clean(self.xyz[k] + s * z[k] * h / 2.0) for k in range(3))
+                out.append((c, (0.0, 0.0, 0.0), f'<sphere radius="{_f(r)}"/>'))
+        return out
+
+
+def _clean(x: float) -> float:
+    """A derived length rounded to 1e-12 m: no floating-point dust in the files, and the
+    planner and the URDF hold the very same numbers."""
+    x = round(float(x), 12)
+    return 0.0 if x == 0.0 else x
+
+
+def cell_primitive(m: ModuleSpec, index: int, n: int) -> Primitive:
+    """The collision body of cell ``m`` (see the module docstring): capsule, flat cylinder or sphere."""
+    g = cell_geometry(m, index, n)
+    seg = _clean(g.height - 2.0 * g.radius)
+    if seg > 0.0:
+        return Primitive("capsule", (g.radius, seg), g.xyz, g.rpy)
+    if seg == 0.0:
+        return Primitive("sphere", (g.radius,), g.xyz, g.rpy)
+    return Primitive("cylinder", (g.radius, g.height), g.xyz, g.rpy)
 
 
 def _f(x: float) -> str:
@@ -98,16 +160,15 @@ def spec_to_urdf(spec: RobotSpec) -> str:
     parent, parent_half = "dock_a", 0.0
     for i, m in enumerate(spec.modules):
         g = cell_geometry(m, i, n)
-        geo = (
-            f'      <origin xyz="{_v(g.xyz)}" rpy="{_v(g.rpy)}"/>\n'
-            f'      <geometry><cylinder radius="{_f(g.radius)}" length="{_f(g.height)}"/></geometry>\n'
-        )
+        elems = []
+        for xyz, rpy, body in cell_primitive(m, i, n).urdf_elements():
+            elems.append(f'      <origin xyz="{_v(xyz)}" rpy="{_v(rpy)}"/>\n      <geometry>{body}</geometry>\n')
         out.append(
             f'  <link name="{m.name}">\n'
             f"    <inertial>\n{_inertia(m.mass, g)}    </inertial>\n"
-            f"    <visual>\n{geo}    </visual>\n"
-            f"    <collision>\n{geo}    </collision>\n"
-            "  </link>\n"
+            + "".join(f"    <visual>\n{e}    </visual>\n" for e in elems)
+            + "".join(f"    <collision>\n{e}    </collision>\n" for e in elems)
+            + "  </link>\n"
         )
         z = parent_half + m.length / 2.0
         if m.is_joint:
