@@ -138,7 +138,7 @@
     <child link="j3"/>
     <origin xyz="0 0 0.43" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.356194490192345" upper="2.356194490192345" effort="50" velocity="0.5235987755982988"/>
+    <limit lower="-3.141592653589793" upper="3.141592653589793" effort="50" velocity="0.5235987755982988"/>
   </joint>
   <link name="l2">
     <inertial>

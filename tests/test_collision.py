@@ -273,9 +273,7 @@ def test_scene_and_verifier_agree_on_random_configs(truss, robot, scene, gripper
     v_lo = Verifier(truss, robot, scene.margin - 1e-4, end_zone=scene.end_zone)
     v_hi = Verifier(truss, robot, scene.margin + 1e-4, end_zone=scene.end_zone)
     rng = np.random.default_rng(20240)
-    lo, hi = robot.lower.copy(), robot.upper.copy()
-    lo[2], hi[2] = -np.pi, np.pi  # the knee past its limits: self-collisions agree too
-    Q = rng.uniform(lo, hi, (600, robot.nq))
+    Q = rng.uniform(robot.lower, robot.upper, (600, robot.nq))
     ch = scene.checker(st)
     fcl_ok = np.array([ch.is_valid(q) for q in Q])
     coal_ok = np.array([v.is_valid(q, st) for q in Q])
@@ -338,3 +336,15 @@ def test_every_obstacle_kind_is_named_and_agrees_with_verifier(truss, robot):
     a = np.array([sc.is_valid(x, st) for x in Q])
     b = np.array([v.is_valid(x, st) for x in Q])
     assert 0.1 < a.mean() < 0.9 and (a != b).sum() <= 2
+
+
+def test_knee_links_are_checked_against_each_other(robot):
+    """l1 and l2 are two cells apart (the knee between them): the scene checks them, at its margin."""
+    far = Truss([1, 2], [[50.0, 0.0, 0.0], [51.0, 0.0, 0.0]], [[1, 2]])
+    st = Stance("A", 1, np.eye(4))
+    exact, padded = Scene(far, robot, margin=0.0), Scene(far, robot, margin=0.005)
+    q = np.radians([0.0, 0.0, 134.0, 0.0, 0.0])
+    assert exact.is_valid(q, st) and not padded.is_valid(q, st)  # 5 mm per body: limit 131.7 deg
+    assert padded.is_valid(np.radians([0.0, 0.0, 131.0, 0.0, 0.0]), st)
+    q[2] = np.radians(139.0)
+    assert [str(c) for c in exact.report(q, st)] == ["self: link l1 <-> link l2"]

@@ -165,8 +165,8 @@ def test_urdf_loads_in_pinocchio(robot):
     urdf = spec_to_urdf(load_robot_spec())
     model = pin.buildModelFromXML(urdf)
     assert model.nq == 5 and [model.names[i] for i in range(1, 6)] == ["j1", "j2", "j3", "j4", "j5"]
-    np.testing.assert_allclose(np.degrees(model.upperPositionLimit), [180, 90, 135, 90, 180])
-    np.testing.assert_allclose(np.degrees(model.lowerPositionLimit), [-180, -90, -135, -90, -180])
+    np.testing.assert_allclose(np.degrees(model.upperPositionLimit), [180, 90, 180, 90, 180])
+    np.testing.assert_allclose(np.degrees(model.lowerPositionLimit), [-180, -90, -180, -90, -180])
     np.testing.assert_allclose(np.degrees(model.velocityLimit), 30)
     geom = pin.buildGeomFromUrdfString(model, urdf, pin.GeometryType.COLLISION)
     vis = pin.buildGeomFromUrdfString(model, urdf, pin.GeometryType.VISUAL)
@@ -241,7 +241,7 @@ def test_urdf_describes_exactly_the_planned_shapes(robot, which):
 
 
 def test_neighbouring_bodies_never_interpenetrate(robot):
-    """Cells joined by one joint touch at most, at any q in range; the knee's links stay apart at its limit."""
+    """Cells joined by one joint touch at most, at any q in range; the knee's links meet only past 137.3 deg."""
     import coal
 
     model = pin.buildModelFromXML(robot.urdf)
@@ -263,8 +263,8 @@ def test_neighbouring_bodies_never_interpenetrate(robot):
                               coal.DistanceRequest(), coal.DistanceResult())
             worst = min(worst, d)
     assert worst > -1e-6
-    # knee at its limits: l1 and l2 end spheres (0.11 m from the axis, r 0.04) 4.2 mm apart
-    for j3 in (robot.lower[2], robot.upper[2]):
+    # knee at +-135 deg: l1 and l2 end spheres (0.11 m from the axis, r 0.04) 4.2 mm apart
+    for j3 in np.radians([-135.0, 135.0]):
         P = robot.shape_placements(np.array([0, 0, j3, 0, 0]), "A")
         ends = [P[k, :3, 3] + sgn * P[k, :3, 2] * 0.32 for k, sgn in ((3, 1), (5, -1))]
         assert math.isclose(np.linalg.norm(ends[0] - ends[1]) - 0.08, 0.0042, abs_tol=1e-4)
