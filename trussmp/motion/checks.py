@@ -1,8 +1,10 @@
 """Independent checks of a trajectory: collisions by a second method, grips, joint limits.
 
 Collisions are checked with :mod:`trussmp.verify` (Pinocchio + coal), not with the FCL
-scene the planner used, at the same margin, on every sample and on the straight
-joint-space segments between samples. Grips are checked against the truss's ball
+scene the planner used: the robot's shapes are read from its URDF text as written (the
+file the plan writes next to the trajectory), at the same margin, on every sample and on
+the straight joint-space segments between samples. ``trussmp.verify.check_files`` does
+the same from the written files alone. Grips are checked against the truss's ball
 centres and recorded approaches; limits against the robot's position and speed limits.
 """
 
