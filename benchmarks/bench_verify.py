@@ -57,6 +57,7 @@ def _old_modules():
     spec = importlib.util.spec_from_file_location("old_verify", tmp)
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
+    sys.modules["old_verify"] = mod
     spec.loader.exec_module(mod)
     return mod, urdf
 

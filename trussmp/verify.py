@@ -166,6 +166,8 @@ class Verifier:
         self.end_zone = float(truss.node_radius + self._grip_len) if end_zone is None else float(end_zone)
         self._static_side()
         self._stance_key: Any = None
+        self._moving: list[tuple[int, Any]] = []
+        self._mgr: dict[str, Any] = {}
         log.debug("verifier: %d robot elements, %d static shapes, %d self pairs, end zone %.3f m",
                   len(self._objs), len(self._sobjs), len(self._self_pairs), self.end_zone)
 
@@ -258,15 +260,13 @@ class Verifier:
             self._geoms.append(g)
             self._objs.append(coal.CollisionObject(g))
             self._rad[i] = _radius(g)
-        self._self_reach = (self._rad[self._self_pairs[:, 0]] + self._rad[self._self_pairs[:, 1]]) ** 2
-        self._mgr = {}
-        self._members = {k: [i for i in range(gm.ngeoms) if self._group[i] == k] for k in GROUPS}
-        for k in GROUPS:
-            mgr = coal.DynamicAABBTreeCollisionManager()
-            for i in self._members[k]:
-                mgr.registerObject(self._objs[i])
-            mgr.setup()
-            self._mgr[k] = mgr
+        n = gm.ngeoms
+        reach = np.full((n, n), -1.0)  # squared centre distance below which a self pair may touch
+        for a, b in self._self_pairs.tolist():
+            reach[a, b] = (self._rad[a] + self._rad[b]) ** 2
+        self._self_reach = reach
+        self._members = {k: [i for i in range(n) if self._group[i] == k] for k in GROUPS}
+        self._joint = np.array([go.parentJoint for go in gm.geometryObjects])
         # gripper length along its docking axis, and reach bounds from each docking frame
         q0 = self._q0 = pin.neutral(self.model)
         self._centres = np.empty((gm.ngeoms, 3))
@@ -439,6 +439,31 @@ class Verifier:
         self._local = local
         self._stance_key = stance
         self._base = _frame(base[:3, :3], base[:3, 3])
+        # elements on the holding docking frame's joint fill the same space for every q:
+        # placed and checked against the statics once per stance
+        fixed = self._joint == self.model.frames[self._dock[stance.gripper]].parentJoint
+        self._moving = [(i, self._objs[i]) for i in range(len(self._objs)) if not fixed[i]]
+        self._mgr = {}
+        for k in GROUPS:
+            ids = [i for i in self._members[k] if not fixed[i]]
+            if ids:
+                mgr = coal.DynamicAABBTreeCollisionManager()
+                for i in ids:
+                    mgr.registerObject(self._objs[i])
+                mgr.setup()
+                self._mgr[k] = mgr
+        self._place_all(self._q0[self._q_index], stance)
+        req = coal.CollisionRequest()
+        self._fixed_hit = any(coal.collide(self._objs[i], self._sobjs[s], req, coal.CollisionResult())
+                              for k in GROUPS for i in self._members[k] if fixed[i] for s in self._near[k])
+
+    def _place_all(self, q: np.ndarray, stance: Any) -> None:
+        moving = self._moving
+        self._moving = list(enumerate(self._objs))
+        try:
+            self._place(q, stance)
+        finally:
+            self._moving = moving
 
     def _place(self, q: np.ndarray, stance: Any) -> np.ndarray:
         """Robot elements in the world (the holding gripper's docking frame at ``base_pose``); their centres.
@@ -455,7 +480,7 @@ class Verifier:
         pin.updateGeometryPlacements(model, data, self.gmodel, self.gdata, qp)
         oMg = self.gdata.oMg
         centres = self._centres
-        for i, obj in enumerate(self._objs):
+        for i, obj in self._moving:
             M = oMg[i]
             obj.setTransform(M)
             obj.computeAABB()
@@ -465,9 +490,9 @@ class Verifier:
         return centres
 
     def _self_candidates(self, centres: np.ndarray) -> np.ndarray:
-        p = self._self_pairs
-        d = centres[p[:, 0]] - centres[p[:, 1]]
-        return p[np.einsum("ij,ij->i", d, d) <= self._self_reach]
+        """Self pairs whose bounding spheres overlap."""
+        d = centres[:, None, :] - centres[None, :, :]
+        return np.argwhere((d * d).sum(axis=2) <= self._self_reach)
 
     # ---- queries ------------------------------------------------------------------------------------
     def collisions(self, q: np.ndarray, stance: Any, *, activate: bool = True) -> list[str]:
@@ -497,12 +522,12 @@ class Verifier:
         """True if nothing collides at ``q`` (stops at the first collision)."""
         if activate or self._stance_key is None:
             self._activate(stance)
+        if self._fixed_hit:
+            return False
         centres = self._place(q, stance)
-        for k in GROUPS:
-            if not self._members[k]:
-                continue
+        for k, mgr in self._mgr.items():
             cb = coal.CollisionCallBackDefault()
-            self._mgr[k].collide(self._local[k], cb)
+            mgr.collide(self._local[k], cb)
             if cb.data.result.isCollision():
                 return False
         req = coal.CollisionRequest()
