@@ -91,6 +91,16 @@ def _z_to(d: np.ndarray) -> np.ndarray:
     return np.column_stack([x, np.cross(z, x), z])
 
 
+def _z_to_many(U: np.ndarray) -> np.ndarray:
+    """:func:`_z_to` for each row of ``U`` (unit vectors), vectorised."""
+    k = np.argmin(np.abs(U), axis=1)
+    A = np.eye(3)[k]
+    X = A - np.sum(A * U, axis=1)[:, None] * U
+    X /= np.linalg.norm(X, axis=1)[:, None]
+    Y = np.cross(U, X)
+    return np.stack([X, Y, U], axis=2)
+
+
 def _radius(geom: Any) -> float:
     """Radius of a sphere about the geometry's own origin that contains it."""
     if isinstance(geom, coal.Sphere):
@@ -261,10 +271,9 @@ class Verifier:
             self._objs.append(coal.CollisionObject(g))
             self._rad[i] = _radius(g)
         n = gm.ngeoms
-        reach = np.full((n, n), -1.0)  # squared centre distance below which a self pair may touch
-        for a, b in self._self_pairs.tolist():
-            reach[a, b] = (self._rad[a] + self._rad[b]) ** 2
-        self._self_reach = reach
+        # squared centre distance below which a self pair may touch
+        self._self_reach = (self._rad[self._self_pairs[:, 0]] + self._rad[self._self_pairs[:, 1]]) ** 2
+        self._p0, self._p1 = self._self_pairs[:, 0].copy(), self._self_pairs[:, 1].copy()
         self._members = {k: [i for i in range(n) if self._group[i] == k] for k in GROUPS}
         self._joint = np.array([go.parentJoint for go in gm.geometryObjects])
         # gripper length along its docking axis, and reach bounds from each docking frame
@@ -348,14 +357,19 @@ class Verifier:
         self._srad: list[float] = []
         self._ball: dict[int, int] = {}  # node id -> static index
         self._pieces: dict[int, _Piece] = {}
+        self._at_node: dict[int, list[int]] = {}  # node id -> strut pieces touching it
         rn, rs = truss.node_radius, truss.strut_radius
         c0 = float(np.sqrt(rn * rn - rs * rs)) if rs < rn else rn
-        for k, (i, j) in enumerate(truss.strut_indices):
+        idx = truss.strut_indices
+        D = truss.xyz[idx[:, 1]] - truss.xyz[idx[:, 0]]
+        L = np.linalg.norm(D, axis=1)
+        Rs = _z_to_many(D / L[:, None]) if len(D) else np.zeros((0, 3, 3))
+        for k, (i, _j) in enumerate(idx.tolist()):
             a, b = (int(v) for v in truss.struts[k])
-            p, d = truss.xyz[i], truss.xyz[j] - truss.xyz[i]
-            length = float(np.linalg.norm(d))
-            u = d / length
-            R = _z_to(u)
+            p = truss.xyz[i]
+            length = float(L[k])
+            u = D[k] / length
+            R = Rs[k]
             lo, hi = c0, length - c0
             cuts = sorted({lo, hi, min(max(self.end_zone, lo), hi), min(max(length - self.end_zone, lo), hi)})
             for s0, s1 in zip(cuts[:-1], cuts[1:], strict=True):
@@ -363,6 +377,8 @@ class Verifier:
                     continue
                 sid = self._add(coal.Cylinder(rs, s1 - s0), R, p + u * (s0 + s1) / 2, f"strut {k} (nodes {a}-{b})")
                 self._pieces[sid] = _Piece((a, b), s1 <= self.end_zone + 1e-9, s0 >= length - self.end_zone - 1e-9)
+                self._at_node.setdefault(a, []).append(sid)
+                self._at_node.setdefault(b, []).append(sid)
         for i, nid in enumerate(truss.node_ids.tolist()):
             self._ball[nid] = self._add(coal.Sphere(rn), np.eye(3), truss.xyz[i], f"node {nid}")
         for ob in truss.obstacles:
@@ -414,9 +430,11 @@ class Verifier:
         """Static indices gripper ``gripper`` may touch in ``stance``."""
         nodes = self._allowed(stance, gripper)
         out = {self._ball[n] for n in nodes if n in self._ball}
-        for sid, pc in self._pieces.items():
-            if (pc.in_first and pc.nodes[0] in nodes) or (pc.in_second and pc.nodes[1] in nodes):
-                out.add(sid)
+        for n in nodes:
+            for sid in self._at_node.get(n, ()):
+                pc = self._pieces[sid]
+                if (pc.in_first and pc.nodes[0] == n) or (pc.in_second and pc.nodes[1] == n):
+                    out.add(sid)
         return out
 
     def _activate(self, stance: Any) -> None:
@@ -491,8 +509,8 @@ class Verifier:
 
     def _self_candidates(self, centres: np.ndarray) -> np.ndarray:
         """Self pairs whose bounding spheres overlap."""
-        d = centres[:, None, :] - centres[None, :, :]
-        return np.argwhere((d * d).sum(axis=2) <= self._self_reach)
+        d = centres[self._p0] - centres[self._p1]
+        return self._self_pairs[np.einsum("ij,ij->i", d, d) <= self._self_reach]
 
     # ---- queries ------------------------------------------------------------------------------------
     def collisions(self, q: np.ndarray, stance: Any, *, activate: bool = True) -> list[str]:
