@@ -36,6 +36,7 @@ from _common import RESULTS, atomic_write, machine, spread, versions, write_csv
 import trussmp as tm
 from trussmp.generators import triangular_prism
 from trussmp.motion import check_trajectory, plan_motion
+from trussmp.robot.shapes import LinkShape
 from trussmp.truss import save_truss
 from trussmp.verify import Verifier, check_files
 
@@ -79,7 +80,7 @@ class _OldRobot:
             name = link.get("name")
             grip = "A" if name == "grip_a" else "B" if name == "grip_b" else None
             kind, dims = ("capsule", (r, h - 2 * r)) if h >= 2 * r else ("cylinder", (r, h))
-            self._shapes.append(tm.LinkShape(name, name, kind, dims, gripper=grip, index=i))
+            self._shapes.append(LinkShape(name, name, kind, dims, gripper=grip, index=i))
 
     def collision_shapes(self):
         return list(self._shapes)
