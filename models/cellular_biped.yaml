@@ -22,12 +22,12 @@
 # The 0.705 m steps need 126-130.4 deg, so the knee keeps its full cell range and bodies two
 # or more cells apart (l1 and l2 here) are checked against each other in planning and in
 # verification: with the planner's 5 mm clearance per body, plans stay below 131.7 deg.
-# Tilted grips on the 0.705 m steps (15 deg needs 138-142 deg) are kinematically reachable
-# but blocked by that check.
 # Tilted grips: j1 and j5 only spin the grippers about their approach axes, so a grip is
 # reachable only if both ball centres and both approach axes lie in one plane. With both
 # approaches tilted by t in the step's vertical plane (+ = towards the other node), every
-# truss step docks for t in [0, +30] deg; the rot180 limits of j2/j4 (+-90 deg) cut off
+# truss step docks kinematically for t in [0, +30] deg (but on the 0.705 m steps t = 15 deg
+# already needs |j3| = 138-142 deg, where the links meet, so only near-upright grips pass the
+# self-collision check there); the rot180 limits of j2/j4 (+-90 deg) cut off
 # t = -15 deg on the 1.2166 m step, t <= -30 deg on most steps and t = +45 deg on the
 # 0.705 m slanted steps.
 # Joint limits: rot180 cells +-90 deg, rot360 cells +-180 deg. Speed 30 deg/s (seed paper,
