@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import os
 import statistics
 import subprocess
 import sys
@@ -187,8 +188,8 @@ def main() -> None:
                         f"{_summary([r for r in rows if r['case'] == c], 'verify_over_plan')}" for c in cases)
     text = f"""# Independent verification: cost against planning, build time against truss size
 
-Machine: {machine()}; shared with other work while this ran, so compare the ratios, which
-were measured in the same run. {versions("pin", "coal", "ompl", "numpy")}.
+Machine: {machine()}; shared with other work while this ran (load average at the end
+{os.getloadavg()[0]:.1f}), so compare the ratios, which were measured in the same run. {versions("pin", "coal", "ompl", "numpy")}.
 Command: `python benchmarks/bench_verify.py{' --quick' if args.quick else ''}`; seeds {seeds}.
 
 `verify_s` is `check_trajectory` (verifier build from the URDF + every sample + the
