@@ -189,7 +189,8 @@ def main() -> None:
     text = f"""# Independent verification: cost against planning, build time against truss size
 
 Machine: {machine()}; shared with other work while this ran (load average at the end
-{os.getloadavg()[0]:.1f}), so compare the ratios, which were measured in the same run. {versions("pin", "coal", "ompl", "numpy")}.
+{os.getloadavg()[0]:.1f}), so compare the ratios, which were measured in the same run.
+{versions("pin", "coal", "ompl", "numpy")}.
 Command: `python benchmarks/bench_verify.py{' --quick' if args.quick else ''}`; seeds {seeds}.
 
 `verify_s` is `check_trajectory` (verifier build from the URDF + every sample + the
