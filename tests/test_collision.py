@@ -29,7 +29,8 @@ def _rot(axis, a):
 class StandInRobot:
     """A small numpy-FK robot with the scene's robot contract: 5 joints (z y y y z), six capsules.
 
-    ``radius_error`` perturbs the URDF's radii (to test the verifier's consistency check).
+    Its URDF writes each capsule exactly: a cylinder over the segment plus a sphere at each end.
+    ``radius_error`` grows the URDF's radii (the verifier must then see a bigger robot).
     """
 
     joint_names = ("j1", "j2", "j3", "j4", "j5")
@@ -83,8 +84,11 @@ class StandInRobot:
         def coll(ln):
             sh = next(s for s in self.collision_shapes() if s.link == ln)
             r, L = sh.dims
-            return (f'<collision><origin xyz="0 0 {sh.offset[2, 3]}"/><geometry>'
-                    f'<cylinder radius="{r + self.radius_error}" length="{L + 2 * r}"/></geometry></collision>')
+            z, r = sh.offset[2, 3], r + self.radius_error
+            return (f'<collision><origin xyz="0 0 {z}"/><geometry><cylinder radius="{r}" length="{L}"/>'
+                    '</geometry></collision>'
+                    + "".join(f'<collision><origin xyz="0 0 {z + e}"/><geometry><sphere radius="{r}"/></geometry>'
+                              '</collision>' for e in (-L / 2, L / 2)))
 
         s = f'<robot name="standin"><link name="gA">{coll("gA")}</link>'
         prev = "gA"
@@ -332,3 +336,15 @@ def test_every_obstacle_kind_is_named_and_agrees_with_verifier(truss, robot):
     a = np.array([sc.is_valid(x, st) for x in Q])
     b = np.array([v.is_valid(x, st) for x in Q])
     assert 0.1 < a.mean() < 0.9 and (a != b).sum() <= 2
+
+
+def test_knee_links_are_checked_against_each_other(robot):
+    """l1 and l2 are two cells apart (the knee between them): the scene checks them, at its margin."""
+    far = Truss([1, 2], [[50.0, 0.0, 0.0], [51.0, 0.0, 0.0]], [[1, 2]])
+    st = Stance("A", 1, np.eye(4))
+    exact, padded = Scene(far, robot, margin=0.0), Scene(far, robot, margin=0.005)
+    q = np.radians([0.0, 0.0, 134.0, 0.0, 0.0])
+    assert exact.is_valid(q, st) and not padded.is_valid(q, st)  # 5 mm per body: limit 131.7 deg
+    assert padded.is_valid(np.radians([0.0, 0.0, 131.0, 0.0, 0.0]), st)
+    q[2] = np.radians(139.0)
+    assert [str(c) for c in exact.report(q, st)] == ["self: link l1 <-> link l2"]
