@@ -33,7 +33,7 @@ from ..steps import DEFAULT_REACH, StepGraph, build_step_graph
 from ..truss import Truss
 from .grips import DEFAULT_TILTS, Grip, grip_pose, landing_candidates, start_candidates
 from .swing import SwingOptions, plan_swing, seed_ompl
-from .timing import time_parameterise
+from .timing import DEFAULT_TIMING, check_timing, time_swing
 from .trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -63,6 +63,9 @@ class RefineOptions:
     few folded poses). max_tries: grip choices tried per swing while backtracking;
     budget_per_swing: grip choices tried in all, per swing of the route, before the
     deepest failure is reported (bounds backtracking, which is otherwise exponential).
+    timing: time law of the swings (:data:`trussmp.motion.timing.TIMING_LAWS`): "topp"
+    (blended corners, TOPP-RA, rests at release, retreat/approach corners and grip),
+    "quintic" or "step" (rest-to-rest at every waypoint).
     """
 
     swing: SwingOptions = field(default_factory=SwingOptions)
@@ -76,8 +79,10 @@ class RefineOptions:
     stow: tuple[float, ...] | None = None
     max_tries: int = 4
     budget_per_swing: float = 2.5
+    timing: str = DEFAULT_TIMING
 
     def __post_init__(self) -> None:
+        check_timing(self.timing)
         if not (self.retreat >= 0 and math.isfinite(self.retreat)):
             raise OptionError(f"retreat: must be >= 0 m, got {self.retreat!r}")
         if self.ik_solutions < 1 or self.ik_restarts < 1 or self.max_tries < 1:
@@ -263,15 +268,23 @@ class _Refiner:
 
 
 def _trajectory(swings: list[_Swing], robot: Robot, truss: Truss, route: list[int], options: RefineOptions,
-                route_res: RouteResult | None) -> Trajectory:
+                route_res: RouteResult | None, scene: Scene | None = None) -> Trajectory:
     vmax, amax = robot.max_velocity, robot.max_acceleration
     ts, qs, st, sn, bp = [], [], [], [], []
     records, grips = [], []
     t = 0.0
     first = swings[0]
     grips.append(Grip(route[0], "A", tuple(first.base[:3, 2]), first.base).to_dict(0.0))
+    scene = scene or Scene(truss, robot, options.margin)
     for sw in swings:
-        tt, qq = time_parameterise(sw.path, vmax, amax, t0=t)
+        # rest at release and grip, and where the straight retreat / approach meet the swing
+        ends = ([1] if sw.k >= 2 and options.retreat > 0 else []) + ([len(sw.path) - 2] if options.retreat > 0 else [])
+        frm = route[sw.k - 2] if sw.k >= 2 else None
+        stance = Stance(sw.holder, route[sw.k - 1], sw.base,
+                        {_other(sw.holder): {route[sw.k]} | ({frm} if frm is not None else set())})
+        checker = scene.checker(stance, options.swing.resolution)
+        tt, qq, timing = time_swing(sw.path, vmax, amax, t, options.timing, checker.is_valid, ends, robot.lower,
+                                    robot.upper, resolution=options.swing.resolution)
         if ts:  # the first sample repeats the previous swing's last: drop it
             tt, qq = tt[1:], qq[1:]
         t_start = t
@@ -293,11 +306,14 @@ def _trajectory(swings: list[_Swing], robot: Robot, truss: Truss, route: list[in
                         "t_start": t_start, "t_end": t - options.grip_time, "method": sw.method,
                         "plan_time_s": sw.plan_time, "waypoints": len(sw.path),
                         "joint_path_length_rad": float(np.linalg.norm(np.diff(sw.path, axis=0), axis=1).sum()),
-                        "landing_approach": [float(v) for v in sw.landing]})
+                        "landing_approach": [float(v) for v in sw.landing],
+                        "timing": {"law": timing.law, "pieces": timing.pieces, "blends_shrunk": timing.shrunk,
+                                   "rests_added": len(timing.rests)}})
     tr = Trajectory(list(robot.joint_names), np.concatenate(ts), np.concatenate(qs), st, sn,
                     np.concatenate(bp), records, grips, list(route),
                     {"route_planner": route_res.planner if route_res else None,
-                     "swing_planner": options.swing.planner, "margin_m": options.margin})
+                     "swing_planner": options.swing.planner, "margin_m": options.margin,
+                     "timing": options.timing})
     tr.truss_path = truss.source
     tr.robot_path = getattr(robot.spec, "source", None)
     tr.robot_urdf_path = getattr(robot, "urdf_path", None)
@@ -321,7 +337,7 @@ def refine_route(truss: Truss, route: list[int], robot: Robot | None = None, sce
     swings = ref.run()
     if swings is None:
         return None, ref.failure
-    return _trajectory(swings, robot, truss, list(route), options, route_result), None
+    return _trajectory(swings, robot, truss, list(route), options, route_result, scene), None
 
 
 def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path | None = None,

@@ -1,22 +1,53 @@
 """Time parameterisation of joint paths under per-joint velocity and acceleration limits.
 
-Each straight joint-space segment is a rest-to-rest motion with the quintic
-"smootherstep" s(d) = 10 d^3 - 15 d^4 + 6 d^5 (zero velocity and acceleration at
-both ends, like the seed's ADAMS STEP drives but with continuous acceleration).
-Its peaks are 15/8 (velocity) and 10/sqrt(3) (acceleration) times the mean, so the
-duration T = max_j max(15/8 |dq_j| / v_j, sqrt(10/sqrt(3) |dq_j| / a_j)) respects
-every limit exactly. Stopping at every waypoint keeps the motion on the collision-
-checked polyline (a blended spline would leave it); shortcutting leaves few waypoints.
+Three laws (:data:`TIMING_LAWS`):
+
+- ``"topp"`` (default): the path is cut at the rests the gait needs (release, the
+  retreat and approach corners, grip); between them the polyline's corners are
+  blended and re-validated densely (:mod:`trussmp.motion.smoothing`), and each piece
+  is timed by TOPP-RA (``toppra``), time-optimal under the joint speed and acceleration
+  limits times a safety factor, rest to rest. Where a blend collides it shrinks, and
+  finally the robot rests at that waypoint.
+- ``"quintic"``: every straight segment is a rest-to-rest "smootherstep"
+  s(d) = 10 d^3 - 15 d^4 + 6 d^5 (zero velocity and acceleration at both ends). Its
+  peaks are 15/8 (velocity) and 10/sqrt(3) (acceleration) times the mean, so the
+  duration T = max_j max(15/8 |dq_j| / v_j, sqrt(10/sqrt(3) |dq_j| / a_j)).
+- ``"step"``: every straight segment follows the seed's ADAMS STEP law
+  h0 + (h1 - h0) d^2 (3 - 2 d), d = (t - t0)/(t1 - t0): peak speed 1.5 x mean, peak
+  acceleration 6 |dq| / T^2, so T = max_j max(1.5 |dq_j| / v_j, sqrt(6 |dq_j| / a_j)).
+
+The rest-to-rest laws stay exactly on the collision-checked polyline. All laws sample
+so that no joint moves more than ``max_step`` between two samples, and every rest is
+a sample; same path in, same samples out.
 """
 
 from __future__ import annotations
 
+import logging
 import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import OptionError
+from .smoothing import SmoothPiece, smooth_polyline
+
+log = logging.getLogger(__name__)
+
+TIMING_LAWS = ("topp", "quintic", "step")
+DEFAULT_TIMING = "topp"
+MAX_STEP = math.radians(0.9)
+
 V_PEAK = 15.0 / 8.0
 A_PEAK = 10.0 / math.sqrt(3.0)
+STEP_V_PEAK = 1.5
+STEP_A_PEAK = 6.0
+
+
+def check_timing(law: str) -> None:
+    if law not in TIMING_LAWS:
+        raise OptionError(f"timing: unknown law {str(law)[:40]!r} (known: {', '.join(TIMING_LAWS)})")
 
 
 def smootherstep(d: np.ndarray) -> np.ndarray:
@@ -24,31 +55,145 @@ def smootherstep(d: np.ndarray) -> np.ndarray:
     return d * d * d * (10.0 + d * (-15.0 + 6.0 * d))
 
 
-def segment_duration(dq: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> float:
+def step_law(d: np.ndarray) -> np.ndarray:
+    """The seed's ADAMS STEP shape d^2 (3 - 2 d) on [0, 1] (0 -> 0, 1 -> 1, zero slope at both)."""
+    d = np.clip(d, 0.0, 1.0)
+    return d * d * (3.0 - 2.0 * d)
+
+
+def step(t: np.ndarray, t0: float, h0: np.ndarray, t1: float, h1: np.ndarray) -> np.ndarray:
+    """ADAMS STEP(t, t0, h0, t1, h1) = h0 + (h1 - h0) d^2 (3 - 2 d), d = (t - t0)/(t1 - t0), clamped."""
+    d = (np.asarray(t, float) - t0) / (t1 - t0)
+    return np.asarray(h0, float) + np.multiply.outer(step_law(d), np.asarray(h1, float) - np.asarray(h0, float))
+
+
+_SHAPES = {"quintic": (smootherstep, V_PEAK, A_PEAK), "step": (step_law, STEP_V_PEAK, STEP_A_PEAK)}
+
+
+def segment_duration(dq: np.ndarray, vmax: np.ndarray, amax: np.ndarray, law: str = "quintic") -> float:
+    """Shortest rest-to-rest duration of the straight segment ``dq`` under ``law`` (quintic or step)."""
+    _, vp, ap = _SHAPES[law]
     a = np.abs(dq)
-    return float(max(np.max(V_PEAK * a / vmax), np.max(np.sqrt(A_PEAK * a / amax)), 0.0))
+    return float(max(np.max(vp * a / vmax), np.max(np.sqrt(ap * a / amax)), 0.0))
 
 
 def time_parameterise(path: np.ndarray, vmax: np.ndarray, amax: np.ndarray, t0: float = 0.0,
-                      max_step: float = math.radians(0.9)) -> tuple[np.ndarray, np.ndarray]:
-    """Times and samples of ``path`` (m, nq), each segment rest-to-rest.
+                      max_step: float = MAX_STEP, law: str = "quintic") -> tuple[np.ndarray, np.ndarray]:
+    """Times and samples of ``path`` (m, nq), each segment rest-to-rest (``law`` quintic or step).
 
     Samples are spaced so that no joint moves more than ``max_step`` rad between two
     samples; every waypoint is a sample. Returns (t (k,), q (k, nq)).
     """
+    shape, vp, _ = _SHAPES[law]
     path = np.asarray(path, dtype=float)
     ts = [np.array([t0])]
     qs = [path[:1]]
     t = t0
     for a, b in zip(path[:-1], path[1:]):
         dq = b - a
-        T = segment_duration(dq, vmax, amax)
+        T = segment_duration(dq, vmax, amax, law)
         if T <= 0:
             continue
-        # the largest step happens at peak velocity: V_PEAK * |dq| / n per sample
-        n = max(2, math.ceil(V_PEAK * float(np.abs(dq).max()) / max_step))
+        # the largest step happens at peak velocity: vp * |dq| / n per sample
+        n = max(2, math.ceil(vp * float(np.abs(dq).max()) / max_step))
         d = np.linspace(0.0, 1.0, n + 1)[1:]
         ts.append(t + d * T)
-        qs.append(a + smootherstep(d)[:, None] * dq)
+        q = a + shape(d)[:, None] * dq
+        q[-1] = b
+        qs.append(q)
         t += T
     return np.concatenate(ts), np.concatenate(qs)
+
+
+def topp_piece(piece: SmoothPiece, vmax: np.ndarray, amax: np.ndarray, max_step: float = MAX_STEP,
+               safety: float = 0.99, grid_ds: float = 0.01) -> tuple[np.ndarray, np.ndarray] | None:
+    """Time-optimal rest-to-rest timing of ``piece`` by TOPP-RA; (t from 0, q) or None if it fails.
+
+    Limits are ``safety`` x ``vmax`` / ``amax``; TOPP-RA enforces them at gridpoints
+    ``grid_ds`` apart in the path parameter, with constant path acceleration between.
+    """
+    import toppra as ta
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+    from toppra.interpolator import SplineInterpolator
+
+    ta.setup_logging("WARNING")
+    v = safety * np.asarray(vmax, float)
+    a = safety * np.asarray(amax, float)
+    path = SplineInterpolator(piece.s, piece.knots, bc_type="natural")
+    n_grid = max(20, math.ceil(piece.length / grid_ds))
+    grid = np.linspace(0.0, piece.length, n_grid + 1)
+    cons = [constraint.JointVelocityConstraint(np.stack([-v, v], axis=1)),
+            constraint.JointAccelerationConstraint(np.stack([-a, a], axis=1))]
+    inst = algo.TOPPRA(cons, path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
+    traj = inst.compute_trajectory(0.0, 0.0)
+    if traj is None or not math.isfinite(traj.duration) or traj.duration <= 0:
+        return None
+    T = float(traj.duration)
+    n = max(2, math.ceil(T * float(np.max(v)) / max_step))
+    while True:
+        t = np.linspace(0.0, T, n + 1)
+        q = np.asarray(traj(t), dtype=float)
+        q[0], q[-1] = piece.knots[0], piece.knots[-1]
+        worst = float(np.abs(np.diff(q, axis=0)).max())
+        if worst <= max_step:
+            return t, q
+        n = math.ceil(n * worst / max_step) + 1
+
+
+@dataclass
+class SwingTiming:
+    """How a swing's path was timed: pieces (rest to rest), blends shrunk, waypoints rested at."""
+
+    law: str
+    pieces: int = 0
+    shrunk: int = 0
+    rests: list[int] = field(default_factory=list)
+    topp_failures: int = 0
+
+
+def time_swing(path: np.ndarray, vmax: np.ndarray, amax: np.ndarray, t0: float = 0.0, law: str = DEFAULT_TIMING,
+               valid: Callable[[np.ndarray], bool] | None = None, rest_at: Sequence[int] = (),
+               lower: np.ndarray | None = None, upper: np.ndarray | None = None, max_step: float = MAX_STEP,
+               resolution: float = 0.01, safety: float = 0.99) -> tuple[np.ndarray, np.ndarray, SwingTiming]:
+    """Times and samples of one swing's joint polyline ``path`` (m, nq) under ``law``.
+
+    ``topp``: the robot rests at the first and last waypoint and at the waypoint indices
+    ``rest_at`` (the gait's straight retreat and approach); in between, corners are
+    blended where the blended path passes ``valid(q)`` (the stance's collision test) and
+    the joint limits at every point no more than ``resolution`` apart, and each piece is
+    timed by TOPP-RA. The rest-to-rest laws stop at every waypoint. Returns (t, q, info).
+    """
+    check_timing(law)
+    path = np.asarray(path, dtype=float)
+    info = SwingTiming(law)
+    if law != "topp":
+        t, q = time_parameterise(path, vmax, amax, t0, max_step, law)
+        info.pieces = max(0, len(path) - 1)
+        return t, q, info
+    if valid is None:
+        raise OptionError("timing topp: needs a validity test of the swing's stance")
+    cuts = sorted({0, len(path) - 1} | {int(i) for i in rest_at if 0 < int(i) < len(path) - 1})
+    ts, qs = [np.array([t0])], [path[:1]]
+    t = t0
+    for i0, i1 in zip(cuts[:-1], cuts[1:]):
+        sub = path[i0: i1 + 1]
+        if np.abs(sub[-1] - sub[0]).max() <= 0 and len(sub) == 2:
+            continue
+        res = smooth_polyline(sub, valid, lower, upper, resolution)
+        info.shrunk += res.shrunk
+        info.rests += [i0 + r for r in res.rests]
+        for piece in res.pieces:
+            out = topp_piece(piece, vmax, amax, max_step, safety)
+            if out is None:  # keep to the piece's polyline, resting at its waypoints
+                info.topp_failures += 1
+                log.warning("TOPP-RA found no timing of a %d-waypoint piece; rest-to-rest quintic instead",
+                            len(piece.corners))
+                tt, qq = time_parameterise(piece.corners, vmax, amax, 0.0, max_step, "quintic")
+            else:
+                tt, qq = out
+            ts.append(t + tt[1:])
+            qs.append(qq[1:])
+            t += float(tt[-1])
+            info.pieces += 1
+    return np.concatenate(ts), np.concatenate(qs), info
