@@ -141,7 +141,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     graph = build_step_graph(truss, args.reach_min, args.reach_max)
     route_options = _parse_options(args.planner, args.option, {"ants": args.ants, "iterations": args.iterations})
-    options = RefineOptions(swing=SwingOptions(planner=args.swing_planner, time_limit=args.swing_time))
+    options = RefineOptions(swing=SwingOptions(planner=args.swing_planner, time_limit=args.swing_time),
+                            timing=args.timing)
     from .motion.swing import check_planner
 
     check_planner(args.swing_planner)
@@ -251,6 +252,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--robot", default="default", help="robot module file (default: models/cellular_biped.yaml)")
     pl.add_argument("--swing-planner", default="RRTConnect", help="OMPL geometric planner for the swings")
     pl.add_argument("--swing-time", type=float, default=0.5, help="seconds per OMPL attempt (default 0.5)")
+    pl.add_argument("--timing", choices=("topp", "quintic", "step"), default="topp",
+                    help="time law: topp (blended path, TOPP-RA; default), quintic or step (rest at every waypoint)")
     add_reach(pl)
     pl.add_argument("--objective", default="length", help="length | steps | turns")
     pl.add_argument("--seed", type=seed_type, default=1, help="random seed (route metaheuristics, IK restarts, OMPL)")

@@ -17,9 +17,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+
+if TYPE_CHECKING:
+    from scipy.interpolate import CubicSpline
 
 #: blend radius as a fraction of half the shorter adjacent segment, tried in order; then rest
 BLEND_LEVELS = (1.0, 0.5, 0.25, 0.125)
@@ -123,6 +126,8 @@ def blended_points(poly: np.ndarray, radii: np.ndarray, ds: float) -> tuple[np.n
 
 
 def _spline(s: np.ndarray, q: np.ndarray) -> CubicSpline:
+    from scipy.interpolate import CubicSpline  # imported here: only the "topp" timing needs it
+
     return CubicSpline(s, q, bc_type="natural", axis=0)
 
 
