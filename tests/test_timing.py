@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from trussmp.errors import OptionError
 from trussmp.motion import RefineOptions, check_trajectory, plan_motion
@@ -141,6 +143,23 @@ def test_blend_that_always_collides_rests_at_the_corner():
     assert np.abs(vel[k - 1]).max() < 0.05 and np.abs(vel[k]).max() < 0.05
     t_free, _, _ = time_swing(L_CORNER, V2, A2, law="topp", valid=lambda q: True)
     assert t_free[-1] < t[-1]
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.lists(st.floats(-2.0, 2.0), min_size=3, max_size=3), min_size=2, max_size=6),
+       st.sampled_from(["topp", "quintic", "step"]), st.sampled_from([(), (1,)]))
+def test_any_polyline_within_limits_and_ends_exact(points, law, rests):
+    path = np.array(points)
+    v, a = np.array([0.5, 0.3, 0.8]), np.array([1.0, 0.6, 2.0])
+    t, q, _ = time_swing(path, v, a, law=law, valid=lambda q: True, rest_at=rests)
+    np.testing.assert_array_equal(q[0], path[0])
+    assert np.abs(q[-1] - path[-1]).max() <= 1e-12 * (1 + np.abs(path).max())
+    assert np.all(np.diff(t) > 0)
+    assert np.abs(np.diff(q, axis=0)).max(initial=0) <= math.radians(0.9) + 1e-12
+    if len(t) > 2:
+        vel, acc = _speeds_and_accels(t, q)
+        assert (np.abs(vel) / v).max() <= 1.0 + 1e-9
+        assert (np.abs(acc) / a).max() <= 1.0 + 1e-6
 
 
 def test_unknown_law_is_an_option_error():

@@ -77,8 +77,6 @@ def _dedupe(points: np.ndarray, tol: float = 1e-12) -> np.ndarray:
     for i in range(1, len(points)):
         if np.linalg.norm(points[i] - points[keep[-1]]) > tol:
             keep.append(i)
-    if len(keep) == 1 and len(points) > 1:
-        keep.append(len(points) - 1)
     return points[keep]
 
 
@@ -108,7 +106,7 @@ def blended_points(poly: np.ndarray, radii: np.ndarray, ds: float) -> tuple[np.n
         if not qs:
             ss.append(s0 + d * lin)
             qs.append(a + d[:, None] * (b - a))
-        else:
+        elif lin > 1e-12:  # two blends may meet with no straight part between them
             ss.append(s0 + d[1:] * lin)
             qs.append(a + d[1:, None] * (b - a))
         s0 += lin
@@ -160,6 +158,8 @@ def smooth_polyline(poly: np.ndarray, valid: Callable[[np.ndarray], bool], lower
 
     out = SmoothResult([])
     m = len(poly) - 1
+    if m < 1:  # no motion
+        return out
     level = np.zeros(m + 1, dtype=int)  # per corner: index into levels; len(levels) = rest
     seg = np.diff(poly, axis=0)
     L = np.linalg.norm(seg, axis=1)
@@ -167,6 +167,7 @@ def smooth_polyline(poly: np.ndarray, valid: Callable[[np.ndarray], bool], lower
         cosang = float(seg[i - 1] @ seg[i] / (L[i - 1] * L[i]))
         if math.degrees(math.acos(max(-1.0, min(1.0, cosang)))) > MAX_TURN_DEG:
             level[i] = len(levels)
+            out.rests.append(i)
     lo_i = 0
     while lo_i < m:
         # the piece runs from corner lo_i to the next rest corner (or the end)
@@ -190,4 +191,5 @@ def smooth_polyline(poly: np.ndarray, valid: Callable[[np.ndarray], bool], lower
         out.shrunk += 1
         if level[lo_i + corner] >= len(levels):
             out.rests.append(int(lo_i + corner))
+    out.rests.sort()
     return out

@@ -178,8 +178,6 @@ def time_swing(path: np.ndarray, vmax: np.ndarray, amax: np.ndarray, t0: float =
     t = t0
     for i0, i1 in zip(cuts[:-1], cuts[1:]):
         sub = path[i0: i1 + 1]
-        if np.abs(sub[-1] - sub[0]).max() <= 0 and len(sub) == 2:
-            continue
         res = smooth_polyline(sub, valid, lower, upper, resolution)
         info.shrunk += res.shrunk
         info.rests += [i0 + r for r in res.rests]
