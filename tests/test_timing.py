@@ -10,7 +10,15 @@ from hypothesis import strategies as st
 from trussmp.errors import OptionError
 from trussmp.motion import RefineOptions, check_trajectory, plan_motion
 from trussmp.motion.smoothing import smooth_polyline
-from trussmp.motion.timing import segment_duration, step, step_law, time_parameterise, time_swing
+from trussmp.motion.timing import (
+    segment_duration,
+    step,
+    step_law,
+    time_parameterise,
+    time_swing,
+    topp_piece,
+    trapezoid,
+)
 
 V2 = np.array([0.5, 0.5])
 A2 = np.array([1.0, 1.0])
@@ -68,12 +76,21 @@ def test_rests_at_release_retreat_approach_and_grip(plans):
 
 
 def test_topp_straight_segment_is_the_trapezoid():
-    """A straight rest-to-rest move: TOPP-RA's duration equals the analytic trapezoid L/v + v/a."""
+    """A straight rest-to-rest move: TOPP-RA and the closed-form trapezoid agree, and both are L/v + v/a."""
     v, a = 0.99 * V2, 0.99 * A2
-    t, q, info = time_swing(np.array([[0.0, 0.0], [1.2, 0.0]]), V2, A2, law="topp", valid=lambda q: True)
-    assert info.pieces == 1
-    assert t[-1] == pytest.approx(1.2 / v[0] + v[0] / a[0], rel=2e-3)
-    np.testing.assert_array_equal(q[-1], [1.2, 0.0])
+    line = np.array([[0.0, 0.0], [1.2, 0.3]])
+    t, q = trapezoid(line[0], line[1], V2, A2)
+    assert t[-1] == pytest.approx(1.2 / v[0] + v[0] / a[0], rel=1e-12)
+    np.testing.assert_array_equal(q[-1], line[1])
+    piece = smooth_polyline(line, lambda q: True).pieces[0]
+    tt, qq = topp_piece(piece, V2, A2)
+    assert tt[-1] == pytest.approx(t[-1], rel=2e-3)
+    np.testing.assert_allclose(np.interp(t, tt, qq[:, 0]), q[:, 0], atol=5e-3)
+    # a short move never reaches the speed limit: the triangle 2 sqrt(L / a)
+    t, _ = trapezoid(np.zeros(2), np.array([0.1, 0.0]), V2, A2)
+    assert t[-1] == pytest.approx(2 * math.sqrt(0.1 / a[0]), rel=1e-12)
+    vel, acc = _speeds_and_accels(*trapezoid(line[0], line[1], V2, A2))
+    assert (np.abs(vel) / V2).max() <= 0.99 + 1e-9 and (np.abs(acc) / A2).max() <= 0.99 + 1e-9
 
 
 def test_step_law_matches_its_formula():

@@ -6,7 +6,8 @@ Three laws (:data:`TIMING_LAWS`):
   retreat and approach corners, grip); between them the polyline's corners are
   blended and re-validated densely (:mod:`trussmp.motion.smoothing`), and each piece
   is timed by TOPP-RA (``toppra``), time-optimal under the joint speed and acceleration
-  limits times a safety factor, rest to rest. Where a blend collides it shrinks, and
+  limits times a safety factor, rest to rest (a straight piece by its closed-form
+  trapezoid, the same optimum). Where a blend collides it shrinks, and
   finally the robot rests at that waypoint.
 - ``"quintic"``: every straight segment is a rest-to-rest "smootherstep"
   s(d) = 10 d^3 - 15 d^4 + 6 d^5 (zero velocity and acceleration at both ends). Its
@@ -141,6 +142,36 @@ def topp_piece(piece: SmoothPiece, vmax: np.ndarray, amax: np.ndarray, max_step:
         n = math.ceil(n * worst / max_step) + 1
 
 
+def trapezoid(a: np.ndarray, b: np.ndarray, vmax: np.ndarray, amax: np.ndarray, max_step: float = MAX_STEP,
+              safety: float = 0.99) -> tuple[np.ndarray, np.ndarray]:
+    """Time-optimal rest-to-rest timing of the straight segment a -> b: (t from 0, q).
+
+    On a line q = a + s (b - a) the limits bound s' <= min_j v_j / |dq_j| and s'' <= min_j a_j / |dq_j|,
+    so the optimum is the trapezoid (or triangle) in s: what TOPP-RA computes for a line, in closed form.
+    """
+    dq = np.asarray(b, float) - np.asarray(a, float)
+    moving = np.abs(dq) > 0
+    if not moving.any():
+        return np.array([0.0]), np.asarray(a, float)[None]
+    sd = float(np.min(safety * np.asarray(vmax, float)[moving] / np.abs(dq[moving])))
+    sdd = float(np.min(safety * np.asarray(amax, float)[moving] / np.abs(dq[moving])))
+    if sd * sd / sdd >= 1.0:  # triangle: the speed limit is never reached
+        t_acc = math.sqrt(1.0 / sdd)
+        sd, t_flat = sdd * t_acc, 0.0
+    else:
+        t_acc = sd / sdd
+        t_flat = (1.0 - sd * t_acc) / sd
+    T = 2 * t_acc + t_flat
+    n = max(2, math.ceil(sd * float(np.abs(dq).max()) * T / max_step))
+    t = np.linspace(0.0, T, n + 1)
+    tb = np.maximum(T - t, 0.0)
+    s = np.where(t < t_acc, 0.5 * sdd * t * t,
+                 np.where(t <= t_acc + t_flat, 0.5 * sd * t_acc + sd * (t - t_acc), 1.0 - 0.5 * sdd * tb * tb))
+    q = np.asarray(a, float) + np.clip(s, 0.0, 1.0)[:, None] * dq
+    q[-1] = b
+    return t, q
+
+
 @dataclass
 class SwingTiming:
     """How a swing's path was timed: pieces (rest to rest), blends shrunk, waypoints rested at."""
@@ -182,7 +213,10 @@ def time_swing(path: np.ndarray, vmax: np.ndarray, amax: np.ndarray, t0: float =
         info.shrunk += res.shrunk
         info.rests += [i0 + r for r in res.rests]
         for piece in res.pieces:
-            out = topp_piece(piece, vmax, amax, max_step, safety)
+            if len(piece.corners) == 2:  # a straight piece: its time-optimal timing in closed form
+                out = trapezoid(piece.corners[0], piece.corners[1], vmax, amax, max_step, safety)
+            else:
+                out = topp_piece(piece, vmax, amax, max_step, safety)
             if out is None:  # keep to the piece's polyline, resting at its waypoints
                 info.topp_failures += 1
                 log.warning("TOPP-RA found no timing of a %d-waypoint piece; rest-to-rest quintic instead",
