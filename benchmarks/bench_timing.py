@@ -118,10 +118,14 @@ def main() -> None:
         added = [1e3 * (r["plan_time_s"] - next(x["plan_time_s"] for x in sub if x["seed"] == r["seed"]
                                                   and x["law"] == "quintic"))
                  for r in sub if r["law"] == "topp" and r["found"]]
+        extra = [1e3 * (r["assembly_s"] - next(x["assembly_s"] for x in sub if x["seed"] == r["seed"]
+                                                 and x["law"] == "quintic"))
+                 for r in sub if r["law"] == "topp" and r["found"]]
         if added:
-            s = _fmt(spread(added), nd=0)
-            lines += ["", f"Added planning time of `topp` over `quintic` (same seed, per-seed difference): median "
-                      f"{s[0]} ms, q1-q3 {s[1]}, min-max {s[2]} ms."]
+            s, e = _fmt(spread(added), nd=0), _fmt(spread(extra), nd=0)
+            lines += ["", f"Added planning time of `topp` over `quintic`, per-seed difference of the same seed: "
+                      f"trajectory assembly median {e[0]} ms (q1-q3 {e[1]}, min-max {e[2]}); whole `plan_motion` "
+                      f"median {s[0]} ms (q1-q3 {s[1]}, min-max {s[2]}; dominated by load noise on the swings)."]
         lines.append("")
     im = _fmt(spread(import_s), nd=2)
     lines += ["## One-time cost", "",
