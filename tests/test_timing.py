@@ -162,7 +162,7 @@ def test_blend_that_always_collides_rests_at_the_corner():
     assert t_free[-1] < t[-1]
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(st.lists(st.lists(st.floats(-2.0, 2.0), min_size=3, max_size=3), min_size=2, max_size=6),
        st.sampled_from(["topp", "quintic", "step"]), st.sampled_from([(), (1,)]))
 def test_any_polyline_within_limits_and_ends_exact(points, law, rests):

@@ -75,7 +75,7 @@ def _max_joint_step_bound(piece: SmoothPiece) -> float:
 def _dedupe(points: np.ndarray, tol: float = 1e-12) -> np.ndarray:
     keep = [0]
     for i in range(1, len(points)):
-        if np.linalg.norm(points[i] - points[keep[-1]]) > tol:
+        if np.abs(points[i] - points[keep[-1]]).max() > tol:
             keep.append(i)
     return points[keep]
 

@@ -39,6 +39,8 @@ log = logging.getLogger(__name__)
 TIMING_LAWS = ("topp", "quintic", "step")
 DEFAULT_TIMING = "topp"
 MAX_STEP = math.radians(0.9)
+#: joint moves (rad) at or below this are no motion
+EPS = 1e-12
 
 V_PEAK = 15.0 / 8.0
 A_PEAK = 10.0 / math.sqrt(3.0)
@@ -92,9 +94,9 @@ def time_parameterise(path: np.ndarray, vmax: np.ndarray, amax: np.ndarray, t0: 
     t = t0
     for a, b in zip(path[:-1], path[1:]):
         dq = b - a
-        T = segment_duration(dq, vmax, amax, law)
-        if T <= 0:
+        if np.abs(dq).max() <= EPS:  # no motion (the end waypoint is within EPS of the last sample)
             continue
+        T = segment_duration(dq, vmax, amax, law)
         # the largest step happens at peak velocity: vp * |dq| / n per sample
         n = max(2, math.ceil(vp * float(np.abs(dq).max()) / max_step))
         d = np.linspace(0.0, 1.0, n + 1)[1:]
@@ -138,8 +140,27 @@ def topp_piece(piece: SmoothPiece, vmax: np.ndarray, amax: np.ndarray, max_step:
         q[0], q[-1] = piece.knots[0], piece.knots[-1]
         worst = float(np.abs(np.diff(q, axis=0)).max())
         if worst <= max_step:
-            return t, q
+            break
         n = math.ceil(n * worst / max_step) + 1
+    # TOPP-RA meets the limits at its gridpoints; where the path's curvature changes fast between
+    # them the samples can exceed them slightly: then stretch time (speeds / k, accelerations / k^2)
+    k = _excess(t, q, np.asarray(vmax, float), np.asarray(amax, float))
+    if k > 1.0:
+        log.debug("TOPP-RA samples exceed the limits by up to %.2f %%; time stretched", 100 * (k * k - 1))
+        t = t * k
+    return t, q
+
+
+def _excess(t: np.ndarray, q: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> float:
+    """Time stretch k >= 1 that brings the finite-difference speeds and accelerations of (t, q) within limits."""
+    dt = np.diff(t)
+    v = np.diff(q, axis=0) / dt[:, None]
+    kv = float((np.abs(v) / vmax).max(initial=0.0))
+    if len(dt) < 2:
+        return max(1.0, kv)
+    a = 2 * np.diff(v, axis=0) / (dt[1:] + dt[:-1])[:, None]
+    ka = float((np.abs(a) / amax).max(initial=0.0))
+    return max(1.0, kv, math.sqrt(ka)) * (1.0 + 1e-12) if max(kv, ka) > 1.0 else 1.0
 
 
 def trapezoid(a: np.ndarray, b: np.ndarray, vmax: np.ndarray, amax: np.ndarray, max_step: float = MAX_STEP,
@@ -150,7 +171,7 @@ def trapezoid(a: np.ndarray, b: np.ndarray, vmax: np.ndarray, amax: np.ndarray, 
     so the optimum is the trapezoid (or triangle) in s: what TOPP-RA computes for a line, in closed form.
     """
     dq = np.asarray(b, float) - np.asarray(a, float)
-    moving = np.abs(dq) > 0
+    moving = np.abs(dq) > EPS
     if not moving.any():
         return np.array([0.0]), np.asarray(a, float)[None]
     sd = float(np.min(safety * np.asarray(vmax, float)[moving] / np.abs(dq[moving])))
