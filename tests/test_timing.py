@@ -184,3 +184,22 @@ def test_unknown_law_is_an_option_error():
         RefineOptions(timing="fast")
     with pytest.raises(OptionError, match="validity"):
         time_swing(L_CORNER, V2, A2, law="topp")
+
+
+def test_cli_timing_option(tmp_path, capsys):
+    import json
+
+    from trussmp.cli import main
+
+    out = tmp_path / "p"
+    code = main(["plan", "--truss", "paper", "--start", "9", "--goal", "21", "--timing", "step", "--no-verify",
+                 "--json", "--out", str(out)])
+    d = json.loads(capsys.readouterr().out)
+    assert code == 0 and d["status"] == "FOUND"
+    saved = json.loads((out / "trajectory.json").read_text())
+    assert saved["timing"] == "step" and all(s["timing"]["law"] == "step" for s in saved["swings"])
+    # the STEP law rests at every waypoint, like the quintic, but its peaks are lower: between topp and quintic
+    assert 30.0 < d["duration_s"] < 45.0
+    with pytest.raises(SystemExit) as exc:
+        main(["plan", "--truss", "paper", "--start", "9", "--goal", "21", "--timing", "fast"])
+    assert exc.value.code == 2 and "--timing" in capsys.readouterr().err
