@@ -115,12 +115,10 @@ def topp_piece(piece: SmoothPiece, vmax: np.ndarray, amax: np.ndarray, max_step:
     Limits are ``safety`` x ``vmax`` / ``amax``; TOPP-RA enforces them at gridpoints
     ``grid_ds`` apart in the path parameter, with constant path acceleration between.
     """
-    import toppra as ta
     import toppra.algorithm as algo
     import toppra.constraint as constraint
     from toppra.interpolator import SplineInterpolator
 
-    ta.setup_logging("WARNING")
     v = safety * np.asarray(vmax, float)
     a = safety * np.asarray(amax, float)
     path = SplineInterpolator(piece.s, piece.knots, bc_type="natural")
