@@ -29,10 +29,10 @@ from ..robot import Robot, load_robot
 from ..robot.ik import solve_grip_ik_detailed
 from ..routing import as_rng, plan_route
 from ..routing.base import Objective, RouteResult
-from ..steps import DEFAULT_REACH, StepGraph, build_step_graph
+from ..steps import StepGraph, build_step_graph
 from ..truss import Truss
 from .grips import DEFAULT_TILTS, Grip, grip_pose, landing_candidates, start_candidates
-from .swing import SwingOptions, plan_swing, seed_ompl
+from .swing import SwingOptions, ompl_seeded, plan_swing
 from .timing import time_parameterise
 from .trajectory import Trajectory
 
@@ -43,12 +43,15 @@ GRIP_BLOCKED = "grip blocked"
 SWING_NOT_FOUND = "swing not found"
 #: not a step's fault: no route from this start can be refined, so replanning stops
 START_BLOCKED = "start grip blocked"
+#: the wall-clock safety stop of a swing fired: the plan stops (no load-dependent replanning)
+TIME_LIMIT = "time limit"
 
 
 class MotionStatus(StrEnum):
     FOUND = "FOUND"
     NO_ROUTE = "NO_ROUTE"
     NO_MOTION = "NO_MOTION"
+    TIME_LIMIT = "TIME_LIMIT"
 
 
 @dataclass(frozen=True)
@@ -63,6 +66,9 @@ class RefineOptions:
     few folded poses). max_tries: grip choices tried per swing while backtracking;
     budget_per_swing: grip choices tried in all, per swing of the route, before the
     deepest failure is reported (bounds backtracking, which is otherwise exponential).
+    retreat_max_jump: largest joint change (rad) accepted for the retreat or the
+    pre-dock pose next to a grip (a larger one means IK jumped to another branch);
+    retreat_ik_restarts: IK restarts for those poses.
     """
 
     swing: SwingOptions = field(default_factory=SwingOptions)
@@ -76,12 +82,16 @@ class RefineOptions:
     stow: tuple[float, ...] | None = None
     max_tries: int = 4
     budget_per_swing: float = 2.5
+    retreat_max_jump: float = 0.6
+    retreat_ik_restarts: int = 3
 
     def __post_init__(self) -> None:
         if not (self.retreat >= 0 and math.isfinite(self.retreat)):
             raise OptionError(f"retreat: must be >= 0 m, got {self.retreat!r}")
-        if self.ik_solutions < 1 or self.ik_restarts < 1 or self.max_tries < 1:
-            raise OptionError("ik_solutions, ik_restarts and max_tries must be >= 1")
+        if min(self.ik_solutions, self.ik_restarts, self.max_tries, self.retreat_ik_restarts) < 1:
+            raise OptionError("ik_solutions, ik_restarts, retreat_ik_restarts and max_tries must be >= 1")
+        if not self.retreat_max_jump > 0:
+            raise OptionError(f"retreat_max_jump: must be > 0 rad, got {self.retreat_max_jump!r}")
         if self.margin < 0 or self.grip_time < 0 or self.max_replans < 0:
             raise OptionError("margin, grip_time and max_replans must be >= 0")
 
@@ -108,6 +118,8 @@ class MotionPlan:
     routes_tried: list[list[int]] = field(default_factory=list)
     time_s: float = 0.0
     message: str = ""
+    #: the step graph's reach: {"min": m, "max": m, "source": "robot" | "option" | "graph"}
+    reach: dict[str, Any] | None = None
 
     @property
     def found(self) -> bool:
@@ -120,7 +132,8 @@ class MotionPlan:
                 "length_m": self.route.length if self.route and self.route.found else None,
                 "routes_tried": self.routes_tried, "failures": [str(f) for f in self.failures],
                 "duration_s": tr.duration if tr else None, "samples": len(tr) if tr else 0,
-                "swings": tr.swings if tr else [], "time_s": self.time_s, "message": self.message}
+                "swings": tr.swings if tr else [], "time_s": self.time_s, "message": self.message,
+                "reach": self.reach}
 
 
 def _other(g: str) -> str:
@@ -137,6 +150,10 @@ class _Swing:
     plan_time: float
     landing: np.ndarray
     q_end: np.ndarray
+
+
+class _TimeLimitFired(Exception):
+    """A swing's wall-clock safety stop fired: abandon the whole search."""
 
 
 class _Refiner:
@@ -212,8 +229,8 @@ class _Refiner:
         waypoints_head = [q_prev]
         if from_node is not None and self.opt.retreat > 0:
             q_ret = self.ik(holder, base, self.p(from_node) + self.opt.retreat * left_approach, left_approach,
-                            q_prev, 1, 3)
-            if not q_ret or np.abs(q_ret[0] - q_prev).max() > 0.6:
+                            q_prev, 1, self.opt.retreat_ik_restarts)
+            if not q_ret or np.abs(q_ret[0] - q_prev).max() > self.opt.retreat_max_jump:
                 self._fail(k, SWING_NOT_FOUND, f"cannot retreat from node {from_node}")
                 return None
             if not checker.is_motion_valid(q_prev, q_ret[0]):
@@ -238,13 +255,18 @@ class _Refiner:
                 self.budget -= 1
                 tail = [q_dock]
                 if self.opt.retreat > 0:
-                    pre = self.ik(holder, base, target + self.opt.retreat * a, a, q_dock, 1, 3)
-                    if not pre or np.abs(pre[0] - q_dock).max() > 0.6 or not checker.is_motion_valid(pre[0], q_dock):
+                    pre = self.ik(holder, base, target + self.opt.retreat * a, a, q_dock, 1,
+                                  self.opt.retreat_ik_restarts)
+                    if (not pre or np.abs(pre[0] - q_dock).max() > self.opt.retreat_max_jump
+                            or not checker.is_motion_valid(pre[0], q_dock)):
                         self._fail(k, GRIP_BLOCKED, f"no clear approach into node {t_node}")
                         continue
                     tail = [pre[0], q_dock]
                 sw = plan_swing(checker, waypoints_head[-1], tail[0], self.robot.lower, self.robot.upper,
                                 self.opt.swing)
+                if sw.timed_out:
+                    self.failure = StepFailure(h_node, t_node, TIME_LIMIT, sw.message)
+                    raise _TimeLimitFired
                 if not sw.ok:
                     self._fail(k, SWING_NOT_FOUND, sw.message)
                     continue
@@ -316,9 +338,12 @@ def refine_route(truss: Truss, route: list[int], robot: Robot | None = None, sce
     robot = robot or load_robot("default")
     scene = scene or Scene(truss, robot, options.margin)
     gen = as_rng(rng)
-    seed_ompl(int(gen.integers(1, 2**31 - 1)))
     ref = _Refiner(scene, robot, truss, list(route), options, gen, on_swing)
-    swings = ref.run()
+    try:
+        with ompl_seeded(int(gen.integers(1, 2**31 - 1))):
+            swings = ref.run()
+    except _TimeLimitFired:
+        swings = None
     if swings is None:
         return None, ref.failure
     return _trajectory(swings, robot, truss, list(route), options, route_result), None
@@ -326,39 +351,57 @@ def refine_route(truss: Truss, route: list[int], robot: Robot | None = None, sce
 
 def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path | None = None,
                 route_planner: str = "astar", route_options: Any = None,
-                reach: tuple[float, float] = DEFAULT_REACH, objective: Objective | str = "length",
+                reach: tuple[float, float] | None = None, objective: Objective | str = "length",
                 options: RefineOptions | None = None, rng: np.random.Generator | int | None = 1,
                 graph: StepGraph | None = None, on_swing: Callable[[int, int], None] | None = None) -> MotionPlan:
-    """Route + refinement with lazy replanning: failing steps leave the graph until a route refines."""
+    """Route + refinement with lazy replanning: failing steps leave the graph until a route refines.
+
+    ``reach`` (min, max) in metres bounds the step graph's steps; ``None`` takes
+    (0, the robot's reach) from :func:`trussmp.robot.reach.robot_reach`. A given
+    ``graph`` is used as it is. If a swing's wall-clock safety stop fires, the plan
+    stops with status ``TIME_LIMIT`` instead of replanning.
+    """
     t0 = time.perf_counter()
     options = options or RefineOptions()
     if not isinstance(robot, Robot):
         robot = load_robot(robot or "default")
-    graph = graph or build_step_graph(truss, *reach)
+    if graph is not None:
+        reach_info = {"min": graph.reach_min, "max": graph.reach_max, "source": "graph"}
+    elif reach is None:
+        from ..robot.reach import robot_reach  # here: robot.reach imports motion.grips
+
+        reach_info = {"min": 0.0, "max": robot_reach(robot).max, "source": "robot"}
+    else:
+        reach_info = {"min": float(reach[0]), "max": float(reach[1]), "source": "option"}
+    graph = graph or build_step_graph(truss, reach_info["min"], reach_info["max"])
     scene = Scene(truss, robot, options.margin)
     gen = as_rng(rng)
     failures: list[StepFailure] = []
     tried: list[list[int]] = []
     res: RouteResult | None = None
+
+    def done(status: MotionStatus, traj: Trajectory | None, msg: str) -> MotionPlan:
+        return MotionPlan(status, res, traj, failures, tried, time.perf_counter() - t0, msg, reach_info)
+
     for _ in range(options.max_replans + 1):
         res = plan_route(graph, start, goal, route_planner, route_options, rng=gen, objective=objective)
         if not res.found:
-            msg = res.message or "no route"
             if failures:
-                msg = f"no route is left after removing steps the robot cannot make: {'; '.join(map(str, failures))}"
-            return MotionPlan(MotionStatus.NO_ROUTE if not failures else MotionStatus.NO_MOTION, res, None,
-                              failures, tried, time.perf_counter() - t0, msg)
+                return done(MotionStatus.NO_MOTION, None, "no route is left after removing steps the robot "
+                            f"cannot make: {'; '.join(map(str, failures))}")
+            return done(MotionStatus.NO_ROUTE, None, res.message or "no route")
         tried.append(res.nodes)
         traj, fail = refine_route(truss, res.nodes, robot, scene, options, gen, res, on_swing)
         if traj is not None:
-            msg = "" if not failures else "replanned around: " + "; ".join(map(str, failures))
-            return MotionPlan(MotionStatus.FOUND, res, traj, failures, tried, time.perf_counter() - t0, msg)
+            return done(MotionStatus.FOUND, traj, "" if not failures else
+                        "replanned around: " + "; ".join(map(str, failures)))
         assert fail is not None
         failures.append(fail)
         if fail.reason == START_BLOCKED:
-            return MotionPlan(MotionStatus.NO_MOTION, res, None, failures, tried, time.perf_counter() - t0,
-                              f"start node {start}: {fail.detail}")
+            return done(MotionStatus.NO_MOTION, None, f"start node {start}: {fail.detail}")
+        if fail.reason == TIME_LIMIT:
+            return done(MotionStatus.TIME_LIMIT, None, str(fail))
         log.info("%s; replanning", fail)
         graph = graph.without_steps([(fail.holding, fail.target)])
-    return MotionPlan(MotionStatus.NO_MOTION, res, None, failures, tried, time.perf_counter() - t0,
-                      f"gave up after {options.max_replans} replans: " + "; ".join(map(str, failures)))
+    return done(MotionStatus.NO_MOTION, None,
+                f"gave up after {options.max_replans} replans: " + "; ".join(map(str, failures)))

@@ -3,6 +3,12 @@
 The planner sees only ``is_valid(q)`` and ``is_motion_valid(q1, q2)`` (a
 :class:`trussmp.collision.StanceChecker` or anything alike): it knows no geometry.
 Every returned path is re-validated densely by ``is_motion_valid`` on each segment.
+
+Budgets count work: an OMPL attempt stops after ``SwingOptions.max_checks`` calls of
+the validity checker (a termination condition on that counter), so for a seed the
+same attempts succeed on a quiet or a loaded machine. ``time_limit`` is only a safety
+stop; when it fires the swing fails with :data:`TIME_LIMIT_MESSAGE` in its message and
+``SwingResult.timed_out`` set, never silently with another path.
 """
 
 from __future__ import annotations
@@ -12,6 +18,8 @@ import logging
 import os
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -22,6 +30,8 @@ from ..errors import OptionError
 log = logging.getLogger(__name__)
 
 _OMPL_READY = False
+#: start of the message of a swing whose wall-clock safety stop fired
+TIME_LIMIT_MESSAGE = "time limit"
 
 
 class Checker(Protocol):
@@ -74,11 +84,11 @@ def check_planner(name: str) -> None:
 
 
 def seed_ompl(seed: int) -> None:
-    """Seed OMPL's global RNG (0 is not a seed OMPL accepts: it becomes 1).
+    """Seed OMPL's process-wide RNG seed generator (0 is not a seed OMPL accepts: it becomes 1).
 
     Re-seeding after the first plan makes OMPL log that sampling may not be
     deterministic; in OMPL 2.0.1 the re-seeded runs do repeat (tested), so the
-    message is silenced.
+    message is silenced. Prefer :func:`ompl_seeded`, which puts the caller's seed back.
     """
     _, _, ou = _ompl()
     ou.setLogLevel(ou.LOG_NONE)
@@ -88,35 +98,60 @@ def seed_ompl(seed: int) -> None:
         ou.setLogLevel(ou.LOG_ERROR)
 
 
+@contextmanager
+def ompl_seeded(seed: int) -> Iterator[None]:
+    """Seed OMPL for the planning inside the block, then restore the seed it had.
+
+    OMPL has one process-wide seed generator. On exit it is re-seeded with the seed it
+    reported before (``RNG.getSeed``), so a caller who seeded OMPL gets its sequence
+    again from the start (its position in that sequence cannot be restored).
+    """
+    _, _, ou = _ompl()
+    before = int(ou.RNG.getSeed())
+    seed_ompl(seed)
+    try:
+        yield
+    finally:
+        seed_ompl(before)
+
+
 @dataclass(frozen=True)
 class SwingOptions:
     """How a swing is searched.
 
-    planner: any OMPL geometric planner by name. time_limit: seconds per attempt.
-    resolution: max joint step (rad) of every motion check; OMPL itself checks at
-    ``planning_resolution`` (coarser, faster) and every path it returns is then
-    re-validated at ``resolution`` (a path that fails is planned again). direct_first: try the
-    straight joint-space segment before calling OMPL. simplify_time: seconds for
-    OMPL's time-bounded shortcutting; 0 (default) runs a fixed number of shortcut
-    passes instead, which repeats for a seed. attempts: OMPL attempts before giving up.
+    planner: any OMPL geometric planner by name. max_checks: validity-checker calls
+    per OMPL attempt, the budget that decides whether an attempt succeeds. time_limit:
+    seconds per attempt, a safety stop only: when it fires the swing fails with
+    reason "time limit" and the plan stops with that status. resolution: max joint
+    step (rad) of every motion check; OMPL itself checks at ``planning_resolution``
+    (coarser, faster) and every path it returns is then re-validated at
+    ``resolution`` (a path that fails is planned again). direct_first: try the
+    straight joint-space segment before calling OMPL. shortcut_passes: rounds of
+    vertex reduction before the rope shortcut (a count, so it repeats for a seed).
+    attempts: OMPL attempts before giving up. planner_range: the planner's range
+    (0: OMPL's default).
     """
 
     planner: str = "RRTConnect"
-    time_limit: float = 0.5
+    max_checks: int = 5000
+    time_limit: float = 60.0
     resolution: float = 0.01
     planning_resolution: float = 0.03
     direct_first: bool = True
-    simplify_time: float = 0.0
+    shortcut_passes: int = 2
     attempts: int = 2
     planner_range: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.time_limit > 0:
             raise OptionError(f"swing time_limit: must be positive, got {self.time_limit!r}")
+        if isinstance(self.max_checks, bool) or not isinstance(self.max_checks, int) or self.max_checks < 1:
+            raise OptionError(f"swing max_checks: must be an integer >= 1, got {self.max_checks!r}")
         if not self.resolution > 0:
             raise OptionError(f"swing resolution: must be positive, got {self.resolution!r}")
-        if self.attempts < 1:
-            raise OptionError(f"swing attempts: must be >= 1, got {self.attempts!r}")
+        if self.attempts < 1 or self.shortcut_passes < 0:
+            raise OptionError(f"swing attempts >= 1 and shortcut_passes >= 0, got {self.attempts!r}, "
+                              f"{self.shortcut_passes!r}")
         if self.planner_range < 0:
             raise OptionError(f"swing planner_range: must be >= 0, got {self.planner_range!r}")
 
@@ -130,6 +165,24 @@ class SwingResult:
     checks: int = 0
     message: str = ""
     stats: dict = field(default_factory=dict)
+    timed_out: bool = False  # the wall-clock safety stop fired
+
+
+class _Budget:
+    """OMPL termination condition: ``max_checks`` validity checks, or the wall-clock safety stop."""
+
+    def __init__(self, calls: list[int], max_checks: int, time_limit: float) -> None:
+        self.calls, self.max_checks = calls, max_checks
+        self.deadline = time.perf_counter() + time_limit
+        self.fired = False
+
+    def __call__(self) -> bool:
+        if self.calls[0] >= self.max_checks:
+            return True
+        if time.perf_counter() > self.deadline:
+            self.fired = True
+            return True
+        return False
 
 
 def _path_ok(checker: Checker, path: np.ndarray, resolution: float) -> bool:
@@ -163,7 +216,10 @@ def plan_swing(checker: Checker, q_start: np.ndarray, q_goal: np.ndarray, lower:
     ss = og.SimpleSetup(space)
     si = ss.getSpaceInformation()
 
+    calls = [0]
+
     def valid(s) -> bool:
+        calls[0] += 1
         return bool(checker.is_valid(np.array(s[0:n])))
 
     ss.setStateValidityChecker(valid)
@@ -175,32 +231,39 @@ def plan_swing(checker: Checker, q_start: np.ndarray, q_goal: np.ndarray, lower:
     b[0:n] = q_goal.tolist()
     ss.setStartAndGoalStates(a, b)
     message = "no path found"
+    total = 0
     for attempt in range(options.attempts):
         planner = getattr(og, options.planner)(si)
         if options.planner_range > 0 and hasattr(planner, "setRange"):
             planner.setRange(options.planner_range)
         ss.setPlanner(planner)
         ss.clear()
-        status = ss.solve(options.time_limit)
+        calls[0] = 0
+        stop = _Budget(calls, options.max_checks, options.time_limit)
+        status = ss.solve(ob.PlannerTerminationCondition(stop))
+        total += calls[0]
+        if stop.fired:  # the safety stop decided: say so, never fall through to another attempt or path
+            message = (f"{TIME_LIMIT_MESSAGE}: {options.planner} stopped by the {options.time_limit} s safety stop "
+                       f"after {calls[0]} of {options.max_checks} checks")
+            log.warning("swing attempt %d: %s", attempt + 1, message)
+            return SwingResult(False, np.zeros((0, n)), "failed", time.perf_counter() - t0, total, message,
+                               {"attempt": attempt + 1}, timed_out=True)
         if not ss.haveExactSolutionPath():
-            message = f"{options.planner}: {status.asString()} after {options.time_limit} s"
+            message = f"{options.planner}: {status.asString()} after {options.max_checks} checks"
             continue
         path_obj = ss.getSolutionPath()
-        if options.simplify_time > 0:
-            ss.simplifySolution(options.simplify_time)
-        else:  # a fixed number of shortcut passes: repeatable for a seed, unlike a time budget
-            ps = og.PathSimplifier(si)
-            for _ in range(2):
-                ps.reduceVertices(path_obj)
-                ps.collapseCloseVertices(path_obj)
-            ps.ropeShortcutPath(path_obj)
+        ps = og.PathSimplifier(si)  # counted passes: repeatable for a seed, unlike a time budget
+        for _ in range(options.shortcut_passes):
             ps.reduceVertices(path_obj)
+            ps.collapseCloseVertices(path_obj)
+        ps.ropeShortcutPath(path_obj)
+        ps.reduceVertices(path_obj)
         path = np.array([s[0:n] for s in path_obj.getStates()])
         del path_obj
         path[0], path[-1] = q_start, q_goal
         if _path_ok(checker, path, res):
-            return SwingResult(True, path, options.planner, time.perf_counter() - t0,
-                               stats={"attempt": attempt + 1, "waypoints": len(path)})
+            return SwingResult(True, path, options.planner, time.perf_counter() - t0, total,
+                               stats={"attempt": attempt + 1, "waypoints": len(path), "checks": total})
         message = f"{options.planner}: path failed dense re-validation"
         log.debug("swing attempt %d: %s", attempt + 1, message)
-    return SwingResult(False, np.zeros((0, n)), "failed", time.perf_counter() - t0, message=message)
+    return SwingResult(False, np.zeros((0, n)), "failed", time.perf_counter() - t0, total, message=message)
