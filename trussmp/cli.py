@@ -141,7 +141,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     graph = build_step_graph(truss, args.reach_min, args.reach_max)
     route_options = _parse_options(args.planner, args.option, {"ants": args.ants, "iterations": args.iterations})
-    options = RefineOptions(swing=SwingOptions(planner=args.swing_planner, time_limit=args.swing_time))
+    options = RefineOptions(swing=SwingOptions(planner=args.swing_planner, max_checks=args.swing_checks,
+                                               time_limit=args.swing_time))
     from .motion.swing import check_planner
 
     check_planner(args.swing_planner)
@@ -156,12 +157,15 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
         mp = plan_motion(truss, args.start, args.goal, robot, args.planner, route_options, graph=graph,
                          objective=Objective(args.objective), options=options, rng=args.seed, on_swing=on_swing)
+    mp.reach = {"min": graph.reach_min, "max": graph.reach_max, "source": args.reach_source}
     out = mp.to_dict()
     if not mp.found:
         if args.json:
             _print_json(out)
         else:
-            print(f"status {mp.status}: {mp.message}")
+            print(f"status {mp.status}: " + (mp.message if not mp.failures else
+                                             f"{len(mp.failures)} step(s) removed, no route refines:"))
+            _print_failures(mp.failures)
         return EXIT_NO_ROUTE
     traj = mp.trajectory
     assert traj is not None
@@ -179,7 +183,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         r = mp.route
         print(f"route ({r.planner})  " + " -> ".join(map(str, r.nodes)) + f"  {r.length * 1000:.2f} mm")
         if mp.failures:
-            print(mp.message)
+            print(f"replanned around {len(mp.failures)} removed step(s):")
+            _print_failures(mp.failures)
         for sw in traj.swings:
             came = f"from {sw['from_node']}" if sw["from_node"] is not None else "from the stowed pose"
             print(f"swing {sw['index']}: holding {sw['holding_node']} ({sw['stance']}), {came} to {sw['to_node']}"
@@ -208,9 +213,73 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def add_reach(p: argparse.ArgumentParser) -> None:
+def _print_failures(failures: list[Any]) -> None:
+    """Removed steps, one per line."""
+    for f in failures:
+        print(f"  {f}")
+
+
+def add_reach(p: argparse.ArgumentParser, from_robot: bool = True) -> None:
+    """--reach-min/--reach-max; with ``from_robot`` the default longest step is the robot's reach."""
+    from .steps import DEFAULT_REACH
+
     p.add_argument("--reach-min", type=float, default=0.0, help="shortest step in metres (default 0)")
-    p.add_argument("--reach-max", type=float, default=1.41, help="longest step in metres (default 1.41)")
+    if from_robot:
+        p.add_argument("--reach-max", type=float, default=None,
+                       help="longest step in metres (default: the robot's reach, see 'trussmp robot info')")
+    else:
+        p.add_argument("--reach-max", type=float, default=DEFAULT_REACH[1],
+                       help=f"longest step in metres (default {DEFAULT_REACH[1]:g})")
+
+
+def _resolve_reach(args: argparse.Namespace) -> None:
+    """Fill a missing --reach-max with the reach of the command's robot (args.reach_source says which)."""
+    if getattr(args, "reach_max", 0.0) is not None:
+        args.reach_source = "option"
+        return
+    args.reach_source = "robot"
+    if getattr(args, "command", None) == "view" and not args.routes_from_planners:
+        return  # a view draws no step graph unless it plans routes
+    from .robot import load_robot
+    from .robot.reach import robot_reach
+
+    robot_file = getattr(args, "robot", None)
+    if robot_file is None and getattr(args, "trajectory", None):
+        from .motion.trajectory import load_trajectory
+
+        robot_file = load_trajectory(args.trajectory).robot_path
+    args.reach_max = robot_reach(load_robot(robot_file or "default")).max
+
+
+def _cmd_robot_info(args: argparse.Namespace) -> int:
+    import math
+
+    from .robot import load_robot
+    from .robot.reach import robot_reach
+
+    robot = load_robot(args.file)
+    reach = robot_reach(robot)
+    spec = robot.spec
+    joints = [{"name": n, "axis": m.axis, "lower_deg": math.degrees(lo), "upper_deg": math.degrees(hi),
+               "max_speed_deg_s": math.degrees(v), "max_accel_deg_s2": math.degrees(a)}
+              for n, m, lo, hi, v, a in zip(robot.joint_names, spec.joints, robot.lower, robot.upper,
+                                            robot.max_velocity, robot.max_acceleration)]
+    info = {"name": robot.name, "source": str(spec.source) if spec.source else None, "dof": robot.nq,
+            "cells": len(spec.modules), "length_m": spec.total_length,
+            "dock_offset_m": {"A": robot.dock_offset("A"), "B": robot.dock_offset("B")},
+            "joints": joints, "reach": reach.to_dict()}
+    if args.json:
+        _print_json(info)
+        return EXIT_OK
+    print(f"robot {info['name']} ({info['source']})")
+    print(f"{robot.nq} DOF, {info['cells']} cells, {spec.total_length:.3f} m dock to dock (straight), "
+          f"dock to first bending joint {robot.dock_offset('A'):.3f} m (A) / {robot.dock_offset('B'):.3f} m (B)")
+    for j in joints:
+        print(f"  {j['name']:8s} {j['axis']:6s} [{j['lower_deg']:7.1f}, {j['upper_deg']:6.1f}] deg  "
+              f"{j['max_speed_deg_s']:.0f} deg/s  {j['max_accel_deg_s2']:.0f} deg/s^2")
+    print(f"reach (0, {reach.max:.3f}] m: longest equal-height step docked with every landing tilt within "
+          f"+-{reach.slack_deg:g} deg (upright grips only: {reach.upright:.3f} m; bound {reach.bound:.3f} m)")
+    return EXIT_OK
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -223,7 +292,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--start", type=int, help="start node id")
     r.add_argument("--goal", type=int, help="goal node id")
     r.add_argument("--planner", default="astar", help="route planner (see --list-planners)")
-    add_reach(r)
+    add_reach(r, from_robot=False)
     r.add_argument("--objective", default="length", help="length | steps | turns")
     r.add_argument("--turn-penalty", type=float, default=0.25, help="metres added per turn (objective turns)")
     r.add_argument("--seed", type=seed_type, default=None, help="random seed for randomised planners")
@@ -239,7 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
     tsub = t.add_subparsers(dest="truss_command", required=True, parser_class=_Parser)
     ti = tsub.add_parser("info", help="counts, bounds and step count of a truss")
     ti.add_argument("file", help="truss JSON file, or 'paper'")
-    add_reach(ti)
+    add_reach(ti, from_robot=False)
     ti.add_argument("--json", action="store_true")
     ti.set_defaults(func=_cmd_truss_info)
 
@@ -250,7 +319,11 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--planner", default="astar", help="route planner (see trussmp route --list-planners)")
     pl.add_argument("--robot", default="default", help="robot module file (default: models/cellular_biped.yaml)")
     pl.add_argument("--swing-planner", default="RRTConnect", help="OMPL geometric planner for the swings")
-    pl.add_argument("--swing-time", type=float, default=0.5, help="seconds per OMPL attempt (default 0.5)")
+    pl.add_argument("--swing-checks", type=int, default=5000,
+                    help="validity checks per OMPL attempt, the swing budget (default 5000)")
+    pl.add_argument("--swing-time", type=float, default=60.0,
+                    help="safety stop in seconds per OMPL attempt; when it fires the plan stops with status "
+                         "TIME_LIMIT (default 60)")
     add_reach(pl)
     pl.add_argument("--objective", default="length", help="length | steps | turns")
     pl.add_argument("--seed", type=seed_type, default=1, help="random seed (route metaheuristics, IK restarts, OMPL)")
@@ -264,6 +337,13 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--view", action="store_true", help="serve a live meshcat preview until Ctrl-C")
     pl.add_argument("--json", action="store_true", help="print one JSON object")
     pl.set_defaults(func=_cmd_plan)
+
+    rb = sub.add_parser("robot", help="robot module files")
+    rbsub = rb.add_subparsers(dest="robot_command", required=True, parser_class=_Parser)
+    ri = rbsub.add_parser("info", help="dimensions, joints, limits and reach of a robot")
+    ri.add_argument("file", nargs="?", default="default", help="robot module file, or 'default'")
+    ri.add_argument("--json", action="store_true", help="print one JSON object")
+    ri.set_defaults(func=_cmd_robot_info)
 
     for register in _EXTRA_COMMANDS:
         register(sub)
@@ -285,6 +365,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(message)s")
     try:
+        _resolve_reach(args)
         return int(args.func(args))
     except TrussmpError as exc:
         sys.stderr.write(f"trussmp: error: {exc}\n")
