@@ -171,8 +171,9 @@ class ColonyLog:
         return next((h["iteration"] for h in self.history if h["best_cost"] <= self.best_cost + tol), None)
 
     def result(self, query: RouteQuery, name: str, timed_out: bool, **extra: object) -> RouteResult:
+        # the time limit is a safety stop: a route found before it fired says so (flag + message)
         ext = {"first_best_iteration": self.first_best_iteration(),
-               "converged_iteration": self.converged_iteration, **extra}
+               "converged_iteration": self.converged_iteration, "time_limit_reached": timed_out, **extra}
         msg = f"time limit {query.time_limit} s reached" if timed_out else ""
         if self.best_route is None:
             status = Status.TIME_LIMIT if timed_out else Status.NO_ROUTE
@@ -188,4 +189,5 @@ def unreachable(query: RouteQuery, name: str) -> RouteResult | None:
         return None
     return make_result(query, name, None, Status.NO_ROUTE, iterations=0, history=[],
                        message="goal is not connected to start by steps within reach",
-                       extra={"first_best_iteration": None, "converged_iteration": None})
+                       extra={"first_best_iteration": None, "converged_iteration": None,
+                              "time_limit_reached": False})
