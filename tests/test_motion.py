@@ -87,7 +87,7 @@ def test_obstacle_across_the_route_is_avoided(paper, robot):
 def test_infeasible_steps_are_replanned(paper, robot):
     """With a 1.6 m reach the route planner proposes steps this robot cannot make."""
     g = build_step_graph(paper, 0, 1.6)
-    opts = RefineOptions(swing=SwingOptions(time_limit=0.25, attempts=1))
+    opts = RefineOptions(swing=SwingOptions(max_checks=2500, attempts=1))
     mp = plan_motion(paper, 9, 21, robot, graph=g, rng=3, options=opts)
     assert mp.found, mp.message
     assert mp.failures and len(mp.routes_tried) == len(mp.failures) + 1
@@ -168,7 +168,7 @@ def motion_query(draw):
 def test_random_trusses_plan_or_say_why(robot, q, seed):
     """On random trusses a plan is either verified by the independent check, or a status with reasons."""
     truss, s, g = q
-    opts = RefineOptions(swing=SwingOptions(time_limit=0.2, attempts=1), max_replans=6)
+    opts = RefineOptions(swing=SwingOptions(max_checks=2000, attempts=1), max_replans=6)
     mp = plan_motion(truss, s, g, robot, rng=seed, options=opts)
     if mp.found:
         tr = mp.trajectory
@@ -180,3 +180,58 @@ def test_random_trusses_plan_or_say_why(robot, q, seed):
         assert mp.message
         if mp.status is MotionStatus.NO_MOTION:
             assert mp.failures
+
+
+def test_paper_plan_states_the_robots_reach(paper_plan):
+    r = paper_plan.reach
+    assert r["source"] == "robot" and r["min"] == 0.0
+    assert 1.405 <= r["max"] < 1.574  # every paper step, not the 1.574 m diagonals: the paper's route
+    assert paper_plan.to_dict()["reach"] == r
+
+
+def test_wall_clock_safety_stop_is_a_status_not_another_plan(paper, robot):
+    opts = RefineOptions(swing=SwingOptions(direct_first=False, time_limit=1e-9))
+    mp = plan_motion(paper, 9, 21, robot, options=opts)
+    assert mp.status is MotionStatus.TIME_LIMIT and mp.trajectory is None
+    assert len(mp.routes_tried) == 1 and [f.reason for f in mp.failures] == ["time limit"]
+    assert "safety stop" in mp.message
+
+
+def test_swing_budget_counts_validity_checks(paper, robot):
+    """An impossible swing stops after max_checks validity checks per attempt, not after some seconds."""
+    from trussmp.motion.swing import plan_swing
+
+    class Wall:  # joint 3 may not cross 0: start and goal lie on either side
+        def is_valid(self, q):
+            return abs(q[2]) > 0.3
+
+        def is_motion_valid(self, a, b, resolution=None):
+            return bool(np.all([self.is_valid(a + t * (b - a)) for t in np.linspace(0, 1, 50)]))
+
+    start, goal = np.array([0, 0, -1.0, 0, 0]), np.array([0, 0, 1.0, 0, 0])
+    opts = SwingOptions(max_checks=700, attempts=2)
+    a = plan_swing(Wall(), start, goal, robot.lower, robot.upper, opts)
+    assert not a.ok and not a.timed_out and "700 checks" in a.message
+    assert 2 * 700 <= a.checks < 2 * 700 + 400  # stopped by the count, within one planner iteration
+
+
+def test_refinement_puts_back_the_callers_ompl_seed(paper, robot):
+    from ompl import util as ou
+
+    from trussmp.motion.swing import seed_ompl
+
+    seed_ompl(4242)
+    first = ou.RNG().uniform01()
+    refine_route(paper, [9, 16, 18], robot, options=RefineOptions(swing=SwingOptions(direct_first=False)), rng=2)
+    assert ou.RNG().uniform01() == first  # the caller's sequence starts again, not trussmp's
+
+
+def test_removed_steps_one_per_line(tmp_path, capsys):
+    from trussmp.cli import main
+
+    code = main(["plan", "--truss", "paper", "--start", "9", "--goal", "21", "--reach-max", "1.6",
+                 "--swing-checks", "1500", "--seed", "3", "--no-verify", "--out", str(tmp_path / "p")])
+    out = capsys.readouterr().out
+    lines = [ln for ln in out.splitlines() if ln.startswith("  step ")]
+    assert code == 0 and "removed step(s):" in out
+    assert len(lines) >= 2 and all(ln.count("step ") == 1 for ln in lines)

@@ -30,6 +30,8 @@ from ..errors import OptionError
 log = logging.getLogger(__name__)
 
 _OMPL_READY = False
+#: the seed last given to OMPL through seed_ompl (OMPL itself reports only its first seed)
+_LAST_SEED: int | None = None
 #: start of the message of a swing whose wall-clock safety stop fired
 TIME_LIMIT_MESSAGE = "time limit"
 
@@ -88,26 +90,31 @@ def seed_ompl(seed: int) -> None:
 
     Re-seeding after the first plan makes OMPL log that sampling may not be
     deterministic; in OMPL 2.0.1 the re-seeded runs do repeat (tested), so the
-    message is silenced. Prefer :func:`ompl_seeded`, which puts the caller's seed back.
+    message is silenced. Prefer :func:`ompl_seeded`, which puts the previous seed back.
     """
+    global _LAST_SEED
     _, _, ou = _ompl()
+    seed = int(seed) if int(seed) > 0 else 1
     ou.setLogLevel(ou.LOG_NONE)
     try:
-        ou.RNG.setSeed(int(seed) if int(seed) > 0 else 1)
+        ou.RNG.setSeed(seed)
     finally:
         ou.setLogLevel(ou.LOG_ERROR)
+    _LAST_SEED = seed
 
 
 @contextmanager
 def ompl_seeded(seed: int) -> Iterator[None]:
-    """Seed OMPL for the planning inside the block, then restore the seed it had.
+    """Seed OMPL for the planning inside the block, then re-seed it with the seed it had.
 
-    OMPL has one process-wide seed generator. On exit it is re-seeded with the seed it
-    reported before (``RNG.getSeed``), so a caller who seeded OMPL gets its sequence
-    again from the start (its position in that sequence cannot be restored).
+    OMPL has one process-wide seed generator and reports only the first seed it ever
+    had (``RNG.getSeed``). On exit it gets back the last seed given through
+    :func:`seed_ompl`, else that first seed: a caller who seeded OMPL draws its
+    sequence again from the start (the position reached in it cannot be restored).
+    A seed set with ``ompl.util.RNG.setSeed`` after OMPL's first draw is not seen.
     """
     _, _, ou = _ompl()
-    before = int(ou.RNG.getSeed())
+    before = _LAST_SEED if _LAST_SEED is not None else int(ou.RNG.getSeed())
     seed_ompl(seed)
     try:
         yield
