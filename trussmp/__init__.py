@@ -40,6 +40,7 @@ _LAZY = {
     "plan_motion": "trussmp.motion", "refine_route": "trussmp.motion", "MotionPlan": "trussmp.motion",
     "MotionStatus": "trussmp.motion", "RefineOptions": "trussmp.motion", "SwingOptions": "trussmp.motion",
     "Trajectory": "trussmp.motion", "load_trajectory": "trussmp.motion", "check_trajectory": "trussmp.motion",
+    "robot_reach": "trussmp.robot.reach", "RobotReach": "trussmp.robot.reach",
 }
 
 
