@@ -44,7 +44,8 @@ ROUTE = [9, 16, 18, 19, 21]  # the A* route 9 -> 21 (checked at run time)
 PLANNERS = ["RRT", "RRTConnect", "RRTstar", "PRM", "BITstar", "KPIECE1", "BKPIECE1", "LBKPIECE1", "FMT", "AORRTC",
             "InformedRRTstar", "SORRTstar", "BFMT"]
 QUICK_PLANNERS = ["RRT", "RRTConnect", "PRM"]
-OMPL_TIME_LIMIT = 1.0
+OMPL_SAFETY_STOP_S = 10.0  # the optimising planners run to their check budget; this only stops a hang
+OMPL_CHECKS = 10000
 HANG_TIMEOUT_S = 40.0  # one refinement is bounded by ~10 grip tries x 3 attempts x 1 s
 GIVE_UP_AFTER = 2  # a planner with no success in its first 2 seeds is not run on more
 
@@ -105,7 +106,7 @@ def fmt_s(s: dict, digits: int = 3, scale: float = 1.0) -> tuple[str, str, str]:
 
 def end_to_end(seeds: list[int]) -> tuple[list[dict], list[dict]]:
     truss, robot = tm.load_truss("paper"), tm.load_robot("default")
-    opt = tm.RefineOptions(swing=tm.SwingOptions(planner="RRTConnect", direct_first=True, time_limit=0.5))
+    opt = tm.RefineOptions(swing=tm.SwingOptions(planner="RRTConnect", direct_first=True))
     tm.plan_motion(truss, START, GOAL, robot, options=opt, rng=10_000)  # warm-up: imports, first FCL objects
     rows, swings = [], []
     for seed in seeds:
@@ -141,7 +142,8 @@ def ompl_worker(seed: int, planners: list[str]) -> None:
     scene_s = time.perf_counter() - t
     for name in planners:
         print(json.dumps({"start": name}), flush=True)
-        opt = tm.RefineOptions(swing=tm.SwingOptions(planner=name, direct_first=False, time_limit=OMPL_TIME_LIMIT))
+        opt = tm.RefineOptions(swing=tm.SwingOptions(planner=name, direct_first=False, max_checks=OMPL_CHECKS,
+                                                     time_limit=OMPL_SAFETY_STOP_S))
         out: dict = {"planner": name, "seed": seed, "scene_s": scene_s}
         try:
             with timed_pieces() as acc:
@@ -280,7 +282,7 @@ def report(args, seeds, e2e, e2e_sw, ompl_rows, planners, route_rows, aco_seeds,
     # ---- part 1
     ok = [r for r in e2e if r["status"] == "FOUND"]
     L += ["## 1. End to end: `plan_motion(paper, 9, 21)`, default options", "",
-          "Options: route planner astar, `SwingOptions(planner=\"RRTConnect\", direct_first=True, time_limit=0.5)` "
+          "Options: route planner astar, `SwingOptions(planner=\"RRTConnect\", direct_first=True)` "
           "(the defaults). One warm-up call first (imports, first FCL objects).",
           f"Found: {len(ok)}/{len(e2e)}; routes: {sorted({r['route'] for r in e2e})}; "
           f"routes tried per plan: {sorted({r['routes_tried'] for r in e2e})}; "
@@ -320,7 +322,7 @@ def report(args, seeds, e2e, e2e_sw, ompl_rows, planners, route_rows, aco_seeds,
                  f"{_med(s['joint_path_length_rad'] for s in v):.2f} |")
     # ---- part 2
     L += ["", f"## 2. OMPL planners on the same four swings (route {'-'.join(map(str, ROUTE))})", "",
-          f"`SwingOptions(planner=NAME, direct_first=False, time_limit={OMPL_TIME_LIMIT})`, other options default "
+          f"`SwingOptions(planner=NAME, direct_first=False, max_checks={OMPL_CHECKS})`, other options default "
           "(3 attempts per swing, fixed shortcut passes, dense re-validation). Scene built once per process and passed "
           "to `refine_route`, so refinement time excludes scene construction (scene build: median "
           f"{_med(r.get('scene_s', float('nan')) for r in ompl_rows) * 1e3:.1f} ms). "
@@ -352,7 +354,7 @@ def report(args, seeds, e2e, e2e_sw, ompl_rows, planners, route_rows, aco_seeds,
         note = "; ".join(errors + ([f"failures: {fails[0]}" + (f" (+{len(fails) - 1} more)" if len(fails) > 1 else "")]
                                    if fails else []))
         if p in ("RRTstar", "InformedRRTstar", "SORRTstar", "BITstar", "AORRTC") and good:
-            note = ("optimising: runs to the time limit" if st["sw"] > 0.8 * OMPL_TIME_LIMIT else "optimising") + (
+            note = "optimising: runs to its check budget" + (
                 "; " + note if note else "")
         if st["ref"] is None:
             L.append(f"| {p} | {len(good)}/{len(runs)} | - | - | - | - | - | - | - | - | - | - | {note} |")
