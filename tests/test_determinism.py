@@ -98,3 +98,13 @@ def test_fusion_aco_route_repeats_in_process(paper, seed):
     b = plan_route(g, 9, 21, "fusion-aco", rng=seed)
     assert a.nodes == b.nodes and a.history == b.history
     assert a.extra["time_limit_reached"] is False
+
+
+@pytest.mark.parametrize("planner", ["aco", "gsa", "fusion-aco"])
+def test_colony_time_limit_is_a_safety_stop_that_says_it_fired(planner):
+    from trussmp import build_step_graph, plan_route, triangular_prism
+
+    t = triangular_prism(12, 12, 4)
+    g = build_step_graph(t, 0.0, 1.41)
+    r = plan_route(g, 1, t.n_nodes, planner, rng=0, time_limit=1e-6)
+    assert r.extra["time_limit_reached"] is True and r.message.startswith("time limit")
