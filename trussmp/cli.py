@@ -163,9 +163,11 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         if args.json:
             _print_json(out)
         else:
-            print(f"status {mp.status}: " + (mp.message if not mp.failures else
-                                             f"{len(mp.failures)} step(s) removed, no route refines:"))
-            _print_failures(mp.failures)
+            if mp.failures and mp.message.startswith(("no route is left", "gave up after")):
+                print(f"status {mp.status}: {mp.message.split(':', 1)[0]}:")  # then the removed steps
+                _print_failures(mp.failures)
+            else:
+                print(f"status {mp.status}: {mp.message}")
         return EXIT_NO_ROUTE
     traj = mp.trajectory
     assert traj is not None

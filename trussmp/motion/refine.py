@@ -32,7 +32,7 @@ from ..routing.base import Objective, RouteResult
 from ..steps import StepGraph, build_step_graph
 from ..truss import Truss
 from .grips import DEFAULT_TILTS, Grip, grip_pose, landing_candidates, start_candidates
-from .swing import SwingOptions, ompl_seeded, plan_swing
+from .swing import TIME_LIMIT_MESSAGE, SwingOptions, ompl_seeded, plan_swing
 from .timing import time_parameterise
 from .trajectory import Trajectory
 
@@ -265,7 +265,8 @@ class _Refiner:
                 sw = plan_swing(checker, waypoints_head[-1], tail[0], self.robot.lower, self.robot.upper,
                                 self.opt.swing)
                 if sw.timed_out:
-                    self.failure = StepFailure(h_node, t_node, TIME_LIMIT, sw.message)
+                    self.failure = StepFailure(h_node, t_node, TIME_LIMIT,
+                                               sw.message.removeprefix(f"{TIME_LIMIT_MESSAGE}: "))
                     raise _TimeLimitFired
                 if not sw.ok:
                     self._fail(k, SWING_NOT_FOUND, sw.message)
