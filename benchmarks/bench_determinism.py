@@ -29,8 +29,8 @@ SHORT_LINKS = "short_links.yaml"
 SCENES = {
     "paper astar seed 1": ["--seed", "1"],
     "paper fusion-aco seed 5": ["--planner", "fusion-aco", "--seed", "5"],
-    "0.45 m links, default reach": ["--robot", SHORT_LINKS, "--seed", "1"],
-    "0.45 m links, --reach-max 1.41": ["--robot", SHORT_LINKS, "--seed", "1", "--reach-max", "1.41"],
+    "0.45 m links: robot reach": ["--robot", SHORT_LINKS, "--seed", "1"],
+    "0.45 m links: --reach-max 1.41": ["--robot", SHORT_LINKS, "--seed", "1", "--reach-max", "1.41"],
 }
 
 
@@ -82,7 +82,7 @@ def main() -> int:
              f"{versions('numpy', 'ompl', 'python-fcl', 'pin')}.",
              f"Command: `python benchmarks/bench_determinism.py --runs {args.runs}"
              + (" --base DIR`" if args.base else "`") + "; each run a fresh process, `--no-verify`. "
-             "`this` = swing budgets in validity checks (5000 per attempt) and the robot's reach; "
+             "`this` = swing budgets in validity checks (2500 per attempt) and the robot's reach; "
              "`base` = the code before (0.5 s per OMPL attempt, reach 1.41 m).", "",
              "| scene | code | runs | status | plan time median (s) | min-max (s) | distinct outcomes | "
              "removed steps | route |", "|---|---|---|---|---|---|---|---|---|"]

@@ -321,8 +321,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--planner", default="astar", help="route planner (see trussmp route --list-planners)")
     pl.add_argument("--robot", default="default", help="robot module file (default: models/cellular_biped.yaml)")
     pl.add_argument("--swing-planner", default="RRTConnect", help="OMPL geometric planner for the swings")
-    pl.add_argument("--swing-checks", type=int, default=5000,
-                    help="validity checks per OMPL attempt, the swing budget (default 5000)")
+    pl.add_argument("--swing-checks", type=int, default=2500,
+                    help="validity checks per OMPL attempt, the swing budget (default 2500)")
     pl.add_argument("--swing-time", type=float, default=60.0,
                     help="safety stop in seconds per OMPL attempt; when it fires the plan stops with status "
                          "TIME_LIMIT (default 60)")

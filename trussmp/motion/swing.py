@@ -140,7 +140,7 @@ class SwingOptions:
     """
 
     planner: str = "RRTConnect"
-    max_checks: int = 5000
+    max_checks: int = 2500
     time_limit: float = 60.0
     resolution: float = 0.01
     planning_resolution: float = 0.03
