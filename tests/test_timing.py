@@ -200,6 +200,5 @@ def test_cli_timing_option(tmp_path, capsys):
     assert saved["timing"] == "step" and all(s["timing"]["law"] == "step" for s in saved["swings"])
     # the STEP law rests at every waypoint, like the quintic, but its peaks are lower: between topp and quintic
     assert 30.0 < d["duration_s"] < 45.0
-    with pytest.raises(SystemExit) as exc:
-        main(["plan", "--truss", "paper", "--start", "9", "--goal", "21", "--timing", "fast"])
-    assert exc.value.code == 2 and "--timing" in capsys.readouterr().err
+    code = main(["plan", "--truss", "paper", "--start", "9", "--goal", "21", "--timing", "fast"])
+    assert code == 2 and "--timing" in capsys.readouterr().err

@@ -45,6 +45,7 @@ _LAZY = {
     "MotionStatus": "trussmp.motion", "RefineOptions": "trussmp.motion", "SwingOptions": "trussmp.motion",
     "Trajectory": "trussmp.motion", "load_trajectory": "trussmp.motion", "check_trajectory": "trussmp.motion",
     "save_plan": "trussmp.planfolder", "PlanFolder": "trussmp.planfolder",
+    "robot_reach": "trussmp.robot.reach", "RobotReach": "trussmp.robot.reach",
 }
 
 

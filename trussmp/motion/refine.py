@@ -29,10 +29,10 @@ from ..robot import Robot, load_robot
 from ..robot.ik import solve_grip_ik_detailed
 from ..routing import as_rng, plan_route
 from ..routing.base import Objective, RouteResult
-from ..steps import DEFAULT_REACH, StepGraph, build_step_graph
+from ..steps import StepGraph, build_step_graph
 from ..truss import Truss
 from .grips import DEFAULT_TILTS, Grip, grip_pose, landing_candidates, start_candidates
-from .swing import SwingOptions, plan_swing, seed_ompl
+from .swing import TIME_LIMIT_MESSAGE, SwingOptions, ompl_seeded, plan_swing
 from .timing import DEFAULT_TIMING, check_timing, time_swing
 from .trajectory import Trajectory
 
@@ -43,12 +43,15 @@ GRIP_BLOCKED = "grip blocked"
 SWING_NOT_FOUND = "swing not found"
 #: not a step's fault: no route from this start can be refined, so replanning stops
 START_BLOCKED = "start grip blocked"
+#: the wall-clock safety stop of a swing fired: the plan stops (no load-dependent replanning)
+TIME_LIMIT = "time limit"
 
 
 class MotionStatus(StrEnum):
     FOUND = "FOUND"
     NO_ROUTE = "NO_ROUTE"
     NO_MOTION = "NO_MOTION"
+    TIME_LIMIT = "TIME_LIMIT"
 
 
 @dataclass(frozen=True)
@@ -66,6 +69,9 @@ class RefineOptions:
     timing: time law of the swings (:data:`trussmp.motion.timing.TIMING_LAWS`): "topp"
     (blended corners, TOPP-RA, rests at release, retreat/approach corners and grip),
     "quintic" or "step" (rest-to-rest at every waypoint).
+    retreat_max_jump: largest joint change (rad) accepted for the retreat or the
+    pre-dock pose next to a grip (a larger one means IK jumped to another branch);
+    retreat_ik_restarts: IK restarts for those poses.
     """
 
     swing: SwingOptions = field(default_factory=SwingOptions)
@@ -80,13 +86,17 @@ class RefineOptions:
     max_tries: int = 4
     budget_per_swing: float = 2.5
     timing: str = DEFAULT_TIMING
+    retreat_max_jump: float = 0.6
+    retreat_ik_restarts: int = 3
 
     def __post_init__(self) -> None:
         check_timing(self.timing)
         if not (self.retreat >= 0 and math.isfinite(self.retreat)):
             raise OptionError(f"retreat: must be >= 0 m, got {self.retreat!r}")
-        if self.ik_solutions < 1 or self.ik_restarts < 1 or self.max_tries < 1:
-            raise OptionError("ik_solutions, ik_restarts and max_tries must be >= 1")
+        if min(self.ik_solutions, self.ik_restarts, self.max_tries, self.retreat_ik_restarts) < 1:
+            raise OptionError("ik_solutions, ik_restarts, retreat_ik_restarts and max_tries must be >= 1")
+        if not self.retreat_max_jump > 0:
+            raise OptionError(f"retreat_max_jump: must be > 0 rad, got {self.retreat_max_jump!r}")
         if self.margin < 0 or self.grip_time < 0 or self.max_replans < 0:
             raise OptionError("margin, grip_time and max_replans must be >= 0")
 
@@ -113,6 +123,8 @@ class MotionPlan:
     routes_tried: list[list[int]] = field(default_factory=list)
     time_s: float = 0.0
     message: str = ""
+    #: the step graph's reach: {"min": m, "max": m, "source": "robot" | "option" | "graph"}
+    reach: dict[str, Any] | None = None
 
     @property
     def found(self) -> bool:
@@ -125,7 +137,8 @@ class MotionPlan:
                 "length_m": self.route.length if self.route and self.route.found else None,
                 "routes_tried": self.routes_tried, "failures": [str(f) for f in self.failures],
                 "duration_s": tr.duration if tr else None, "samples": len(tr) if tr else 0,
-                "swings": tr.swings if tr else [], "time_s": self.time_s, "message": self.message}
+                "swings": tr.swings if tr else [], "time_s": self.time_s, "message": self.message,
+                "reach": self.reach}
 
 
 def _other(g: str) -> str:
@@ -142,6 +155,10 @@ class _Swing:
     plan_time: float
     landing: np.ndarray
     q_end: np.ndarray
+
+
+class _TimeLimitFired(Exception):
+    """A swing's wall-clock safety stop fired: abandon the whole search."""
 
 
 class _Refiner:
@@ -217,8 +234,8 @@ class _Refiner:
         waypoints_head = [q_prev]
         if from_node is not None and self.opt.retreat > 0:
             q_ret = self.ik(holder, base, self.p(from_node) + self.opt.retreat * left_approach, left_approach,
-                            q_prev, 1, 3)
-            if not q_ret or np.abs(q_ret[0] - q_prev).max() > 0.6:
+                            q_prev, 1, self.opt.retreat_ik_restarts)
+            if not q_ret or np.abs(q_ret[0] - q_prev).max() > self.opt.retreat_max_jump:
                 self._fail(k, SWING_NOT_FOUND, f"cannot retreat from node {from_node}")
                 return None
             if not checker.is_motion_valid(q_prev, q_ret[0]):
@@ -243,13 +260,19 @@ class _Refiner:
                 self.budget -= 1
                 tail = [q_dock]
                 if self.opt.retreat > 0:
-                    pre = self.ik(holder, base, target + self.opt.retreat * a, a, q_dock, 1, 3)
-                    if not pre or np.abs(pre[0] - q_dock).max() > 0.6 or not checker.is_motion_valid(pre[0], q_dock):
+                    pre = self.ik(holder, base, target + self.opt.retreat * a, a, q_dock, 1,
+                                  self.opt.retreat_ik_restarts)
+                    if (not pre or np.abs(pre[0] - q_dock).max() > self.opt.retreat_max_jump
+                            or not checker.is_motion_valid(pre[0], q_dock)):
                         self._fail(k, GRIP_BLOCKED, f"no clear approach into node {t_node}")
                         continue
                     tail = [pre[0], q_dock]
                 sw = plan_swing(checker, waypoints_head[-1], tail[0], self.robot.lower, self.robot.upper,
                                 self.opt.swing)
+                if sw.timed_out:
+                    self.failure = StepFailure(h_node, t_node, TIME_LIMIT,
+                                               sw.message.removeprefix(f"{TIME_LIMIT_MESSAGE}: "))
+                    raise _TimeLimitFired
                 if not sw.ok:
                     self._fail(k, SWING_NOT_FOUND, sw.message)
                     continue
@@ -332,9 +355,12 @@ def refine_route(truss: Truss, route: list[int], robot: Robot | None = None, sce
     robot = robot or load_robot("default")
     scene = scene or Scene(truss, robot, options.margin)
     gen = as_rng(rng)
-    seed_ompl(int(gen.integers(1, 2**31 - 1)))
     ref = _Refiner(scene, robot, truss, list(route), options, gen, on_swing)
-    swings = ref.run()
+    try:
+        with ompl_seeded(int(gen.integers(1, 2**31 - 1))):
+            swings = ref.run()
+    except _TimeLimitFired:
+        swings = None
     if swings is None:
         return None, ref.failure
     return _trajectory(swings, robot, truss, list(route), options, route_result, scene), None
@@ -342,39 +368,57 @@ def refine_route(truss: Truss, route: list[int], robot: Robot | None = None, sce
 
 def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path | None = None,
                 route_planner: str = "astar", route_options: Any = None,
-                reach: tuple[float, float] = DEFAULT_REACH, objective: Objective | str = "length",
+                reach: tuple[float, float] | None = None, objective: Objective | str = "length",
                 options: RefineOptions | None = None, rng: np.random.Generator | int | None = 1,
                 graph: StepGraph | None = None, on_swing: Callable[[int, int], None] | None = None) -> MotionPlan:
-    """Route + refinement with lazy replanning: failing steps leave the graph until a route refines."""
+    """Route + refinement with lazy replanning: failing steps leave the graph until a route refines.
+
+    ``reach`` (min, max) in metres bounds the step graph's steps; ``None`` takes
+    (0, the robot's reach) from :func:`trussmp.robot.reach.robot_reach`. A given
+    ``graph`` is used as it is. If a swing's wall-clock safety stop fires, the plan
+    stops with status ``TIME_LIMIT`` instead of replanning.
+    """
     t0 = time.perf_counter()
     options = options or RefineOptions()
     if not isinstance(robot, Robot):
         robot = load_robot(robot or "default")
-    graph = graph or build_step_graph(truss, *reach)
+    if graph is not None:
+        reach_info = {"min": graph.reach_min, "max": graph.reach_max, "source": "graph"}
+    elif reach is None:
+        from ..robot.reach import robot_reach  # here: robot.reach imports motion.grips
+
+        reach_info = {"min": 0.0, "max": robot_reach(robot).max, "source": "robot"}
+    else:
+        reach_info = {"min": float(reach[0]), "max": float(reach[1]), "source": "option"}
+    graph = graph or build_step_graph(truss, reach_info["min"], reach_info["max"])
     scene = Scene(truss, robot, options.margin)
     gen = as_rng(rng)
     failures: list[StepFailure] = []
     tried: list[list[int]] = []
     res: RouteResult | None = None
+
+    def done(status: MotionStatus, traj: Trajectory | None, msg: str) -> MotionPlan:
+        return MotionPlan(status, res, traj, failures, tried, time.perf_counter() - t0, msg, reach_info)
+
     for _ in range(options.max_replans + 1):
         res = plan_route(graph, start, goal, route_planner, route_options, rng=gen, objective=objective)
         if not res.found:
-            msg = res.message or "no route"
             if failures:
-                msg = f"no route is left after removing steps the robot cannot make: {'; '.join(map(str, failures))}"
-            return MotionPlan(MotionStatus.NO_ROUTE if not failures else MotionStatus.NO_MOTION, res, None,
-                              failures, tried, time.perf_counter() - t0, msg)
+                return done(MotionStatus.NO_MOTION, None, "no route is left after removing steps the robot "
+                            f"cannot make: {'; '.join(map(str, failures))}")
+            return done(MotionStatus.NO_ROUTE, None, res.message or "no route")
         tried.append(res.nodes)
         traj, fail = refine_route(truss, res.nodes, robot, scene, options, gen, res, on_swing)
         if traj is not None:
-            msg = "" if not failures else "replanned around: " + "; ".join(map(str, failures))
-            return MotionPlan(MotionStatus.FOUND, res, traj, failures, tried, time.perf_counter() - t0, msg)
+            return done(MotionStatus.FOUND, traj, "" if not failures else
+                        "replanned around: " + "; ".join(map(str, failures)))
         assert fail is not None
         failures.append(fail)
         if fail.reason == START_BLOCKED:
-            return MotionPlan(MotionStatus.NO_MOTION, res, None, failures, tried, time.perf_counter() - t0,
-                              f"start node {start}: {fail.detail}")
+            return done(MotionStatus.NO_MOTION, None, f"start node {start}: {fail.detail}")
+        if fail.reason == TIME_LIMIT:
+            return done(MotionStatus.TIME_LIMIT, None, str(fail))
         log.info("%s; replanning", fail)
         graph = graph.without_steps([(fail.holding, fail.target)])
-    return MotionPlan(MotionStatus.NO_MOTION, res, None, failures, tried, time.perf_counter() - t0,
-                      f"gave up after {options.max_replans} replans: " + "; ".join(map(str, failures)))
+    return done(MotionStatus.NO_MOTION, None,
+                f"gave up after {options.max_replans} replans: " + "; ".join(map(str, failures)))
