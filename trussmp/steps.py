@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from scipy.sparse import csr_matrix
+from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
@@ -129,23 +129,36 @@ class StepGraph:
         return self.truss.node_ids[self.edges]
 
     @cached_property
-    def components(self) -> np.ndarray:
-        """Connected-component label per node (scipy, C speed)."""
+    def csr(self) -> csr_matrix:
+        """The adjacency as a scipy CSR matrix of step lengths, sharing this graph's arrays (no copy)."""
         n = self.n_nodes
-        m = csr_matrix((np.ones(len(self.indices), dtype=np.int8), self.indices, self.indptr), shape=(n, n))
-        return connected_components(m, directed=False)[1]
+        return csr_matrix((self.weights, self.indices, self.indptr), shape=(n, n), copy=False)
+
+    @cached_property
+    def components(self) -> np.ndarray:
+        """Connected-component label per node (scipy, C speed), numbered in order of each component's lowest node.
+
+        The adjacency is symmetric, so its strong components are the connected ones; that
+        form needs no transposed copy of the CSR arrays.
+        """
+        n, labels = connected_components(self.csr, directed=True, connection="strong")
+        first = np.full(n, len(labels), dtype=np.int64)
+        np.minimum.at(first, labels, np.arange(len(labels)))
+        rank = np.empty(n, dtype=labels.dtype)
+        rank[np.argsort(first, kind="stable")] = np.arange(n, dtype=labels.dtype)
+        return rank[labels]
 
     def connected(self, i: int, j: int) -> bool:
         return bool(self.components[i] == self.components[j])
 
     @cached_property
     def adjacency_lists(self) -> tuple[list[int], list[int], list[float]]:
-        """CSR as Python lists: the exact planners' inner loops index these (faster than numpy scalars)."""
+        """CSR as Python lists, built on first use (the colony planners' inner loops index these)."""
         return self.indptr.tolist(), self.indices.tolist(), self.weights.tolist()
 
     @cached_property
     def xyz_flat(self) -> list[float]:
-        """Node coordinates as one flat Python list (x0, y0, z0, x1, ...), for the exact planners."""
+        """Node coordinates as one flat Python list (x0, y0, z0, x1, ...), built on first use."""
         return self.xyz.ravel().tolist()
 
     @cached_property
@@ -174,19 +187,38 @@ class StepGraph:
 
 
 def _from_edges(truss, reach_min, reach_max, clearance, usable, edges, lengths, removed=frozenset()) -> StepGraph:
+    """Symmetric CSR of undirected ``edges`` (index pairs, smaller first), columns sorted within each row.
+
+    One counting sort in C (scipy's COO -> CSR, which also sorts each row's columns):
+    no Python-level work per edge and no global sort.
+    """
     n = truss.n_nodes
     e = len(edges)
-    src = np.concatenate([edges[:, 0], edges[:, 1]])
-    dst = np.concatenate([edges[:, 1], edges[:, 0]])
-    w = np.concatenate([lengths, lengths])
-    eid = np.concatenate([np.arange(e), np.arange(e)])
-    order = np.lexsort((dst, src))
-    src, dst, w, eid = src[order], dst[order], w[order], eid[order]
-    indptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
-    idx_dtype = np.int32 if n < 2**31 else np.int64
+    idx_dtype = np.int32 if 2 * e < 2**31 and n < 2**31 else np.int64
+    a = edges[:, 0].astype(idx_dtype)
+    b = edges[:, 1].astype(idx_dtype)
+    eid = np.arange(e, dtype=idx_dtype)
+    m = coo_matrix((np.concatenate([eid, eid]), (np.concatenate([a, b]), np.concatenate([b, a]))),
+                   shape=(n, n)).tocsr()
+    del a, b, eid
+    m.sort_indices()  # a no-op when COO -> CSR already sorted them
+    indptr = m.indptr.astype(idx_dtype, copy=False)
+    indices = m.indices.astype(idx_dtype, copy=False)
+    edge_of = m.data.astype(idx_dtype, copy=False)
+    weights = lengths[edge_of]
     return StepGraph(truss, reach_min, reach_max, clearance, usable, edges, lengths, indptr,
-                     dst.astype(idx_dtype), w, eid.astype(np.int64), frozenset(removed))
+                     indices, weights, edge_of, frozenset(removed))
+
+
+def _lengths(xyz: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """Euclidean length of every pair, one coordinate at a time (three 1-D gathers beat one (E, 3) gather)."""
+    sq = np.zeros(len(pairs))
+    for c in range(3):
+        x = np.ascontiguousarray(xyz[:, c])
+        d = x[pairs[:, 1]] - x[pairs[:, 0]]
+        d *= d
+        sq += d
+    return np.sqrt(sq, out=sq)
 
 
 def build_step_graph(
@@ -211,17 +243,21 @@ def build_step_graph(
         if hit.any():
             log.info("obstacle %r covers %d node(s)", ob.name, int(hit.sum()))
         usable &= ~hit
-    tree = cKDTree(xyz)
-    pairs = tree.query_pairs(reach_max, output_type="ndarray").astype(np.int64)
-    if len(pairs):
-        d = xyz[pairs[:, 1]] - xyz[pairs[:, 0]]
-        length = np.sqrt(np.einsum("ij,ij->i", d, d))
-        keep = (length >= reach_min) & (length > 0) & (length <= reach_max) & usable[pairs[:, 0]] & usable[pairs[:, 1]]
+    # query_pairs gives each pair once with i < j (the edges' convention); everything after is whole-array numpy
+    pairs = cKDTree(xyz).query_pairs(reach_max, output_type="ndarray")
+    pairs = pairs.astype(np.int64, copy=False).reshape(-1, 2)
+    length = _lengths(xyz, pairs)
+    keep = (length > 0) & (length <= reach_max)
+    if reach_min > 0:
+        keep &= length >= reach_min
+    if not usable.all():
+        keep &= usable[pairs[:, 0]] & usable[pairs[:, 1]]
+    if not keep.all():
         pairs, length = pairs[keep], length[keep]
-        for ob in truss.obstacles:
-            hit = _segment_hits(ob, xyz[pairs[:, 0]], xyz[pairs[:, 1]], max(clearance, 1e-6))
-            pairs, length = pairs[~hit], length[~hit]
-    else:
-        length = np.zeros(0)
-    pairs = np.sort(pairs, axis=1) if len(pairs) else np.zeros((0, 2), dtype=np.int64)
+    del keep
+    for ob in truss.obstacles:
+        hit = _segment_hits(ob, xyz[pairs[:, 0]], xyz[pairs[:, 1]], max(clearance, 1e-6))
+        pairs, length = pairs[~hit], length[~hit]
+    if len(pairs) and bool(np.any(pairs[:, 0] > pairs[:, 1])):  # not expected from scipy; cheap to make sure
+        pairs = np.sort(pairs, axis=1)
     return _from_edges(truss, reach_min, reach_max, clearance, usable, pairs, length)
