@@ -180,8 +180,8 @@ def test_steps_objective_minimises_steps(paper_graph):
 
 def test_time_limit_status():
     big = build_step_graph(triangular_prism(60, 60, 3))
-    r = plan_route(big, 1, big.n_nodes, "dijkstra", time_limit=1e-4)
-    # the limit is checked every 4096 expansions; this query needs more than 10,000
+    r = plan_route(big, 1, big.n_nodes, "dijkstra", objective="turns", time_limit=1e-4)
+    # the heap searches check the limit every 4096 expansions; this query needs more than 10,000
     assert r.status is Status.TIME_LIMIT and r.nodes == []
     assert "time limit" in r.message
 
@@ -197,3 +197,48 @@ def test_many_ties_still_order_independent(objective):
     assert a.cost == pytest.approx(21.0) and a.extra["tied_routes"] > 1000
     assert a.nodes == d.nodes
     assert_valid_route(g, a.nodes, 1, 512)
+
+
+def enumerate_tied_best(graph, s, g, objective):
+    """Second method for the tie ranking: every optimal route by networkx, ranked by route_metrics' Eq. 20, then ids."""
+    unit = objective == "steps"
+    G = nx.Graph()
+    for (a, b), w in zip(graph.edges.tolist(), graph.lengths.tolist()):
+        G.add_edge(a, b, weight=1.0 if unit else w)
+    routes = list(nx.all_shortest_paths(G, s, g, weight="weight"))
+    ids = graph.truss.node_ids
+    return min(routes, key=lambda r: (round(route_metrics(graph, r).index, 6), ids[r].tolist())), len(routes)
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_query(), st.sampled_from(["length", "steps"]))
+def test_tie_ranking_matches_enumeration(q, objective):
+    """A* and Dijkstra (scipy distance field) return the best tied route that brute-force enumeration ranks first."""
+    t, s, g, hi = q
+    graph = build_step_graph(t, 0, hi)
+    si, gi = t.index(s), t.index(g)
+    if not graph.connected(si, gi):
+        return
+    best, n = enumerate_tied_best(graph, si, gi, objective)
+    for planner in ("astar", "dijkstra"):
+        r = plan_route(graph, s, g, planner, objective=objective)
+        # networkx's float path sums can split a rounding-level tie; compare routes when it finds them all
+        assert r.extra["tied_routes"] >= n
+        if r.extra["tied_routes"] == n:
+            assert r.nodes == t.node_ids[best].tolist()
+
+
+def test_dijkstra_time_limit_is_reported():
+    big = build_step_graph(triangular_prism(60, 60, 3))
+    r = plan_route(big, 1, big.n_nodes, "dijkstra", time_limit=1e-6)
+    assert r.status is Status.TIME_LIMIT and "time limit" in r.message
+
+
+def test_search_without_ranking_finds_an_optimum(paper_graph):
+    """The unranked search (used to measure what ranking costs) is optimal but may return the other tied route."""
+    from trussmp.routing import make_query
+    from trussmp.routing.exact import _astar_nodes
+
+    r = _astar_nodes(make_query(paper_graph, 9, 21), "astar", True, rank_ties=False)
+    assert r.length * 1000 == pytest.approx(4509.90, abs=0.01)
+    assert r.nodes in ([9, 16, 18, 19, 21], [9, 6, 18, 19, 21])

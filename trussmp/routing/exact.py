@@ -1,4 +1,4 @@
-"""Exact route planners on the step graph: A* and Dijkstra.
+"""Exact route planners on the step graph: A* and Dijkstra, straight on its CSR arrays.
 
 Objectives ``length`` and ``steps`` search over nodes. ``turns`` searches over
 (node, incoming step) states so that the per-turn penalty is charged exactly; an
@@ -6,12 +6,19 @@ optimal walk under it is a simple path (cutting a loop never adds cost).
 Heuristics: straight-line distance to the goal (length, turns) and that distance
 over the reach (steps); both are admissible and consistent.
 
+Both read the graph's ``indptr``/``indices``/``weights`` one row slice per expanded
+node: nothing is built per graph or per query beyond a few arrays of the node count.
+Dijkstra for ``length`` and ``steps`` takes its distance field from scipy's
+``csgraph.dijkstra`` (C); A* is a heap search in Python.
+
 Optimal routes are often not unique (the paper truss has two of exactly
-4509.902 mm from 9 to 21). For ``length`` and ``steps`` the search drains the
-plateau of equal cost, keeps every tied parent, and returns the tied route with
-the lowest Eq. 20 index (then the smallest node ids) — or, with too many ties to
-rank, the one through the smallest-id tied predecessors — so the answer does not
-depend on search order and A* and Dijkstra agree route for route.
+4509.902 mm from 9 to 21). The search itself ignores ties; afterwards one pass
+walks the shortest-path DAG back from the goal (the tied predecessors of ``v`` are
+the neighbours ``u`` with ``dist[u] + w(u, v) == dist[v]`` within rounding) and
+returns the tied route with the lowest Eq. 20 index (then the smallest node ids) —
+or, with too many ties to rank, the one through the smallest-id tied predecessors.
+The DAG is the same whichever search filled ``dist``, so A* and Dijkstra agree
+route for route.
 """
 
 from __future__ import annotations
@@ -21,13 +28,16 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.sparse.csgraph import dijkstra as _scipy_dijkstra
 
-from .base import RouteQuery, RouteResult, Status, make_result, route_metrics
+from .base import IndexWeights, RouteQuery, RouteResult, Status, make_result
 
 _CHECK_EVERY = 4096
 #: ranking of equal-cost routes is skipped when (tied routes x route length) exceeds this
 TIE_BREAK_MAX_WORK = 50_000
 _TIE_RTOL = 1e-12
+#: Eq. 20 indices (mm-scaled, ~10^2..10^5) that agree to this many decimals rank as equal
+_INDEX_DIGITS = 6
 
 
 @dataclass(frozen=True)
@@ -35,36 +45,29 @@ class ExactOptions:
     """No tunables: exact planners are parameter-free."""
 
 
-def _heuristic(query: RouteQuery, use: bool):
-    """h(v): straight-line distance to the goal (over the reach for ``steps``), or 0."""
+def _heuristic(query: RouteQuery, use: bool) -> np.ndarray | None:
+    """h for every node: straight-line distance to the goal (over the reach for ``steps``), or None for h = 0."""
     if not use:
-        return lambda v: 0.0
+        return None
     g = query.graph
-    flat = g.xyz_flat
-    gx, gy, gz = flat[3 * query.goal : 3 * query.goal + 3]
     # a hair below the true bound keeps it admissible under rounding
     scale = (1 - 1e-12) / (g.reach_max if query.objective.kind == "steps" else 1.0)
-    sqrt = math.sqrt
-
-    def h(v: int) -> float:
-        k = 3 * v
-        dx, dy, dz = flat[k] - gx, flat[k + 1] - gy, flat[k + 2] - gz
-        return sqrt(dx * dx + dy * dy + dz * dz) * scale
-
+    d = g.xyz - g.xyz[query.goal]
+    h = np.sqrt(np.einsum("ij,ij->i", d, d))
+    h *= scale
     return h
 
 
-def _reconstruct(parent: dict[int, int], s: int) -> list[int]:
-    out = [s]
-    while parent[s] >= 0:
-        s = parent[s]
-        out.append(s)
-    return out[::-1]
+def _tolerance(query: RouteQuery) -> float:
+    """Absolute slack under which two costs count as equal: costs are sums of a few hundred terms at most."""
+    g = query.graph
+    span = 4 * float(np.linalg.norm(g.xyz[query.goal] - g.xyz[query.start]))
+    return _TIE_RTOL * max(1.0, span / (g.reach_max if query.objective.kind == "steps" else 1.0))
 
 
-def _time_out(query: RouteQuery, name: str, expansions: int) -> RouteResult:
+def _time_out(query: RouteQuery, name: str, expansions: int, where: str = "") -> RouteResult:
     return make_result(query, name, None, Status.TIME_LIMIT, expansions=expansions,
-                       message=f"time limit {query.time_limit} s reached")
+                       message=f"time limit {query.time_limit} s reached{where}")
 
 
 def _no_route(query: RouteQuery, name: str, expansions: int) -> RouteResult:
@@ -72,24 +75,28 @@ def _no_route(query: RouteQuery, name: str, expansions: int) -> RouteResult:
                        message="goal is not connected to start by steps within reach")
 
 
-def _search_nodes(query: RouteQuery, name: str, use_h: bool) -> RouteResult:
+def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = True) -> RouteResult:
+    """Heap search over nodes on the CSR arrays (A* with ``use_h``, else Dijkstra in Python).
+
+    With ``rank_ties`` it drains the plateau f == best (so that every node of a tied
+    route is closed) and ranks the tied routes; without, it stops at the goal and
+    returns the parent chain (kept for measuring what the ranking costs).
+    """
     g = query.graph
-    indptr, indices, weights = g.adjacency_lists
+    indptr, indices, weights = g.indptr, g.indices, g.weights
     unit = query.objective.kind == "steps"
     h = _heuristic(query, use_h)
     start, goal = query.start, query.goal
     inf = math.inf
-    dist = [inf] * g.n_nodes  # flat lists: cheaper than dicts in the inner loop
+    dist = [inf] * g.n_nodes  # flat lists: cheaper than dicts or numpy scalars in the loop
     dist[start] = 0.0
-    parent: dict[int, int] = {start: -1}
-    ties: dict[int, list[int]] = {}
+    parent = {start: -1}
     closed = bytearray(g.n_nodes)
-    heap = [(h(start), 0.0, start)]
+    heap = [(0.0 if h is None else float(h[start]), 0.0, start)]
     push, pop = heapq.heappush, heapq.heappop
     expansions = 0
     best = inf
-    # costs are sums of a few hundred terms at most: 1e-12 relative covers rounding
-    tol = _TIE_RTOL * max(1.0, 4 * float(np.linalg.norm(g.xyz[goal] - g.xyz[start])) / (g.reach_max if unit else 1.0))
+    tol = _tolerance(query)
     while heap:
         f, gu, u = pop(heap)
         if f > best + tol:
@@ -98,80 +105,203 @@ def _search_nodes(query: RouteQuery, name: str, use_h: bool) -> RouteResult:
             continue
         if u == goal:
             best = gu
-            continue  # drain the plateau f == best so that every tied parent is seen
+            if not rank_ties:
+                break
+            continue  # drain the plateau f == best so that every tied route is closed
         closed[u] = 1
         expansions += 1
         if expansions % _CHECK_EVERY == 0 and query.out_of_time():
             return _time_out(query, name, expansions)
-        for k in range(indptr[u], indptr[u + 1]):
-            v = indices[k]
-            nd = gu + 1.0 if unit else gu + weights[k]
-            dv = dist[v]
-            if nd < dv:
-                if closed[v]:
-                    continue
-                if dv - nd <= tol:
-                    ties.setdefault(v, []).append(parent[v])
-                elif v in ties:
-                    del ties[v]
+        a, b = int(indptr[u]), int(indptr[u + 1])
+        nb = indices[a:b]
+        nds = [gu + 1.0] * (b - a) if unit else (gu + weights[a:b]).tolist()
+        hs = h[nb].tolist() if h is not None else None
+        for k, v in enumerate(nb.tolist()):
+            nd = nds[k]
+            if nd < dist[v] and not closed[v]:
                 dist[v] = nd
                 parent[v] = u
-                push(heap, (nd + h(v), nd, v))
-            elif nd - dv <= tol:
-                ties.setdefault(v, []).append(u)
-    if best == math.inf:
+                push(heap, (nd if hs is None else nd + hs[k], nd, v))
+    if best == inf:
         return _no_route(query, name, expansions)
-    route, n_tied = _best_tied(query, parent, ties, dist)
+    if not rank_ties:
+        route = [goal]
+        while parent[route[-1]] >= 0:
+            route.append(parent[route[-1]])
+        return make_result(query, name, route[::-1], expansions=expansions)
+    route, n_tied = _best_tied(query, lambda nbrs: [dist[x] for x in nbrs], closed)
     return make_result(query, name, route, expansions=expansions, extra={"tied_routes": n_tied})
 
 
-def _best_tied(query: RouteQuery, parent: dict[int, int], ties: dict[int, list[int]],
-               dist: list[float]) -> tuple[list[int], int]:
-    """The tied-optimal route with the lowest Eq. 20 index, and how many routes tie."""
-    first = _reconstruct(parent, query.goal)
-    if not ties:
-        return first, 1
+def _scipy_nodes(query: RouteQuery, name: str) -> RouteResult:
+    """Dijkstra: scipy's single-source distance field (C), then the tie pass on its shortest-path DAG.
+
+    The time limit, a safety stop, is checked after the distance field (one C call).
+    """
+    g = query.graph
+    unit = query.objective.kind == "steps"
+    dist = _scipy_dijkstra(g.csr, directed=True, indices=query.start, unweighted=unit)
+    best = float(dist[query.goal])
+    if not math.isfinite(best):
+        return _no_route(query, name, int(np.isfinite(dist).sum()) - 1)
+    tol = _tolerance(query)
+    expansions = int(np.count_nonzero(dist <= best + tol)) - 1  # the nodes a goal-stopping search settles
+    if query.out_of_time():
+        return _time_out(query, name, expansions, " (checked after the distance field)")
+    route, n_tied = _best_tied(query, lambda nbrs: dist[nbrs].tolist(), None)
+    return make_result(query, name, route, expansions=expansions, extra={"tied_routes": n_tied})
+
+
+def _best_tied(query: RouteQuery, dist_of, closed: bytearray | None) -> tuple[list[int], int]:
+    """The tied-optimal route with the lowest Eq. 20 index, and how many routes tie.
+
+    ``dist_of(nodes)`` gives the search's distances of a list of node indices;
+    ``closed`` (or None: every node) marks the nodes whose distance is final.
+    """
+    g = query.graph
+    indptr, indices, weights = g.indptr, g.indices, g.weights
+    unit = query.objective.kind == "steps"
+    tol = _tolerance(query)
+    start, goal = query.start, query.goal
+    dcache: dict[int, float] = {}
+    pcache: dict[int, list[int]] = {}
 
     def preds(v: int) -> list[int]:
-        return sorted({parent[v], *ties.get(v, ())}) if parent[v] >= 0 else []
+        """Tied predecessors of v, ascending index."""
+        ps = pcache.get(v)
+        if ps is not None:
+            return ps
+        if v == start:
+            pcache[v] = []
+            return []
+        a, b = int(indptr[v]), int(indptr[v + 1])
+        nb = indices[a:b].tolist()
+        ds = dist_of(nb)
+        ws = [1.0] * (b - a) if unit else weights[a:b].tolist()
+        dv = dcache[v]
+        ps = []
+        for u, du, w in zip(nb, ds, ws):
+            if du + w - dv <= tol and dv - du - w <= tol and (closed is None or closed[u]):
+                ps.append(u)
+                dcache[u] = du
+        pcache[v] = ps  # nb is sorted, so is ps
+        return ps
 
+    dcache[goal] = dist_of([goal])[0]
     # nodes on some tied route, found backwards from the goal (iteratively: routes can be long)
-    seen = {query.goal}
-    stack = [query.goal]
+    seen = {goal}
+    stack = [goal]
     while stack:
         for p in preds(stack.pop()):
             if p not in seen:
                 seen.add(p)
                 stack.append(p)
+    # the first route: smallest-index tied predecessor at each node
+    rev = [goal]
+    while ps := preds(rev[-1]):
+        rev.append(ps[0])
+    first = rev[::-1]
+    if all(len(pcache[v]) <= 1 for v in seen):  # the DAG is one path
+        return first, 1
     cap = TIE_BREAK_MAX_WORK // max(1, len(first)) + 1
     count: dict[int, int] = {}
-    for v in sorted(seen, key=dist.__getitem__):  # tied parents are strictly closer to the start
+    order = sorted(seen, key=dcache.__getitem__)  # tied predecessors are strictly closer to the start
+    for v in order:
         ps = preds(v)
         count[v] = 1 if not ps else min(cap, sum(count[p] for p in ps))
-    total = count[query.goal]
+    total = count[goal]
     if total <= 1:
         return first, total
-    g = query.graph
+    ids = g.truss.node_ids
     if total >= cap:
         # too many to rank: follow the smallest-id tied predecessor back from the goal,
         # which does not depend on the search order either
-        ids = g.truss.node_ids
-        rev = [query.goal]
+        rev = [goal]
         while ps := preds(rev[-1]):
             rev.append(min(ps, key=lambda p: ids[p]))
         return rev[::-1], total
-    routes: list[list[int]] = []
-    partial = [[query.goal]]
-    while partial:
-        rev = partial.pop()
-        ps = preds(rev[-1])
-        if not ps:
-            routes.append(rev[::-1])
-        for p in ps:
-            partial.append([*rev, p])
+    best_length = math.fsum(math.dist(a, b) for a, b in zip(g.xyz[first[:-1]].tolist(), g.xyz[first[1:]].tolist()))
+    return _rank_tied(query, preds, seen, order, best_length), total
+
+
+def _exact_scale(values: list[float]) -> int:
+    """A power of two D such that every value * D is an integer (floats are dyadic rationals)."""
+    return max((v.as_integer_ratio()[1] for v in values), default=1)
+
+
+def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_length: float) -> list[int]:
+    """The tied route with the lowest (Eq. 20 index, node ids), by dynamic programming over the DAG.
+
+    Eq. 20 is I = i*L + j*h + k*T (L, h in mm). Along a route it depends only on the
+    node count n, the sums of the heights and of their squares (h^2 = S2/n - (S1/n)^2),
+    the turn count T and (for ``steps``, whose ties differ in length) the summed
+    length. Those sums are kept as exact integers (heights and lengths scaled by a
+    power of two), so routes with the same signature have bit-identical indices
+    whatever their order, and of those only the lexicographically smallest id prefix
+    can win; a state is (node, previous node, signature). The index is compared
+    to ``_INDEX_DIGITS`` decimals, so that rounding noise does not decide: routes whose
+    indices agree that far are ranked by their node ids. Turns are judged as
+    ``route_metrics`` judges them. Same answer as enumerating every tied route.
+    """
     g = query.graph
-    best = min(routes, key=lambda r: (route_metrics(g, r, query.objective).index, g.truss.node_ids[r].tolist()))
-    return best, total
+    wts = IndexWeights()
+    with_length = query.objective.kind == "steps"
+    cos_tol = query.objective.cos_tol - 1e-12
+    nodes = sorted(seen)
+    pos = dict(zip(nodes, g.xyz[nodes].tolist()))
+    idmap = dict(zip(nodes, g.truss.node_ids[nodes].tolist()))
+    dz = _exact_scale([pos[v][2] for v in nodes])
+    zi = {v: int(pos[v][2] * dz) for v in nodes}
+    seg: dict[tuple[int, int], tuple[float, float, float, float]] = {}
+    for v in nodes:
+        for u in preds(v):
+            a, b = pos[u], pos[v]
+            d = (b[0] - a[0], b[1] - a[1], b[2] - a[2])
+            seg[u, v] = (*d, math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]))
+    dl = _exact_scale([s[3] for s in seg.values()]) if with_length else 1
+    li = {e: int(s[3] * dl) for e, s in seg.items()} if with_length else {}
+
+    def turned(a: int, b: int, c: int) -> bool:
+        s1, s2 = seg[a, b], seg[b, c]
+        return (s1[0] * s2[0] + s1[1] * s2[1] + s1[2] * s2[2]) / (s1[3] * s2[3]) < cos_tol
+
+    succ: dict[int, list[int]] = {v: [] for v in nodes}
+    for v in nodes:
+        for u in preds(v):
+            succ[u].append(v)
+    s0 = query.start
+    # state (prev, n, S1, S2, SL) -> (T, id prefix): of two states that differ only in T the one
+    # with fewer turns always ends with the lower index (k*T counts 0.1 per turn), so only the
+    # fewest turns are kept, and of those the lexicographically smallest prefix
+    states: dict[int, dict[tuple, tuple[int, tuple[int, ...]]]] = {v: {} for v in nodes}
+    states[s0][(-1, 1, zi[s0], zi[s0] ** 2, 0)] = (0, (idmap[s0],))
+    for u in order:  # ascending distance from the start: a topological order of the DAG
+        here = states[u] if u == query.goal else states.pop(u)
+        if not here:
+            continue
+        by_prev: dict[int, list] = {}
+        for (pu, *sig), val in here.items():
+            by_prev.setdefault(pu, []).append((sig, val))
+        for v in succ[u]:
+            nxt = states[v]
+            zv, lv, idv = zi[v], li.get((u, v), 0), idmap[v]
+            for pu, group in by_prev.items():
+                turn = pu >= 0 and turned(pu, u, v)
+                for (n, s1, s2, sl), (t, prefix) in group:
+                    key = (u, n + 1, s1 + zv, s2 + zv * zv, sl + lv)
+                    cand = (t + turn, (*prefix, idv))
+                    old = nxt.get(key)
+                    if old is None or cand < old:
+                        nxt[key] = cand
+    best_key = None
+    for (_, n, s1, s2, sl), (t, prefix) in states[query.goal].items():
+        hsd = math.sqrt((n * s2 - s1 * s1) / (n * n)) / dz  # exact integers, one correctly rounded division
+        length = sl / dl if with_length else best_length
+        index = wts.i * length * 1000 + wts.j * hsd * 1000 + wts.k * t  # Eq. 20
+        key = (round(index, _INDEX_DIGITS), prefix)
+        if best_key is None or key < best_key:
+            best_key = key
+    return g.truss.indices(np.array(best_key[1], dtype=np.int64)).tolist()
 
 
 def _search_turns(query: RouteQuery, name: str, use_h: bool) -> RouteResult:
@@ -180,8 +310,7 @@ def _search_turns(query: RouteQuery, name: str, use_h: bool) -> RouteResult:
     States are CSR entries (the step used to arrive); -1 is the start state.
     """
     g = query.graph
-    indptr, indices, weights = g.adjacency_lists
-    dirs = g.directions
+    indptr, indices, weights, xyz = g.indptr, g.indices, g.weights, g.xyz
     cos_tol = query.objective.cos_tol - 1e-12
     penalty = query.objective.turn_penalty
     h = _heuristic(query, use_h)
@@ -189,34 +318,40 @@ def _search_turns(query: RouteQuery, name: str, use_h: bool) -> RouteResult:
     dist: dict[int, float] = {-1: 0.0}
     parent: dict[int, int] = {-1: -2}
     closed: set[int] = set()
-    heap = [(h(start), 0.0, -1, start)]
+    # heap entries: (f, g, state, node, node arrived from)
+    heap = [(0.0 if h is None else float(h[start]), 0.0, -1, start, -1)]
     expansions = 0
     while heap:
-        _, gs, s, u = heapq.heappop(heap)
+        _, gs, s, u, prev = heapq.heappop(heap)
         if s in closed:
             continue
         if u == goal:
             route = [u]
             while s >= 0:
                 s = parent[s]
-                route.append(indices[s] if s >= 0 else start)
+                route.append(int(indices[s]) if s >= 0 else start)
             return make_result(query, name, route[::-1], expansions=expansions)
         closed.add(s)
         expansions += 1
         if expansions % _CHECK_EVERY == 0 and query.out_of_time():
             return _time_out(query, name, expansions)
-        din = dirs[s] if s >= 0 else None
-        for k in range(indptr[u], indptr[u + 1]):
+        a, b = int(indptr[u]), int(indptr[u + 1])
+        nb = indices[a:b]
+        nds = gs + weights[a:b]
+        if prev >= 0:
+            din = xyz[u] - xyz[prev]
+            din /= math.sqrt(float(din @ din))
+            cos = (xyz[nb] - xyz[u]) @ din / weights[a:b]
+            nds = nds + np.where(cos < cos_tol, penalty, 0.0)
+        hs = h[nb].tolist() if h is not None else None
+        for i, (v, nd) in enumerate(zip(nb.tolist(), nds.tolist())):
+            k = a + i
             if k in closed:
                 continue
-            nd = gs + weights[k]
-            if din is not None and float(din @ dirs[k]) < cos_tol:
-                nd += penalty
             if nd < dist.get(k, math.inf):
                 dist[k] = nd
                 parent[k] = s
-                v = indices[k]
-                heapq.heappush(heap, (nd + h(v), nd, k, v))
+                heapq.heappush(heap, (nd if hs is None else nd + hs[i], nd, k, v, u))
     return _no_route(query, name, expansions)
 
 
@@ -224,11 +359,11 @@ def astar(query: RouteQuery, options: ExactOptions, rng: np.random.Generator) ->
     """A* with an admissible straight-line heuristic."""
     if query.objective.kind == "turns":
         return _search_turns(query, "astar", True)
-    return _search_nodes(query, "astar", True)
+    return _astar_nodes(query, "astar", True)
 
 
 def dijkstra(query: RouteQuery, options: ExactOptions, rng: np.random.Generator) -> RouteResult:
-    """Dijkstra's algorithm (A* with a zero heuristic)."""
+    """Dijkstra's algorithm: scipy's distance field for ``length``/``steps``, a heap search for ``turns``."""
     if query.objective.kind == "turns":
         return _search_turns(query, "dijkstra", False)
-    return _search_nodes(query, "dijkstra", False)
+    return _scipy_nodes(query, "dijkstra")
