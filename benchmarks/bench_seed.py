@@ -1,9 +1,13 @@
 """Reproduce the seed paper's Tables 3-4 and Figs. 10, 12, and go beyond them on large trusses.
 
-    python benchmarks/bench_seed.py [--quick] [--out benchmarks/results]
+    python benchmarks/bench_seed.py [--quick] [--out benchmarks/results] [--workers N | --dask ADDRESS]
 
 Writes seed_results.md and seed_table3.csv, seed_table4.csv, seed_fig10.csv,
 seed_fig12.csv, seed_ablation.csv, seed_large.csv (atomically: temp file + rename).
+The seeded runs (Tables 3-4, Figs. 10 and 12, the large trusses, the ablation) are
+jobs mapped by ``trussmp.sweep.run_sweep``: serially, on ``--workers N`` processes or
+on a Dask cluster (``--dask ADDRESS``); every job carries its seed, so the results are
+the same whichever way they run (only the wall-clock columns differ).
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from trussmp.files import atomic_write_text
 from trussmp.routing.aco import ACOOptions
 from trussmp.routing.fusion import FusionOptions
 from trussmp.routing.gsa import GSAOptions
+from trussmp.sweep import run_sweep, worker_cache
 
 log = logging.getLogger("bench_seed")
 
@@ -92,6 +97,42 @@ def run(graph, s, e, v: Variant, opts, seed: int) -> tuple[Any, float]:
     return r, time.perf_counter() - t0
 
 
+PAPER = ("paper",)
+#: how the seeded jobs run: set by main (--workers, --dask)
+SWEEP: dict[str, Any] = {"workers": 1, "dask": None}
+
+
+@dataclass(frozen=True)
+class Job:
+    """One seeded planner run: which graph (a spec every worker rebuilds and caches), query, variant, options."""
+
+    graph: tuple
+    start: int
+    goal: int
+    variant: Variant
+    n: int
+    nc: int
+    kw: tuple = ()
+    seed: int = 0
+
+
+def graph_of(spec: tuple):
+    """The step graph of a spec, built once per process: ("paper",) or ("large", bx, by, lv, seed)."""
+    if spec[0] == "paper":
+        return worker_cache(spec, lambda: build_step_graph(load_truss("paper"), *REACH))
+    return worker_cache(spec, lambda: large_case(*spec[1:4], 0, spec[4])[1])
+
+
+def solve_job(job: Job) -> tuple[Any, float]:
+    """Run one job: (RouteResult, seconds)."""
+    opts = job.variant.options(job.n, job.nc, **dict(job.kw))
+    return run(graph_of(job.graph), job.start, job.goal, job.variant, opts, job.seed)
+
+
+def sweep(jobs: list[Job]) -> list[tuple[Any, float]]:
+    return run_sweep(solve_job, jobs, workers=SWEEP["workers"], dask=SWEEP["dask"])
+
+
 def stats(xs: list[float]) -> tuple[float, float, float, float, float]:
     """mean, SD (sample), min, max, median."""
     sd = statistics.stdev(xs) if len(xs) > 1 else 0.0
@@ -132,11 +173,12 @@ def table3(graph, seeds: list[int]) -> tuple[list[dict[str, Any]], dict[tuple[st
     runs: dict[tuple[str, int], list[Any]] = {}
     for v in VARIANTS:  # warm up imports and caches
         run(graph, START, GOAL, v, v.options(2, 2), 0)
-    from trussmp.progress import progress
-
-    for nc in progress((5, 10, 15, 20, 25, 30), desc="Table 3"):
+    ncs = (5, 10, 15, 20, 25, 30)
+    jobs = [Job(PAPER, START, GOAL, v, nc, nc, (), s) for nc in ncs for v in VARIANTS for s in seeds]
+    done = iter(sweep(jobs))
+    for nc in ncs:
         for v in VARIANTS:
-            res = [run(graph, START, GOAL, v, v.options(nc, nc), s) for s in seeds]
+            res = [next(done) for _ in seeds]
             runs[(v.kind, nc)] = res
             ls = [r.length * 1000 for r, _ in res]
             ts = [t for _, t in res]
@@ -185,17 +227,15 @@ def table4(runs: dict[tuple[str, int], list[Any]]) -> list[dict[str, Any]]:
 def fig10(graph, seeds: list[int], step: float) -> list[dict[str, Any]]:
     grid = np.round(np.arange(1.0, 6.0 + 1e-9, step), 3)
     rows = []
-    from trussmp.progress import progress
-
-    for v in (VARIANTS[0], VARIANTS[3]):
-        for a in progress(grid, desc=f"Fig. 10 sweep, {v.label}"):
-            for b in grid:
-                res = [run(graph, START, GOAL, v, v.options(10, 10, alpha=float(a), beta=float(b)), s)[0]
-                       for s in seeds]
-                rows.append({"planner": v.planner, "alpha": float(a), "beta": float(b), "beta_over_alpha": b / a,
-                             "mean_index": statistics.fmean(r.index for r in res),
-                             "mean_length_mm": statistics.fmean(r.length for r in res) * 1000, "seeds": len(seeds)})
-        log.info("fig 10: %s done", v.planner)
+    cells = [(v, float(a), float(b)) for v in (VARIANTS[0], VARIANTS[3]) for a in grid for b in grid]
+    jobs = [Job(PAPER, START, GOAL, v, 10, 10, (("alpha", a), ("beta", b)), s) for v, a, b in cells for s in seeds]
+    done = iter(sweep(jobs))
+    for v, a, b in cells:
+        res = [next(done)[0] for _ in seeds]
+        rows.append({"planner": v.planner, "alpha": a, "beta": b, "beta_over_alpha": b / a,
+                     "mean_index": statistics.fmean(r.index for r in res),
+                     "mean_length_mm": statistics.fmean(r.length for r in res) * 1000, "seeds": len(seeds)})
+    log.info("fig 10: %d cells done", len(cells))
     return rows
 
 
@@ -213,8 +253,10 @@ def fig10_summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def fig12(graph, seeds: list[int], nc: int) -> list[dict[str, Any]]:
     rows = []
-    for v in (VARIANTS[0], VARIANTS[3]):
-        res = [run(graph, START, GOAL, v, v.options(nc, nc), s)[0] for s in seeds]
+    variants = (VARIANTS[0], VARIANTS[3])
+    done = iter(sweep([Job(PAPER, START, GOAL, v, nc, nc, (), s) for v in variants for s in seeds]))
+    for v in variants:
+        res = [next(done)[0] for _ in seeds]
         for it in range(nc):
             hs = [r.history[it] for r in res]
             rows.append({"planner": v.planner, "iteration": it + 1,
@@ -239,11 +281,16 @@ ABLATIONS: list[tuple[str, dict[str, Any]]] = [
 ]
 
 
-def ablation(cases: list[tuple[str, Any, int, int, float]], seeds: list[int]) -> list[dict[str, Any]]:
+def ablation(cases: list[tuple[str, tuple, int, int, float]], seeds: list[int]) -> list[dict[str, Any]]:
+    """``cases``: (label, graph spec, start, goal, optimal length)."""
     rows = []
-    for case, graph, s, e, opt_len in cases:
-        for label, kw in ABLATIONS:
-            res = [run(graph, s, e, VARIANTS[3], FusionOptions(ants=10, iterations=10, **kw), sd) for sd in seeds]
+    v = VARIANTS[3]
+    jobs = [Job(spec, s, e, v, 10, 10, tuple(kw.items()), sd)
+            for _, spec, s, e, _ in cases for _, kw in ABLATIONS for sd in seeds]
+    done = iter(sweep(jobs))
+    for case, _, _, _, opt_len in cases:
+        for label, _ in ABLATIONS:
+            res = [next(done) for _ in seeds]
             gaps = [(r.length / opt_len - 1) * 100 for r, _ in res]
             hits = sum(r.length - opt_len < HIT_TOL_M for r, _ in res)
             rows.append({"case": case, "variant": label, "mean_gap_pct": statistics.fmean(gaps),
@@ -277,19 +324,22 @@ def large(sizes: list[tuple[int, int, int]], n_pairs: int, seeds: list[int]) -> 
     rows = []
     cases = []
     for bx, by, lv in sizes:
-        t, g, pairs, nb = large_case(bx, by, lv, n_pairs, seed=2024 + bx)
+        spec = ("large", bx, by, lv, 2024 + bx)
+        t, g, pairs, nb = large_case(bx, by, lv, n_pairs, seed=spec[4])
+        worker_cache(spec, lambda g=g: g)  # this process has it already
         exact = {p: plan_route(g, *p, "astar") for p in pairs}
-        cases.append((f"prism {bx}x{by}x{lv}, pair {pairs[0]}", g, *pairs[0], exact[pairs[0]].length))
+        cases.append((f"prism {bx}x{by}x{lv}, pair {pairs[0]}", spec, *pairs[0], exact[pairs[0]].length))
         t_exact = [r.time_s for r in exact.values()]
         rows.append({"truss": f"prism_{bx}x{by}x{lv}", "nodes": t.n_nodes, "blocked": nb, "steps": g.n_steps,
                      "planner": "A* (exact)", "runs": len(pairs), "found": f"{len(pairs)}/{len(pairs)}",
                      "gap_mean_pct": 0.0, "gap_median_pct": 0.0, "gap_max_pct": 0.0, "hit_optimum": "-",
                      "t_median_s": statistics.median(t_exact), "t_max_s": max(t_exact)})
+        done = iter(sweep([Job(spec, *p, v, 10, 10, (), sd) for v in VARIANTS for p in pairs for sd in seeds]))
         for v in VARIANTS:
             gaps, ts, found, hits = [], [], 0, 0
             for p in pairs:
-                for sd in seeds:
-                    r, dt = run(g, *p, v, v.options(10, 10), sd)
+                for _ in seeds:
+                    r, dt = next(done)
                     ts.append(dt)
                     if r.found:
                         found += 1
@@ -335,13 +385,18 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="few seeds and a coarse Fig. 10 grid (about a minute)")
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
+    ap.add_argument("--workers", type=int, default=1, help="worker processes for the seeded runs (default 1)")
+    ap.add_argument("--dask", metavar="ADDRESS", help="run the seeded runs on this Dask scheduler instead")
     args = ap.parse_args(argv)
+    if args.workers < 1:
+        ap.error("--workers: must be a positive integer")
+    SWEEP.update(workers=args.workers, dask=args.dask)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
     t_start = time.perf_counter()
     seeds = list(range(5 if args.quick else 30))
     fig10_seeds = list(range(2 if args.quick else 8))
     large_seeds = list(range(2 if args.quick else 5))
-    graph = build_step_graph(load_truss("paper"), *REACH)
+    graph = graph_of(PAPER)
 
     t3, runs = table3(graph, seeds)
     t4 = table4(runs)
@@ -351,7 +406,7 @@ def main(argv: list[str] | None = None) -> int:
     sizes = [(10, 12, 4), (20, 24, 10)]
     lg, cases = large(sizes, 3 if args.quick else 5, large_seeds)
     opt_paper = plan_route(graph, START, GOAL, "astar").length
-    ab = ablation([("paper truss 9 -> 21", graph, START, GOAL, opt_paper), *cases], seeds)
+    ab = ablation([("paper truss 9 -> 21", PAPER, START, GOAL, opt_paper), *cases], seeds)
 
     out = args.out
     for name, rows in (("table3", t3), ("table4", t4), ("fig10", f10), ("fig12", f12), ("large", lg),
@@ -370,7 +425,8 @@ def main(argv: list[str] | None = None) -> int:
         f"Seeds: Tables 3-4 and Fig. 12 use seeds {seeds[0]}..{seeds[-1]} ({len(seeds)} runs per cell); "
         f"Fig. 10 uses {len(fig10_seeds)} seeds per (alpha, beta) cell; the large trusses {len(large_seeds)} seeds "
         "per start/goal pair. Route 9 -> 21 on the paper truss, every node pair within 1.41 m is a step.",
-        "Times are wall-clock per `plan_route` call (validation included), one process, one core.",
+        "Times are wall-clock per `plan_route` call (validation included), one core per run; seeded runs "
+        f"{'on Dask at ' + args.dask if args.dask else f'on {args.workers} worker process(es)'}.",
         "",
         "## Table 3: path length (mm) and planning time (s), Nc = N",
         "",
