@@ -1,15 +1,18 @@
-"""Exact route planning speed: A* on the paper truss, and a 10^6-node generated truss.
+"""Exact route planning speed: the paper truss, generated trusses up to 10^6 nodes, a seeded sweep.
 
 Run: python benchmarks/bench_routes.py [--quick]
-Writes benchmarks/results/routes.md and routes.csv. Each large-truss case runs in
-its own subprocess so that its peak memory (ru_maxrss) is its own.
+Writes benchmarks/results/routes.md, routes_paper.csv and routes_large.csv. Each
+large-truss case runs in its own subprocess so that its peak memory (ru_maxrss) is
+its own; the plain KD-tree + CSR reference build runs in another, alternated with it.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
+import statistics
 import subprocess
 import sys
 import time
@@ -19,6 +22,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import numpy as np
 from _common import RESULTS, atomic_write, machine, spread, versions, write_csv
 
 import trussmp as tm
@@ -42,54 +46,135 @@ def paper_queries(repeats: int) -> list[dict]:
     return rows
 
 
-def large_case(bays: int, levels: int) -> dict:
-    """One generated truss: generation, step graph, one corner-to-corner A* query (run in a subprocess)."""
+def reference_build(truss) -> float:
+    """The plain reference: cKDTree.query_pairs, pair lengths, a symmetric scipy CSR of the same entries."""
+    from scipy.sparse import csr_matrix
+    from scipy.spatial import cKDTree
+
+    t0 = time.perf_counter()
+    xyz = truss.xyz
+    n = len(xyz)
+    p = cKDTree(xyz).query_pairs(1.41, output_type="ndarray")
+    d = xyz[p[:, 1]] - xyz[p[:, 0]]
+    w = np.sqrt(np.einsum("ij,ij->i", d, d))
+    m = csr_matrix((np.concatenate([w, w]), (np.concatenate([p[:, 0], p[:, 1]]), np.concatenate([p[:, 1], p[:, 0]]))),
+                   shape=(n, n))
+    m.sort_indices()
+    return time.perf_counter() - t0
+
+
+def timed(fn, repeats: int) -> list[float]:
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def large_case(bays: int, levels: int, reference: bool) -> dict:
+    """One generated truss in its own process: the reference build alone, or the step graph and its queries."""
+    from scipy.sparse.csgraph import dijkstra as scipy_dijkstra
+
+    from trussmp.routing import make_query
+    from trussmp.routing.exact import _astar_nodes
+
     t0 = time.perf_counter()
     truss = tm.triangular_prism(bays, bays, levels)
+    gen = time.perf_counter() - t0
+    if reference:
+        return {"ref_s": reference_build(truss),
+                "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20}
     t1 = time.perf_counter()
     g = tm.build_step_graph(truss, 0, 1.41)
-    g.adjacency_lists  # noqa: B018  (planner-side lists, built once per graph)
-    g.components  # noqa: B018
     t2 = time.perf_counter()
-    q = []
-    r = None
-    for _ in range(3):
-        t3 = time.perf_counter()
-        r = tm.plan_route(g, 1, truss.n_nodes, "astar")
-        q.append(time.perf_counter() - t3)
-    return {"nodes": truss.n_nodes, "struts": truss.n_struts, "steps": g.n_steps, "gen_s": t1 - t0,
-            "graph_s": t2 - t1, "astar_first_s": q[0], "astar_median_s": sorted(q)[1], "route_steps": r.steps,
-            "route_length_m": r.length, "expansions": r.expansions,
+    first = tm.plan_route(g, 1, truss.n_nodes, "astar")  # includes the connected components, computed on first use
+    t3 = time.perf_counter()
+    n = truss.n_nodes
+    reps = 3
+    astar = timed(lambda: tm.plan_route(g, 1, n, "astar"), reps)
+    ranked = timed(lambda: _astar_nodes(make_query(g, 1, n), "astar", True, rank_ties=True), reps)
+    unranked = timed(lambda: _astar_nodes(make_query(g, 1, n), "astar", True, rank_ties=False), reps)
+    dij = timed(lambda: tm.plan_route(g, 1, n, "dijkstra"), reps)
+    ref_dij = timed(lambda: scipy_dijkstra(g.csr, directed=True, indices=0), reps)
+    d = tm.plan_route(g, 1, n, "dijkstra")
+    assert d.nodes == first.nodes, "A* and Dijkstra disagree"
+    med = statistics.median
+    return {"nodes": n, "struts": truss.n_struts, "steps": g.n_steps, "gen_s": gen, "graph_s": t2 - t1,
+            "astar_first_s": t3 - t2, "astar_median_s": med(astar), "astar_ranked_s": med(ranked),
+            "astar_unranked_s": med(unranked), "dijkstra_s": med(dij), "scipy_dijkstra_s": med(ref_dij),
+            "route_steps": first.steps, "tied_routes": first.extra.get("tied_routes", 1),
+            "route_length_m": first.length, "expansions": first.expansions,
             "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20}
+
+
+def subprocess_case(bays: int, levels: int, reference: bool) -> dict:
+    cmd = [sys.executable, __file__, "--case", str(bays), str(levels)] + (["--reference"] if reference else [])
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True)
+    return json.loads(out.stdout)
+
+
+def sweep_speed(repeats: int, seeds: int) -> dict:
+    """A seeded sweep (bench_seed's jobs) serially and on 2 worker processes, alternated in one run."""
+    from bench_seed import PAPER, VARIANTS, Job, solve_job
+
+    from trussmp.sweep import run_sweep
+
+    jobs = [Job(PAPER, 9, 21, v, 10, 10, (), s) for v in (VARIANTS[0], VARIANTS[3]) for s in range(seeds)]
+    walls: dict[int, list[float]] = {1: [], 2: []}
+    rows: dict[int, list] = {}
+    for _ in range(repeats):
+        for w in (1, 2):
+            t0 = time.perf_counter()
+            res = run_sweep(solve_job, jobs, workers=w)
+            walls[w].append(time.perf_counter() - t0)
+            rows[w] = [(tuple(r.nodes), r.length, r.index, r.extra.get("first_best_iteration")) for r, _ in res]
+    s1, s2 = spread(walls[1]), spread(walls[2])
+    ratios = [a / b for a, b in zip(walls[2], walls[1])]
+    return {"jobs": len(jobs), "repeats": repeats, "w1": s1, "w2": s2, "ratio": spread(ratios),
+            "identical": rows[1] == rows[2]}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--case", nargs=2, type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--reference", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.case:
-        print(json.dumps(large_case(*args.case)))
+        print(json.dumps(large_case(*args.case, args.reference)))
         return
     rows = paper_queries(5 if args.quick else 15)
     sizes = [(100, 2), (300, 2)] if args.quick else [(100, 2), (300, 2), (707, 2), (224, 20)]
     big = []
     for bays, levels in sizes:
-        runs = []
-        for _ in range(1 if args.quick or bays * bays * levels > 400_000 else 3):
-            out = subprocess.run([sys.executable, __file__, "--case", str(bays), str(levels)],
-                                 check=True, capture_output=True, text=True)
-            runs.append(json.loads(out.stdout))
+        runs, refs = [], []
+        for _ in range(1 if args.quick else 3):  # alternated, so that load drifts hit both alike
+            runs.append(subprocess_case(bays, levels, False))
+            refs.append(subprocess_case(bays, levels, True))
         row = runs[0] | {"runs": len(runs), "case": f"prism {bays}x{bays}x{levels}"}
-        if len(runs) > 1:
-            for key in ("gen_s", "graph_s", "astar_median_s"):
-                row[key] = sorted(x[key] for x in runs)[len(runs) // 2]
+        for key in ("gen_s", "graph_s", "astar_first_s", "astar_median_s", "astar_ranked_s", "astar_unranked_s",
+                    "dijkstra_s", "scipy_dijkstra_s", "peak_rss_gb"):
+            row[key] = statistics.median(x[key] for x in runs)
+        row["ref_s"] = statistics.median(x["ref_s"] for x in refs)
+        row["ref_peak_rss_gb"] = statistics.median(x["peak_rss_gb"] for x in refs)
+        build_ratio = [r["graph_s"] / f["ref_s"] for r, f in zip(runs, refs)]
+        row["build_ratio"] = statistics.median(build_ratio)
+        row["build_ratio_min"], row["build_ratio_max"] = min(build_ratio), max(build_ratio)
+        row["graph_s_min"], row["graph_s_max"] = min(x["graph_s"] for x in runs), max(x["graph_s"] for x in runs)
+        row["ref_s_min"], row["ref_s_max"] = min(x["ref_s"] for x in refs), max(x["ref_s"] for x in refs)
+        row["dijkstra_ratio"] = statistics.median(x["dijkstra_s"] / x["scipy_dijkstra_s"] for x in runs)
+        row["tie_overhead"] = statistics.median(x["astar_ranked_s"] / x["astar_unranked_s"] - 1 for x in runs)
         big.append(row)
+    sw = sweep_speed(3, 8 if args.quick else 24)
     write_csv(RESULTS / "routes_paper.csv", rows)
     write_csv(RESULTS / "routes_large.csv", big)
     lines = ["# Exact route planning speed", "",
-             f"Machine: {machine()}. {versions('numpy', 'scipy')}.",
-             "Command: `python benchmarks/bench_routes.py`. Deterministic inputs (no seeds involved).", "",
+             f"Machine: {machine()}. {versions('numpy', 'scipy')}. The machine was shared with other work "
+             f"while this ran (load average at the end: {os.getloadavg()[0]:.1f}), so absolute times are "
+             "inflated and noisy; compare the ratios, each measured against its reference in the same run.",
+             f"Command: `python benchmarks/bench_routes.py{' --quick' if args.quick else ''}`. "
+             "Deterministic inputs (no seeds involved, except the sweep's seeds 0..n-1).", "",
              "## Paper truss, 9 -> 21, reach (0, 1.41] m: time per query in-process (us)", "",
              "Each repeat times 200 queries; the table gives median [q1, q3] and min-max over repeats.", "",
              "| planner | objective | route | length (mm) | median | q1-q3 | min-max |",
@@ -98,17 +183,47 @@ def main() -> None:
         lines.append(f"| {r['planner']} | {r['objective']} | {r['route']} | {r['length_mm']:.2f} | "
                      f"{r['median_us']:.1f} | {r['q1_us']:.1f}-{r['q3_us']:.1f} | "
                      f"{r['min_us']:.1f}-{r['max_us']:.1f} |")
-    lines += ["", "## Generated triangular-prism trusses, reach (0, 1.41] m, A* corner to corner (node 1 -> last)", "",
-              "generation = building the Truss (nodes, struts, validation); step graph = KD-tree pairs, CSR,",
-              "planner-side adjacency lists and connected components. A* time: median of 3 queries in one",
-              "process (the first query includes building the heuristic's coordinate list). Peak memory is the",
-              "subprocess's maximum resident set size.", "",
-              "| truss | nodes | struts | steps | generation (s) | step graph (s) | A* first (s) | A* median (s) | "
-              "route steps | expansions | peak memory (GB) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines += ["", "## Generated triangular-prism trusses, reach (0, 1.41] m, corner to corner (node 1 -> last)", "",
+              "Each truss runs in fresh subprocesses, alternately the trussmp one and the reference one, "
+              f"{big[0]['runs']} time(s) each; the table gives medians (min-max where it matters).",
+              "step graph = `build_step_graph` (KD-tree pairs, lengths, CSR, edge map). reference = plain "
+              "`cKDTree.query_pairs` + pair lengths + a symmetric scipy CSR of the same entries, in its own "
+              "process. A* first = the first `plan_route` after the build (includes the connected components, "
+              "computed on first use); A* = median of 3 later queries. Peak memory: the trussmp subprocess's "
+              "maximum resident set size (it builds nothing planner-side beyond arrays of the node count).", "",
+              "| truss | nodes | steps | step graph (s) | reference (s) | build / reference | A* first (s) | "
+              "A* (s) | route steps | expansions | peak memory (GB) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for b in big:
-        lines.append(f"| {b['case']} | {b['nodes']:,} | {b['struts']:,} | {b['steps']:,} | {b['gen_s']:.2f} | "
-                     f"{b['graph_s']:.2f} | {b['astar_first_s']:.2f} | {b['astar_median_s']:.2f} | "
-                     f"{b['route_steps']} | {b['expansions']:,} | {b['peak_rss_gb']:.2f} |")
+        lines.append(f"| {b['case']} | {b['nodes']:,} | {b['steps']:,} | {b['graph_s']:.2f} "
+                     f"({b['graph_s_min']:.2f}-{b['graph_s_max']:.2f}) | {b['ref_s']:.2f} "
+                     f"({b['ref_s_min']:.2f}-{b['ref_s_max']:.2f}) | {b['build_ratio']:.2f} "
+                     f"({b['build_ratio_min']:.2f}-{b['build_ratio_max']:.2f}) | {b['astar_first_s']:.3f} | "
+                     f"{b['astar_median_s']:.3f} | {b['route_steps']} | {b['expansions']:,} | "
+                     f"{b['peak_rss_gb']:.2f} |")
+    lines += ["", "### Dijkstra against scipy, and what ranking equal-cost routes costs", "",
+              "Dijkstra = `plan_route(..., \"dijkstra\")` (scipy's single-source distance field, then the exact "
+              "tie pass on the shortest-path DAG, validation and result); scipy = "
+              "`scipy.sparse.csgraph.dijkstra(graph.csr, indices=start)` alone, same process. A* ranked / "
+              "unranked: the same search with the Eq. 20 tie ranking, and stopping at the goal with whichever "
+              "tied route it met first (medians of 3). Both give the same route.", "",
+              "| truss | Dijkstra (s) | scipy (s) | Dijkstra / scipy | A* ranked (s) | A* unranked (s) | "
+              "ranking overhead | tied routes |", "|---|---|---|---|---|---|---|---|"]
+    for b in big:
+        lines.append(f"| {b['case']} | {b['dijkstra_s']:.3f} | {b['scipy_dijkstra_s']:.3f} | "
+                     f"{b['dijkstra_ratio']:.2f} | {b['astar_ranked_s']:.4f} | {b['astar_unranked_s']:.4f} | "
+                     f"{b['tie_overhead'] * 100:+.0f} % | {b['tied_routes']} |")
+    lines += ["", "## A seeded sweep on 1 and 2 worker processes", "",
+              f"{sw['jobs']} seeded runs (ACO and fusion-ACO, Nc = N = 10, paper truss 9 -> 21, seeds "
+              f"0..{sw['jobs'] // 2 - 1}) through `trussmp.sweep.run_sweep`, `workers=1` and `workers=2` "
+              f"alternated {sw['repeats']} times in one run (the 2-worker time includes starting the pool). "
+              f"Rows (route, length, Eq. 20 index, first-best iteration) identical: "
+              f"**{'yes' if sw['identical'] else 'NO'}**.", "",
+              "| workers | wall median (s) | min-max (s) |", "|---|---|---|",
+              f"| 1 | {sw['w1']['median']:.2f} | {sw['w1']['min']:.2f}-{sw['w1']['max']:.2f} |",
+              f"| 2 | {sw['w2']['median']:.2f} | {sw['w2']['min']:.2f}-{sw['w2']['max']:.2f} |", "",
+              f"2 workers / 1 worker: median {sw['ratio']['median']:.2f} "
+              f"(min-max {sw['ratio']['min']:.2f}-{sw['ratio']['max']:.2f}) on {os.cpu_count()} cores that other "
+              "work was using too."]
     atomic_write(RESULTS / "routes.md", "\n".join(lines) + "\n")
     print("\n".join(lines))
 

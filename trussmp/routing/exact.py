@@ -270,11 +270,36 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
         for u in preds(v):
             succ[u].append(v)
     s0 = query.start
+
+    def index_of(n: int, s1: int, s2: int, sl: int, t: int) -> float:
+        hsd = math.sqrt((n * s2 - s1 * s1) / (n * n)) / dz  # exact integers, one correctly rounded division
+        length = sl / dl if with_length else best_length
+        return wts.i * length * 1000 + wts.j * hsd * 1000 + wts.k * t  # Eq. 20
+
+    # branch and bound: an upper bound from a few greedy tied routes (each keeps to one height)
+    upper = math.inf
+    for z_ref in {zi[s0], zi[query.goal]}:
+        route = [s0]
+        while succ[route[-1]]:
+            route.append(min(succ[route[-1]], key=lambda v, z=z_ref: (abs(zi[v] - z), v)))
+        zs = [zi[v] for v in route]
+        turns = sum(turned(a, b, c) for a, b, c in zip(route, route[1:], route[2:]))
+        sl = sum(li.get(e, 0) for e in zip(route, route[1:]))
+        upper = min(upper, index_of(len(zs), sum(zs), sum(z * z for z in zs), sl, turns))
+    bound = upper + 10.0 ** (1 - _INDEX_DIGITS)  # a margin above the rounding of the comparison
+    # most nodes any completion from v can still add: the height spread of a prefix can shrink
+    # by adding points at its mean, at most to n / (n + m) of its variance
+    more = dict.fromkeys(nodes, 0)
+    for u in reversed(order):
+        if succ[u]:
+            more[u] = 1 + max(more[v] for v in succ[u])
+
     # state (prev, n, S1, S2, SL) -> (T, id prefix): of two states that differ only in T the one
     # with fewer turns always ends with the lower index (k*T counts 0.1 per turn), so only the
     # fewest turns are kept, and of those the lexicographically smallest prefix
     states: dict[int, dict[tuple, tuple[int, tuple[int, ...]]]] = {v: {} for v in nodes}
     states[s0][(-1, 1, zi[s0], zi[s0] ** 2, 0)] = (0, (idmap[s0],))
+    scale = wts.j * 1000 / dz
     for u in order:  # ascending distance from the start: a topological order of the DAG
         here = states[u] if u == query.goal else states.pop(u)
         if not here:
@@ -284,21 +309,23 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
             by_prev.setdefault(pu, []).append((sig, val))
         for v in succ[u]:
             nxt = states[v]
-            zv, lv, idv = zi[v], li.get((u, v), 0), idmap[v]
+            zv, lv, idv, mv = zi[v], li.get((u, v), 0), idmap[v], more[v]
             for pu, group in by_prev.items():
                 turn = pu >= 0 and turned(pu, u, v)
                 for (n, s1, s2, sl), (t, prefix) in group:
-                    key = (u, n + 1, s1 + zv, s2 + zv * zv, sl + lv)
-                    cand = (t + turn, (*prefix, idv))
+                    n1, s1v, s2v, slv, tv = n + 1, s1 + zv, s2 + zv * zv, sl + lv, t + turn
+                    lower = wts.k * tv + scale * math.sqrt(max(0.0, (n1 * s2v - s1v * s1v) / (n1 * (n1 + mv))))
+                    lower += wts.i * 1000 * (slv / dl if with_length else best_length)
+                    if lower > bound:
+                        continue
+                    key = (u, n1, s1v, s2v, slv)
+                    cand = (tv, (*prefix, idv))
                     old = nxt.get(key)
                     if old is None or cand < old:
                         nxt[key] = cand
     best_key = None
     for (_, n, s1, s2, sl), (t, prefix) in states[query.goal].items():
-        hsd = math.sqrt((n * s2 - s1 * s1) / (n * n)) / dz  # exact integers, one correctly rounded division
-        length = sl / dl if with_length else best_length
-        index = wts.i * length * 1000 + wts.j * hsd * 1000 + wts.k * t  # Eq. 20
-        key = (round(index, _INDEX_DIGITS), prefix)
+        key = (round(index_of(n, s1, s2, sl, t), _INDEX_DIGITS), prefix)
         if best_key is None or key < best_key:
             best_key = key
     return g.truss.indices(np.array(best_key[1], dtype=np.int64)).tolist()
