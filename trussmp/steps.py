@@ -211,14 +211,13 @@ def _from_edges(truss, reach_min, reach_max, clearance, usable, edges, lengths, 
 
 
 def _lengths(xyz: np.ndarray, pairs: np.ndarray) -> np.ndarray:
-    """Euclidean length of every pair, one coordinate at a time (three 1-D gathers beat one (E, 3) gather)."""
-    sq = np.zeros(len(pairs))
+    """Euclidean length of every pair: differences gathered one coordinate at a time (three 1-D
+    gathers beat one (E, 3) gather), summed by the same einsum as ever, so lengths are unchanged to the bit."""
+    d = np.empty((len(pairs), 3))
     for c in range(3):
         x = np.ascontiguousarray(xyz[:, c])
-        d = x[pairs[:, 1]] - x[pairs[:, 0]]
-        d *= d
-        sq += d
-    return np.sqrt(sq, out=sq)
+        np.subtract(x[pairs[:, 1]], x[pairs[:, 0]], out=d[:, c])
+    return np.sqrt(np.einsum("ij,ij->i", d, d))
 
 
 def build_step_graph(
