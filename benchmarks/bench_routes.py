@@ -46,12 +46,11 @@ def paper_queries(repeats: int) -> list[dict]:
     return rows
 
 
-def reference_build(truss) -> float:
+def reference_build(truss) -> None:
     """The plain reference: cKDTree.query_pairs, pair lengths, a symmetric scipy CSR of the same entries."""
     from scipy.sparse import csr_matrix
     from scipy.spatial import cKDTree
 
-    t0 = time.perf_counter()
     xyz = truss.xyz
     n = len(xyz)
     p = cKDTree(xyz).query_pairs(1.41, output_type="ndarray")
@@ -60,7 +59,6 @@ def reference_build(truss) -> float:
     m = csr_matrix((np.concatenate([w, w]), (np.concatenate([p[:, 0], p[:, 1]]), np.concatenate([p[:, 1], p[:, 0]]))),
                    shape=(n, n))
     m.sort_indices()
-    return time.perf_counter() - t0
 
 
 def timed(fn, repeats: int) -> list[float]:
@@ -82,14 +80,17 @@ def large_case(bays: int, levels: int, reference: bool) -> dict:
     t0 = time.perf_counter()
     truss = tm.triangular_prism(bays, bays, levels)
     gen = time.perf_counter() - t0
+    cpu = time.process_time
     if reference:
-        return {"ref_s": reference_build(truss),
+        t1, c1 = time.perf_counter(), cpu()
+        reference_build(truss)
+        return {"ref_s": time.perf_counter() - t1, "ref_cpu_s": cpu() - c1,
                 "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20}
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), cpu()
     g = tm.build_step_graph(truss, 0, 1.41)
-    t2 = time.perf_counter()
+    t2, c2 = time.perf_counter(), cpu()
     first = tm.plan_route(g, 1, truss.n_nodes, "astar")  # includes the connected components, computed on first use
-    t3 = time.perf_counter()
+    t3, c3 = time.perf_counter(), cpu()
     n = truss.n_nodes
     reps = 3
     astar = timed(lambda: tm.plan_route(g, 1, n, "astar"), reps)
@@ -101,7 +102,8 @@ def large_case(bays: int, levels: int, reference: bool) -> dict:
     assert d.nodes == first.nodes, "A* and Dijkstra disagree"
     med = statistics.median
     return {"nodes": n, "struts": truss.n_struts, "steps": g.n_steps, "gen_s": gen, "graph_s": t2 - t1,
-            "astar_first_s": t3 - t2, "astar_median_s": med(astar), "astar_ranked_s": med(ranked),
+            "graph_cpu_s": c2 - c1, "astar_first_s": t3 - t2, "astar_first_cpu_s": c3 - c2,
+            "astar_median_s": med(astar), "astar_ranked_s": med(ranked),
             "astar_unranked_s": med(unranked), "dijkstra_s": med(dij), "scipy_dijkstra_s": med(ref_dij),
             "route_steps": first.steps, "tied_routes": first.extra.get("tied_routes", 1),
             "route_length_m": first.length, "expansions": first.expansions,
@@ -120,7 +122,7 @@ def sweep_speed(repeats: int, seeds: int) -> dict:
 
     from trussmp.sweep import run_sweep
 
-    jobs = [Job(PAPER, 9, 21, v, 10, 10, (), s) for v in (VARIANTS[0], VARIANTS[3]) for s in range(seeds)]
+    jobs = [Job(PAPER, 9, 21, v, nc, nc, (), s) for nc in (10, 20, 30) for v in VARIANTS for s in range(seeds)]
     walls: dict[int, list[float]] = {1: [], 2: []}
     rows: dict[int, list] = {}
     for _ in range(repeats):
@@ -153,10 +155,13 @@ def main() -> None:
             runs.append(subprocess_case(bays, levels, False))
             refs.append(subprocess_case(bays, levels, True))
         row = runs[0] | {"runs": len(runs), "case": f"prism {bays}x{bays}x{levels}"}
-        for key in ("gen_s", "graph_s", "astar_first_s", "astar_median_s", "astar_ranked_s", "astar_unranked_s",
+        for key in ("gen_s", "graph_s", "graph_cpu_s", "astar_first_s", "astar_first_cpu_s", "astar_median_s",
+                    "astar_ranked_s", "astar_unranked_s",
                     "dijkstra_s", "scipy_dijkstra_s", "peak_rss_gb"):
             row[key] = statistics.median(x[key] for x in runs)
         row["ref_s"] = statistics.median(x["ref_s"] for x in refs)
+        row["ref_cpu_s"] = statistics.median(x["ref_cpu_s"] for x in refs)
+        row["build_cpu_ratio"] = statistics.median(r["graph_cpu_s"] / f["ref_cpu_s"] for r, f in zip(runs, refs))
         row["ref_peak_rss_gb"] = statistics.median(x["peak_rss_gb"] for x in refs)
         build_ratio = [r["graph_s"] / f["ref_s"] for r, f in zip(runs, refs)]
         row["build_ratio"] = statistics.median(build_ratio)
@@ -166,7 +171,7 @@ def main() -> None:
         row["dijkstra_ratio"] = statistics.median(x["dijkstra_s"] / x["scipy_dijkstra_s"] for x in runs)
         row["tie_overhead"] = statistics.median(x["astar_ranked_s"] / x["astar_unranked_s"] - 1 for x in runs)
         big.append(row)
-    sw = sweep_speed(3, 8 if args.quick else 24)
+    sw = sweep_speed(3, 2 if args.quick else 8)
     write_csv(RESULTS / "routes_paper.csv", rows)
     write_csv(RESULTS / "routes_large.csv", big)
     lines = ["# Exact route planning speed", "",
@@ -191,13 +196,17 @@ def main() -> None:
               "process. A* first = the first `plan_route` after the build (includes the connected components, "
               "computed on first use); A* = median of 3 later queries. Peak memory: the trussmp subprocess's "
               "maximum resident set size (it builds nothing planner-side beyond arrays of the node count).", "",
-              "| truss | nodes | steps | step graph (s) | reference (s) | build / reference | A* first (s) | "
-              "A* (s) | route steps | expansions | peak memory (GB) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+              "CPU = the process's CPU time (`time.process_time`) for the same span: less sensitive than wall "
+              "time to the other work on the machine.", "",
+              "| truss | nodes | steps | step graph (s) | reference (s) | build / reference | "
+              "build / reference, CPU | A* first (s) | A* first, CPU (s) | A* (s) | route steps | expansions | "
+              "peak memory (GB) |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for b in big:
         lines.append(f"| {b['case']} | {b['nodes']:,} | {b['steps']:,} | {b['graph_s']:.2f} "
                      f"({b['graph_s_min']:.2f}-{b['graph_s_max']:.2f}) | {b['ref_s']:.2f} "
                      f"({b['ref_s_min']:.2f}-{b['ref_s_max']:.2f}) | {b['build_ratio']:.2f} "
-                     f"({b['build_ratio_min']:.2f}-{b['build_ratio_max']:.2f}) | {b['astar_first_s']:.3f} | "
+                     f"({b['build_ratio_min']:.2f}-{b['build_ratio_max']:.2f}) | {b['build_cpu_ratio']:.2f} | "
+                     f"{b['astar_first_s']:.3f} | {b['astar_first_cpu_s']:.3f} | "
                      f"{b['astar_median_s']:.3f} | {b['route_steps']} | {b['expansions']:,} | "
                      f"{b['peak_rss_gb']:.2f} |")
     lines += ["", "### Dijkstra against scipy, and what ranking equal-cost routes costs", "",
@@ -213,8 +222,9 @@ def main() -> None:
                      f"{b['dijkstra_ratio']:.2f} | {b['astar_ranked_s']:.4f} | {b['astar_unranked_s']:.4f} | "
                      f"{b['tie_overhead'] * 100:+.0f} % | {b['tied_routes']} |")
     lines += ["", "## A seeded sweep on 1 and 2 worker processes", "",
-              f"{sw['jobs']} seeded runs (ACO and fusion-ACO, Nc = N = 10, paper truss 9 -> 21, seeds "
-              f"0..{sw['jobs'] // 2 - 1}) through `trussmp.sweep.run_sweep`, `workers=1` and `workers=2` "
+              f"{sw['jobs']} seeded runs (Table 3's four planner variants at Nc = N = 10, 20, 30, paper truss "
+              f"9 -> 21, seeds 0..{sw['jobs'] // 12 - 1}) through `trussmp.sweep.run_sweep`, `workers=1` and "
+              "`workers=2` "
               f"alternated {sw['repeats']} times in one run (the 2-worker time includes starting the pool). "
               f"Rows (route, length, Eq. 20 index, first-best iteration) identical: "
               f"**{'yes' if sw['identical'] else 'NO'}**.", "",
