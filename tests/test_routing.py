@@ -242,3 +242,24 @@ def test_search_without_ranking_finds_an_optimum(paper_graph):
     r = _astar_nodes(make_query(paper_graph, 9, 21), "astar", True, rank_ties=False)
     assert r.length * 1000 == pytest.approx(4509.90, abs=0.01)
     assert r.nodes in ([9, 16, 18, 19, 21], [9, 6, 18, 19, 21])
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_query(), st.sampled_from(["length", "steps"]))
+def test_ranking_dp_equals_listing_every_route(q, objective):
+    """The bounded DP over the tie DAG and the one-by-one listing of tied routes pick the same route."""
+    from trussmp.routing import exact
+
+    t, s, g, hi = q
+    graph = build_step_graph(t, 0, hi)
+    if not graph.connected(t.index(s), t.index(g)):
+        return
+    saved = exact._ENUMERATE_MAX
+    try:
+        exact._ENUMERATE_MAX = 0
+        dp = plan_route(graph, s, g, "astar", objective=objective)
+        exact._ENUMERATE_MAX = 10**9
+        listed = plan_route(graph, s, g, "astar", objective=objective)
+    finally:
+        exact._ENUMERATE_MAX = saved
+    assert dp.nodes == listed.nodes and dp.extra == listed.extra

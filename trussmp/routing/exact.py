@@ -36,6 +36,8 @@ _CHECK_EVERY = 4096
 #: ranking of equal-cost routes is skipped when (tied routes x route length) exceeds this
 TIE_BREAK_MAX_WORK = 50_000
 _TIE_RTOL = 1e-12
+#: up to this many tied routes are listed and ranked one by one; more go through the DP
+_ENUMERATE_MAX = 16
 #: Eq. 20 indices (mm-scaled, ~10^2..10^5) that agree to this many decimals rank as equal
 _INDEX_DIGITS = 6
 
@@ -221,7 +223,49 @@ def _best_tied(query: RouteQuery, dist_of, closed: bytearray | None) -> tuple[li
             rev.append(min(ps, key=lambda p: ids[p]))
         return rev[::-1], total
     best_length = math.fsum(math.dist(a, b) for a, b in zip(g.xyz[first[:-1]].tolist(), g.xyz[first[1:]].tolist()))
+    if total <= _ENUMERATE_MAX:
+        return _rank_enumerated(query, preds, best_length), total
     return _rank_tied(query, preds, seen, order, best_length), total
+
+
+def _rank_enumerated(query: RouteQuery, preds, best_length: float) -> list[int]:
+    """The few-ties case of ``_rank_tied``: list the tied routes and rank each by the same exact index."""
+    g = query.graph
+    wts = IndexWeights()
+    with_length = query.objective.kind == "steps"
+    cos_tol = query.objective.cos_tol - 1e-12
+    routes: list[list[int]] = []
+    partial = [[query.goal]]
+    while partial:
+        rev = partial.pop()
+        ps = preds(rev[-1])
+        if not ps:
+            routes.append(rev[::-1])
+        partial.extend([*rev, p] for p in ps)
+    best_key = None
+    best_route: list[int] = []
+    for route in routes:
+        pos = g.xyz[route].tolist()
+        zs = [p[2] for p in pos]
+        dz = _exact_scale(zs)
+        zi = [int(z * dz) for z in zs]
+        n, s1, s2 = len(zi), sum(zi), sum(z * z for z in zi)
+        hsd = math.sqrt((n * s2 - s1 * s1) / (n * n)) / dz  # as in _rank_tied: the same value for any scale
+        seg = []
+        for a, b in zip(pos, pos[1:]):
+            d = (b[0] - a[0], b[1] - a[1], b[2] - a[2])
+            seg.append((*d, math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])))
+        turns = sum((s[0] * t[0] + s[1] * t[1] + s[2] * t[2]) / (s[3] * t[3]) < cos_tol for s, t in zip(seg, seg[1:]))
+        if with_length:
+            dl = _exact_scale([s[3] for s in seg])
+            length = sum(int(s[3] * dl) for s in seg) / dl
+        else:
+            length = best_length
+        index = wts.i * length * 1000 + wts.j * hsd * 1000 + wts.k * turns  # Eq. 20
+        key = (round(index, _INDEX_DIGITS), g.truss.node_ids[route].tolist())
+        if best_key is None or key < best_key:
+            best_key, best_route = key, route
+    return best_route
 
 
 def _exact_scale(values: list[float]) -> int:
