@@ -23,7 +23,7 @@ from .errors import (
     TrussFileError,
     TrussmpError,
 )
-from .generators import cubic_lattice, triangular_prism
+from .generators import cubic_lattice, mast, octet_lattice, ring_segment, triangular_prism
 from .obstacles import Box, Cylinder, MeshObstacle, Obstacle, Sphere
 from .routing import PLANNERS, get_planner, list_planners, plan_route
 from .routing.base import IndexWeights, Objective, RouteResult, Status, route_metrics
@@ -54,6 +54,7 @@ __all__ = [
     "PLANNERS", "Box", "Cylinder", "IndexWeights", "MeshObstacle", "MissingExtraError", "Objective", "Obstacle",
     "OptionError", "QueryError", "RobotFileError", "RouteResult", "Sphere", "Status", "StepGraph",
     "TrajectoryFileError", "Truss", "TrussFileError", "TrussmpError", "__version__", "build_step_graph",
-    "cubic_lattice", "get_planner", "list_planners", "load_truss", "models_dir", "plan_route", "route_metrics",
-    "save_truss", "triangular_prism", "truss_from_dict", "truss_to_dict", *_LAZY,
+    "cubic_lattice", "get_planner", "list_planners", "load_truss", "mast", "models_dir", "octet_lattice",
+    "plan_route", "ring_segment", "route_metrics", "save_truss", "triangular_prism", "truss_from_dict",
+    "truss_to_dict", *_LAZY,
 ]

@@ -128,6 +128,22 @@ def _cmd_truss_info(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_truss_generate(args: argparse.Namespace) -> int:
+    from .generators import generate
+    from .truss import save_truss
+
+    params: dict[str, str] = {}
+    for pair in args.param:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise OptionError(f"--param {pair[:40]!r}: expected key=value")
+        params[key.strip()] = value.strip()
+    truss = generate(args.family, params)
+    path = save_truss(truss, args.output)
+    print(f"wrote {path}: {args.family}, {truss.n_nodes} nodes, {truss.n_struts} struts")
+    return EXIT_OK
+
+
 def _cmd_plan(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -242,6 +258,11 @@ def build_parser() -> argparse.ArgumentParser:
     add_reach(ti)
     ti.add_argument("--json", action="store_true")
     ti.set_defaults(func=_cmd_truss_info)
+    tg = tsub.add_parser("generate", help="write a generated truss (see docs/truss-families.md)")
+    tg.add_argument("family", help="triangular_prism | cubic_lattice | octet_lattice | mast | ring_segment")
+    tg.add_argument("--param", action="append", default=[], metavar="KEY=VALUE", help="generator parameter")
+    tg.add_argument("-o", "--output", required=True, help="truss JSON file to write")
+    tg.set_defaults(func=_cmd_truss_generate)
 
     pl = sub.add_parser("plan", help="route + collision-checked joint trajectory, written to files")
     pl.add_argument("--truss", required=True, help="truss JSON file, or 'paper' for the shipped paper truss")
