@@ -1,26 +1,53 @@
 """Grips: a node, an approach direction, and the docking pose they define.
 
-For the default 5-DOF chain the three pitch axes are parallel and the two twist
-joints spin the grippers about their approach axes, so the landing approach must
-lie in the plane spanned by the holding approach and the step vector. Candidates
-for the next grip are therefore rotations of the holding approach within that
-plane, ordered by how far they tilt, and filtered against the node's struts.
+Approach candidates come from a node's *free cone*: the directions at least
+``min_angle`` from every strut at that node whose first ``ray_length`` metres stay
+out of every obstacle. The cone is sampled on a Fibonacci sphere plus the bisectors
+of pairs and triples of the node's struts (the middle of each gap between them), and every
+direction is scored by its clearance (smallest angle to a strut).
+
+Some chains can only dock along approaches in one plane: on the default 5-DOF biped
+the three pitch axes are parallel and the two twist joints spin the grippers about
+their approach axes, so the landing approach must lie in the plane spanned by the
+holding approach and the step (:func:`approaches_plane_bound` tells such robots
+apart). For them the landing candidates are rotations of the holding approach within
+that plane: first the preferred tilts (:data:`DEFAULT_TILTS`, as on the seed's truss),
+then the rest of the in-plane circle ranked by tilt and clearance. For other robots the
+candidates are the whole free cone, ranked the same way.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..geometry import rot_z_to
 from ..truss import Truss
 
-#: tilts (deg) tried for a landing approach, in order of preference
+if TYPE_CHECKING:
+    from ..robot import Robot
+
+#: tilts (deg) tried first for a landing approach, in order of preference
 DEFAULT_TILTS = (0.0, 15.0, -15.0, 30.0, -30.0, 45.0, -45.0)
 #: an approach closer than this to one of the node's struts is rejected (deg)
 MIN_STRUT_ANGLE = 20.0
+#: points of the Fibonacci sphere sampling a node's free cone
+SPHERE_SAMPLES = 256
+#: an approach whose first metres (the gripper and its first cell) enter an obstacle is rejected (m)
+RAY_LENGTH = 0.4
+#: at most this many approach candidates are returned per grip (each costs an IK solve)
+MAX_CANDIDATES = 12
+#: candidates closer than this to one already chosen are dropped (deg)
+MIN_SEPARATION = 10.0
+#: landing approaches more than this from the next step's direction are tried last (deg)
+AWAY_ANGLE = 140.0
+#: in-plane sampling step for plane-bound robots (deg)
+PLANE_STEP = 5.0
+
+_AXES = tuple(np.array(v, float) for v in ((0, 0, 1), (0, 0, -1), (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0)))
 
 
 @dataclass(frozen=True)
@@ -56,11 +83,113 @@ def strut_directions(truss: Truss, node: int) -> np.ndarray:
     return d / np.linalg.norm(d, axis=1, keepdims=True) if len(d) else np.zeros((0, 3))
 
 
+def strut_clearance(truss: Truss, node: int, directions: np.ndarray) -> np.ndarray:
+    """Smallest angle (deg) from each direction to the node's struts (180 with no struts)."""
+    dirs = np.atleast_2d(np.asarray(directions, float))
+    d = strut_directions(truss, node)
+    if len(d) == 0:
+        return np.full(len(dirs), 180.0)
+    return np.degrees(np.arccos(np.clip(dirs @ d.T, -1.0, 1.0))).min(axis=1)
+
+
 def clears_struts(truss: Truss, node: int, approach: np.ndarray, min_angle_deg: float = MIN_STRUT_ANGLE) -> bool:
     d = strut_directions(truss, node)
     if len(d) == 0:
         return True
     return bool(np.all(d @ np.asarray(approach, float) < math.cos(math.radians(min_angle_deg))))
+
+
+def clears_obstacles(truss: Truss, node: int, directions: np.ndarray, ray_length: float = RAY_LENGTH) -> np.ndarray:
+    """Mask: the segment from the ball's surface out to ``ray_length`` along each direction misses every obstacle."""
+    dirs = np.atleast_2d(np.asarray(directions, float))
+    ok = np.ones(len(dirs), dtype=bool)
+    if not truss.obstacles or ray_length <= 0:
+        return ok
+    p = truss.xyz[truss.index(node)]
+    ts = np.linspace(truss.node_radius, ray_length, max(2, int(ray_length / 0.02) + 1))
+    pts = p[None, None, :] + ts[None, :, None] * dirs[:, None, :]  # (k, s, 3)
+    flat = pts.reshape(-1, 3)
+    hit = np.zeros(len(flat), dtype=bool)
+    for ob in truss.obstacles:
+        hit |= np.asarray(ob.contains(flat), dtype=bool)
+    return ok & ~hit.reshape(len(dirs), len(ts)).any(axis=1)
+
+
+def fibonacci_sphere(n: int = SPHERE_SAMPLES) -> np.ndarray:
+    """``n`` nearly uniform unit vectors (golden-angle spiral)."""
+    k = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * k / n
+    r = np.sqrt(np.clip(1.0 - z * z, 0.0, None))
+    phi = math.pi * (3.0 - math.sqrt(5.0)) * k
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
+
+
+def strut_bisectors(truss: Truss, node: int) -> np.ndarray:
+    """Unit bisectors of every pair and triple of the node's struts, and the direction opposite their mean."""
+    d = strut_directions(truss, node)
+    out = []
+    for a in range(len(d)):
+        for b in range(a + 1, len(d)):
+            s = d[a] + d[b]
+            if np.linalg.norm(s) > 1e-6:
+                out.append(s / np.linalg.norm(s))
+            for c in range(b + 1, len(d)):  # the middle of a gap framed by three struts
+                s3 = s + d[c]
+                if np.linalg.norm(s3) > 1e-6:
+                    out.append(s3 / np.linalg.norm(s3))
+    if len(d):
+        m = -d.sum(axis=0)
+        if np.linalg.norm(m) > 1e-6:
+            out.append(m / np.linalg.norm(m))
+    return np.array(out).reshape(-1, 3)
+
+
+def free_directions(truss: Truss, node: int, min_angle_deg: float = MIN_STRUT_ANGLE,
+                    samples: int = SPHERE_SAMPLES, ray_length: float = RAY_LENGTH) -> tuple[np.ndarray, np.ndarray]:
+    """The node's free cone, sampled: (directions (k, 3), clearance deg (k,)), best clearance first.
+
+    Samples are the six axis directions, the strut bisectors and a Fibonacci sphere;
+    kept are those at least ``min_angle_deg`` from every strut whose first ``ray_length``
+    metres miss every obstacle. An empty result means the ball head is boxed in.
+    """
+    cand = np.vstack([np.array(_AXES), strut_bisectors(truss, node), fibonacci_sphere(samples)])
+    clr = strut_clearance(truss, node, cand)
+    keep = (clr >= min_angle_deg) & clears_obstacles(truss, node, cand, ray_length)
+    cand, clr = cand[keep], clr[keep]
+    order = np.argsort(-clr, kind="stable")
+    return cand[order], clr[order]
+
+
+def approaches_plane_bound(robot: Robot) -> bool:
+    """True if the chain can only dock with both approaches in one plane with the step.
+
+    That is the case when, besides the twists that spin either gripper about its own
+    approach, every joint turns about the same kind of bending axis (all pitch or all
+    yaw, hence parallel): the chain then moves in one plane, as the default 5-DOF biped.
+    """
+    axes = [j.axis for j in robot.spec.joints]
+    inner = np.nonzero(~(robot.free_twist_joints("A") | robot.free_twist_joints("B")))[0]
+    kinds = {axes[i] for i in inner}
+    return len(kinds) <= 1 and "twist" not in kinds
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.degrees(np.arccos(np.clip(np.atleast_2d(a) @ np.asarray(b, float), -1.0, 1.0)))
+
+
+def _pick(dirs: np.ndarray, first: list[np.ndarray], limit: int, separation: float) -> list[np.ndarray]:
+    """``first`` (deduplicated), then ``dirs`` in order, each at least ``separation`` from those chosen."""
+    out: list[np.ndarray] = []
+    cos_sep = math.cos(math.radians(separation))
+    for a in first:
+        if len(out) < limit and not any(np.allclose(a, b, atol=1e-9) for b in out):
+            out.append(a)
+    for a in dirs:
+        if len(out) >= limit:
+            break
+        if all(float(a @ b) < cos_sep for b in out):
+            out.append(a)
+    return out
 
 
 def rotate_in_plane(a: np.ndarray, step: np.ndarray, angle_deg: float) -> np.ndarray:
@@ -76,20 +205,62 @@ def rotate_in_plane(a: np.ndarray, step: np.ndarray, angle_deg: float) -> np.nda
 
 
 def landing_candidates(truss: Truss, holding_approach: np.ndarray, holding_node: int, target_node: int,
-                       tilts: tuple[float, ...] = DEFAULT_TILTS) -> list[np.ndarray]:
-    """Approach directions for docking on ``target_node``, coplanar with the holding approach and the step."""
+                       tilts: tuple[float, ...] = DEFAULT_TILTS, plane_bound: bool = True,
+                       min_angle_deg: float = MIN_STRUT_ANGLE, limit: int = MAX_CANDIDATES,
+                       next_node: int | None = None) -> list[np.ndarray]:
+    """Approach directions for docking on ``target_node``, at most ``limit``, in order of preference.
+
+    Plane-bound robots: rotations of the holding approach in the plane of it and the
+    step, first by ``tilts`` (in that order), then every ``PLANE_STEP`` deg of the circle
+    in the free cone ranked by tilt minus clearance. Other robots: the free cone ranked
+    by angle to the holding approach minus clearance. When the step runs along the
+    holding approach, any plane through it will do, so plane-bound robots get the free
+    cone too. With ``next_node`` given, approaches pointing more than
+    :data:`AWAY_ANGLE` deg away from the next step (the robot would stand on the far
+    side of the ball from it) go last. Every candidate is at least ``min_angle_deg``
+    from each strut at the target and clear of obstacles.
+    """
     p_h = truss.xyz[truss.index(holding_node)]
     p_t = truss.xyz[truss.index(target_node)]
     step = p_t - p_h
-    out: list[np.ndarray] = []
-    for tilt in tilts:
-        a = rotate_in_plane(holding_approach, step, tilt)
-        if clears_struts(truss, target_node, a) and not any(np.allclose(a, b, atol=1e-9) for b in out):
-            out.append(a)
-    return out
+    h = np.asarray(holding_approach, float) / np.linalg.norm(holding_approach)
+
+    def ok(dirs: np.ndarray) -> np.ndarray:
+        return ((strut_clearance(truss, target_node, dirs) >= min_angle_deg)
+                & clears_obstacles(truss, target_node, dirs))
+
+    def demote(cands: list[np.ndarray]) -> list[np.ndarray]:
+        if next_node is None:
+            return cands
+        nxt = truss.xyz[truss.index(next_node)] - p_t
+        nxt = nxt / np.linalg.norm(nxt)
+        lim = math.cos(math.radians(AWAY_ANGLE))
+        return [a for a in cands if a @ nxt >= lim] + [a for a in cands if a @ nxt < lim]
+
+    degenerate = np.linalg.norm(np.cross(h, step)) < 1e-6 * np.linalg.norm(step)
+    if plane_bound and not degenerate:
+        preferred = [rotate_in_plane(h, step, t) for t in tilts]
+        pref = np.array(preferred).reshape(-1, 3)
+        first = [a for a, good in zip(preferred, ok(pref) if len(pref) else []) if good]
+        angles = np.arange(-180.0 + PLANE_STEP, 180.0 + 1e-9, PLANE_STEP)
+        ring = np.array([rotate_in_plane(h, step, t) for t in angles])
+        good = ok(ring)
+        ring, angles = ring[good], angles[good]
+        score = np.abs(angles) - strut_clearance(truss, target_node, ring) if len(ring) else np.zeros(0)
+        rest = ring[np.argsort(score, kind="stable")]
+        return demote(_pick(rest, first, limit, MIN_SEPARATION))
+    dirs, clr = free_directions(truss, target_node, min_angle_deg)
+    if len(dirs) == 0:
+        return []
+    score = _angle_deg(dirs, h).ravel() - clr
+    return demote(_pick(dirs[np.argsort(score, kind="stable")], [], limit, MIN_SEPARATION))
 
 
-def start_candidates(truss: Truss, node: int) -> list[np.ndarray]:
-    """Approach directions for the first grip: up, down, then the horizontal axes."""
-    cands = [np.array(v, float) for v in ((0, 0, 1), (0, 0, -1), (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0))]
-    return [a for a in cands if clears_struts(truss, node, a)]
+def start_candidates(truss: Truss, node: int, min_angle_deg: float = MIN_STRUT_ANGLE,
+                     limit: int = MAX_CANDIDATES // 2) -> list[np.ndarray]:
+    """Approach directions for the first grip: up, down, the horizontal axes, then the free cone by clearance."""
+    axes = np.array(_AXES)
+    good = (strut_clearance(truss, node, axes) >= min_angle_deg) & clears_obstacles(truss, node, axes)
+    first = [a for a, g in zip(_AXES, good) if g]
+    dirs, _ = free_directions(truss, node, min_angle_deg)
+    return _pick(dirs, first, max(limit, len(first)), MIN_SEPARATION)

@@ -26,12 +26,20 @@ import numpy as np
 from ..collision import Scene, Stance
 from ..errors import OptionError
 from ..robot import Robot, load_robot
-from ..robot.ik import solve_grip_ik_detailed
+from ..robot.ik import reach_ok, solve_grip_ik_detailed
 from ..routing import as_rng, plan_route
 from ..routing.base import Objective, RouteResult
 from ..steps import DEFAULT_REACH, StepGraph, build_step_graph
 from ..truss import Truss
-from .grips import DEFAULT_TILTS, Grip, grip_pose, landing_candidates, start_candidates
+from .grips import (
+    DEFAULT_TILTS,
+    MIN_STRUT_ANGLE,
+    Grip,
+    approaches_plane_bound,
+    grip_pose,
+    landing_candidates,
+    start_candidates,
+)
 from .swing import SwingOptions, plan_swing, seed_ompl
 from .timing import time_parameterise
 from .trajectory import Trajectory
@@ -41,6 +49,8 @@ log = logging.getLogger(__name__)
 IK_UNREACHABLE = "IK unreachable"
 GRIP_BLOCKED = "grip blocked"
 SWING_NOT_FOUND = "swing not found"
+#: the target ball head has no approach clear of its struts and obstacles (a geometric dead end)
+NO_FREE_APPROACH = "no free approach"
 #: not a step's fault: no route from this start can be refined, so replanning stops
 START_BLOCKED = "start grip blocked"
 
@@ -123,6 +133,66 @@ class MotionPlan:
                 "swings": tr.swings if tr else [], "time_s": self.time_s, "message": self.message}
 
 
+def stow_candidates(robot: Robot) -> list[np.ndarray]:
+    """Folded poses tried for the free gripper at the start, derived from the chain.
+
+    The knee is the middle bending (non-twist) joint: straight; knee folded +-90 deg;
+    knee +-90 with the outer bending joints +-45; the first twist at 90 deg with the
+    knee +-90. On the 5-DOF biped these are (0,0,0,0,0), (0,0,+-90,0,0),
+    (0,+-45,+-90,+-45,0) and (90,0,+-90,0,0).
+    """
+    d = math.radians
+    axes = [j.axis for j in robot.spec.joints]
+    bend = [i for i, a in enumerate(axes) if a != "twist"]
+    twist = [i for i, a in enumerate(axes) if a == "twist"]
+    out = [np.zeros(robot.nq)]
+    if not bend:
+        return out
+    knee = bend[len(bend) // 2]
+
+    def pose(values: dict[int, float]) -> np.ndarray:
+        q = np.zeros(robot.nq)
+        for i, v in values.items():
+            q[i] = v
+        return q
+
+    for s in (1, -1):
+        out.append(pose({knee: s * d(90)}))
+    if len(bend) >= 3:
+        for s in (1, -1):
+            out.append(pose({bend[0]: s * d(45), knee: s * d(90), bend[-1]: s * d(45)}))
+    if twist:
+        for s in (1, -1):
+            out.append(pose({twist[0]: d(90), knee: s * d(90)}))
+    return [np.clip(q, robot.lower, robot.upper) for q in out]
+
+
+def _boxed_in(node: int) -> str:
+    return f"every direction is within {MIN_STRUT_ANGLE:g} deg of one of its struts or enters an obstacle"
+
+
+def cut_off_nodes(graph: StepGraph, failures: list[StepFailure]) -> dict[int, list[str]]:
+    """Nodes all of whose steps in ``graph`` failed, with the distinct reasons (geometric dead ends)."""
+    failed: dict[int, dict[int, str]] = {}
+    for f in failures:
+        why = f.reason if not f.detail.startswith("out of reach") else "out of reach"
+        failed.setdefault(f.holding, {})[f.target] = why
+        failed.setdefault(f.target, {}).setdefault(f.holding, why)
+    out: dict[int, list[str]] = {}
+    for node, bad in failed.items():
+        nbrs = {int(graph.truss.node_ids[j]) for j in graph.neighbors(graph.truss.index(node))}
+        if nbrs and nbrs <= set(bad):
+            out[node] = sorted(set(bad.values()))
+    return out
+
+
+def _dead_ends(graph: StepGraph, failures: list[StepFailure]) -> str:
+    cut = cut_off_nodes(graph, failures)
+    if not cut:
+        return ""
+    return "every step at " + "; ".join(f"node {n} fails ({', '.join(r)})" for n, r in sorted(cut.items())) + ". "
+
+
 def _other(g: str) -> str:
     return "B" if g == "A" else "A"
 
@@ -150,13 +220,14 @@ class _Refiner:
         self.failure: StepFailure | None = None
         self.deepest = -1
         self.budget = max(2, int(options.budget_per_swing * (len(route) - 1)))
+        self.plane_bound = approaches_plane_bound(robot)
 
     def p(self, node: int) -> np.ndarray:
         return self.truss.xyz[self.truss.index(node)]
 
     def _fail(self, k: int, reason: str, detail: str = "") -> None:
         # keep the failure of the deepest swing reached; at equal depth the most specific reason
-        rank = {IK_UNREACHABLE: 0, GRIP_BLOCKED: 1, SWING_NOT_FOUND: 2, START_BLOCKED: 3}
+        rank = {IK_UNREACHABLE: 0, GRIP_BLOCKED: 1, SWING_NOT_FOUND: 2, NO_FREE_APPROACH: 3, START_BLOCKED: 4}
         if k > self.deepest or (k == self.deepest and self.failure is not None
                                 and rank[reason] > rank[self.failure.reason]):
             self.deepest = k
@@ -172,17 +243,19 @@ class _Refiner:
         if self.opt.stow is not None:
             q = np.asarray(self.opt.stow, dtype=float)
             return q if self.scene.is_valid(q, stance) else None
-        d = math.radians
-        for q in ([0, 0, 0, 0, 0], [0, 0, d(90), 0, 0], [0, 0, d(-90), 0, 0], [0, d(45), d(90), d(45), 0],
-                  [0, d(-45), d(-90), d(-45), 0], [d(90), 0, d(90), 0, 0], [d(90), 0, d(-90), 0, 0]):
-            qa = np.asarray(q[: self.robot.nq] + [0] * max(0, self.robot.nq - len(q)), dtype=float)
+        for qa in stow_candidates(self.robot):
             if self.scene.is_valid(qa, stance):
                 return qa
         return None
 
     def run(self) -> list[_Swing] | None:
         n0 = self.route[0]
-        for a0 in start_candidates(self.truss, n0):
+        starts = start_candidates(self.truss, n0)
+        if not starts:
+            self.failure = StepFailure(n0, self.route[1], START_BLOCKED, f"{NO_FREE_APPROACH} at node {n0}: "
+                                       f"{_boxed_in(n0)}")
+            return None
+        for a0 in starts:
             base = grip_pose(self.truss, n0, a0)
             stance = Stance("A", n0, base, {"B": set()})
             stow = self.stow_pose(stance)
@@ -223,7 +296,13 @@ class _Refiner:
         holding_approach = base[:3, 2]
         tries = 0
         any_ik = False
-        for a in landing_candidates(self.truss, holding_approach, h_node, t_node, self.opt.tilts):
+        next_node = route[k + 1] if k + 1 < len(route) else None
+        cands = landing_candidates(self.truss, holding_approach, h_node, t_node, self.opt.tilts, self.plane_bound,
+                                   next_node=next_node)
+        if not cands:
+            self._fail(k, NO_FREE_APPROACH, f"node {t_node}: {_boxed_in(t_node)}")
+            return None
+        for a in cands:
             target = self.p(t_node)
             sols = self.ik(holder, base, target, a, q_prev, self.opt.ik_solutions, self.opt.ik_restarts)
             any_ik |= bool(sols)
@@ -258,7 +337,13 @@ class _Refiner:
                 if out is not None:
                     return out
         if not any_ik:
-            self._fail(k, IK_UNREACHABLE, f"no IK solution docks on node {t_node} from node {h_node}")
+            target = self.p(t_node)
+            if not any(reach_ok(self.robot, holder, base, target, a) for a in cands):
+                dist = float(np.linalg.norm(target - self.p(h_node)))
+                self._fail(k, IK_UNREACHABLE, f"out of reach: node {t_node} is {dist:.3f} m from node {h_node} and "
+                           f"no free approach brings it within the chain's {self.robot.max_reach:.2f} m")
+            else:
+                self._fail(k, IK_UNREACHABLE, f"no IK solution docks on node {t_node} from node {h_node}")
         return None
 
 
@@ -335,6 +420,7 @@ def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path |
     if not isinstance(robot, Robot):
         robot = load_robot(robot or "default")
     graph = graph or build_step_graph(truss, *reach)
+    graph0 = graph
     scene = Scene(truss, robot, options.margin)
     gen = as_rng(rng)
     failures: list[StepFailure] = []
@@ -345,7 +431,8 @@ def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path |
         if not res.found:
             msg = res.message or "no route"
             if failures:
-                msg = f"no route is left after removing steps the robot cannot make: {'; '.join(map(str, failures))}"
+                msg = (f"{_dead_ends(graph0, failures)}no route is left after removing steps the robot cannot make: "
+                       f"{'; '.join(map(str, failures))}")
             return MotionPlan(MotionStatus.NO_ROUTE if not failures else MotionStatus.NO_MOTION, res, None,
                               failures, tried, time.perf_counter() - t0, msg)
         tried.append(res.nodes)
@@ -359,6 +446,14 @@ def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path |
             return MotionPlan(MotionStatus.NO_MOTION, res, None, failures, tried, time.perf_counter() - t0,
                               f"start node {start}: {fail.detail}")
         log.info("%s; replanning", fail)
+        if fail.reason == NO_FREE_APPROACH:  # no step can land there: drop them all at once
+            if fail.target == goal:
+                return MotionPlan(MotionStatus.NO_MOTION, res, None, failures, tried, time.perf_counter() - t0,
+                                  f"goal node {goal}: {NO_FREE_APPROACH}: {fail.detail}")
+            ti = truss.index(fail.target)
+            graph = graph.without_steps([(int(truss.node_ids[j]), fail.target) for j in graph.neighbors(ti)])
+            continue
         graph = graph.without_steps([(fail.holding, fail.target)])
     return MotionPlan(MotionStatus.NO_MOTION, res, None, failures, tried, time.perf_counter() - t0,
-                      f"gave up after {options.max_replans} replans: " + "; ".join(map(str, failures)))
+                      f"{_dead_ends(graph0, failures)}gave up after {options.max_replans} replans: "
+                      + "; ".join(map(str, failures)))
