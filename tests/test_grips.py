@@ -91,3 +91,21 @@ def test_boxed_in_start_and_goal_give_a_clear_reason(robot):
     mp = plan_motion(t, 2, 1, robot)
     assert mp.status is MotionStatus.NO_MOTION
     assert "goal node 1: no free approach" in mp.message and len(mp.routes_tried) == 1
+
+
+@pytest.mark.parametrize("family", ["cubic", "octet", "mast", "ring"])
+def test_corner_to_corner_plan_on_each_family(family, robot):
+    from trussmp import mast, ring_segment
+    from trussmp.motion import check_trajectory
+
+    truss = {"cubic": lambda: cubic_lattice(4, 4, 4), "octet": lambda: octet_lattice(1, 1, 1),
+             "mast": lambda: mast(4, sides=3), "ring": lambda: ring_segment(4, radius=5.0, angle_deg=45.0)}[family]()
+    goal = int(truss.node_ids[-1])
+    mp = plan_motion(truss, 1, goal, robot)
+    assert mp.found, mp.message
+    assert mp.route.nodes[0] == 1 and mp.route.nodes[-1] == goal
+    check = check_trajectory(mp.trajectory, truss, robot)
+    assert check.ok, check.summary()
+    # every landing approach in the plan keeps clear of the struts at its node
+    for g in mp.trajectory.grips:
+        assert _min_angle(truss, g["node"], [g["approach"]]) >= MIN_STRUT_ANGLE - 1e-6

@@ -44,6 +44,8 @@ MAX_CANDIDATES = 12
 MIN_SEPARATION = 10.0
 #: landing approaches more than this from the next step's direction are tried last (deg)
 AWAY_ANGLE = 140.0
+#: ranking: a candidate's score is its angle to the holding approach minus this times its clearance (deg)
+CLEARANCE_WEIGHT = 1.0
 #: in-plane sampling step for plane-bound robots (deg)
 PLANE_STEP = 5.0
 
@@ -124,24 +126,27 @@ def fibonacci_sphere(n: int = SPHERE_SAMPLES) -> np.ndarray:
     return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
-def strut_bisectors(truss: Truss, node: int) -> np.ndarray:
-    """Unit bisectors of every pair and triple of the node's struts, and the direction opposite their mean."""
+def strut_bisectors(truss: Truss, node: int, max_triples: int = 16) -> np.ndarray:
+    """Unit bisectors of every pair of the node's struts, of every triple (up to ``max_triples`` struts:
+    the middle of a gap framed by three), and the direction opposite their mean."""
     d = strut_directions(truss, node)
-    out = []
-    for a in range(len(d)):
-        for b in range(a + 1, len(d)):
-            s = d[a] + d[b]
-            if np.linalg.norm(s) > 1e-6:
-                out.append(s / np.linalg.norm(s))
-            for c in range(b + 1, len(d)):  # the middle of a gap framed by three struts
-                s3 = s + d[c]
-                if np.linalg.norm(s3) > 1e-6:
-                    out.append(s3 / np.linalg.norm(s3))
-    if len(d):
-        m = -d.sum(axis=0)
-        if np.linalg.norm(m) > 1e-6:
-            out.append(m / np.linalg.norm(m))
-    return np.array(out).reshape(-1, 3)
+    n = len(d)
+    sums = [np.zeros((0, 3))]
+    if n >= 2:
+        i, j = np.triu_indices(n, 1)
+        if n <= max_triples:  # each pair, then the triples that extend it
+            groups = [g for a, b in zip(i.tolist(), j.tolist()) for g in ((a, b, -1),
+                      *((a, b, c) for c in range(b + 1, n)))]
+            g = np.array(groups)
+            sums.append(d[g[:, 0]] + d[g[:, 1]] + np.where(g[:, 2:] >= 0, d[g[:, 2]], 0.0))
+        else:
+            sums.append(d[i] + d[j])
+    if n:
+        sums.append(-d.sum(axis=0, keepdims=True))
+    s = np.vstack(sums)
+    norm = np.linalg.norm(s, axis=1)
+    keep = norm > 1e-6
+    return s[keep] / norm[keep, None]
 
 
 def free_directions(truss: Truss, node: int, min_angle_deg: float = MIN_STRUT_ANGLE,
@@ -246,13 +251,14 @@ def landing_candidates(truss: Truss, holding_approach: np.ndarray, holding_node:
         ring = np.array([rotate_in_plane(h, step, t) for t in angles])
         good = ok(ring)
         ring, angles = ring[good], angles[good]
-        score = np.abs(angles) - strut_clearance(truss, target_node, ring) if len(ring) else np.zeros(0)
+        clr = strut_clearance(truss, target_node, ring) if len(ring) else np.zeros(0)
+        score = np.abs(angles) - CLEARANCE_WEIGHT * clr
         rest = ring[np.argsort(score, kind="stable")]
         return demote(_pick(rest, first, limit, MIN_SEPARATION))
     dirs, clr = free_directions(truss, target_node, min_angle_deg)
     if len(dirs) == 0:
         return []
-    score = _angle_deg(dirs, h).ravel() - clr
+    score = _angle_deg(dirs, h).ravel() - CLEARANCE_WEIGHT * clr
     return demote(_pick(dirs[np.argsort(score, kind="stable")], [], limit, MIN_SEPARATION))
 
 

@@ -1,0 +1,129 @@
+"""Truss families x shipped robots: how often a plan is found, and what it costs.
+
+Run: python benchmarks/bench_families.py [--pairs N] [--sizes small,large] [--robots biped,7dof]
+                                        [--families cubic,octet,mast,ring] [--tag NAME]
+Writes benchmarks/results/families_TAG.csv (one row per query) and families_TAG.md.
+
+For each family at each size and each robot: the far-corner pair (node 1 -> the last
+node) and ``--pairs`` seeded random start/goal pairs (numpy seed 0 per truss, the same
+pairs for every robot), each planned by ``plan_motion`` with default options and
+``rng = pair index`` (``--max-replans`` lowers the replanning limit to bound a run).
+Every found plan is checked by ``check_trajectory`` (Pinocchio/coal).
+A failure is recorded with its status and the planner's message (cut), which names
+the geometric reason (no free approach, out of reach, blocked swing).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import RESULTS, atomic_write, machine, spread, versions, write_csv
+
+import trussmp as tm
+from trussmp.motion import RefineOptions, check_trajectory, plan_motion
+from trussmp.robot import load_robot
+
+#: (small ~100 nodes, large ~1000 nodes) per family
+SIZES = {
+    "cubic": (lambda: tm.cubic_lattice(5, 5, 4), lambda: tm.cubic_lattice(10, 10, 10)),
+    "octet": (lambda: tm.octet_lattice(3, 3, 2), lambda: tm.octet_lattice(6, 6, 6)),
+    "mast": (lambda: tm.mast(25, sides=4), lambda: tm.mast(250, sides=4)),
+    "ring": (lambda: tm.ring_segment(33, radius=20.0, angle_deg=95.0),
+             lambda: tm.ring_segment(333, radius=100.0, angle_deg=191.0)),
+}
+ROBOTS = {"biped": "default", "7dof": str(tm.models_dir() / "cellular_7dof.yaml")}
+
+
+def pairs(truss: tm.Truss, n: int) -> list[tuple[int, int]]:
+    ids = truss.node_ids
+    graph = tm.build_step_graph(truss)
+    out = [(int(ids[0]), int(ids[-1]))]
+    rng = np.random.default_rng(0)
+    while len(out) < n + 1:
+        a, b = (int(v) for v in rng.choice(ids, 2, replace=False))
+        if graph.connected(truss.index(a), truss.index(b)):
+            out.append((a, b))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--pairs", type=int, default=20)
+    ap.add_argument("--sizes", default="small,large")
+    ap.add_argument("--robots", default="biped,7dof")
+    ap.add_argument("--families", default="cubic,octet,mast,ring")
+    ap.add_argument("--tag", default="all")
+    ap.add_argument("--max-replans", type=int, default=RefineOptions().max_replans,
+                    help="route replans per query before giving up (default: the planner's)")
+    args = ap.parse_args()
+    rows = []
+    csv_path, md_path = RESULTS / f"families_{args.tag}.csv", RESULTS / f"families_{args.tag}.md"
+    for fam in args.families.split(","):
+        for size in args.sizes.split(","):
+            truss = SIZES[fam][0 if size == "small" else 1]()
+            qs = pairs(truss, args.pairs)
+            for rname in args.robots.split(","):
+                robot = load_robot(ROBOTS[rname])
+                for i, (a, b) in enumerate(qs):
+                    t0 = time.perf_counter()
+                    mp = plan_motion(truss, a, b, robot, rng=i, options=RefineOptions(max_replans=args.max_replans))
+                    wall = time.perf_counter() - t0
+                    ok = None
+                    if mp.found:
+                        ok = check_trajectory(mp.trajectory, truss, robot).ok
+                    row = {"family": fam, "size": size, "truss": truss.name, "nodes": truss.n_nodes, "robot": rname,
+                           "pair": "corner" if i == 0 else f"random{i}", "start": a, "goal": b,
+                           "status": str(mp.status), "verified": ok, "routes_tried": len(mp.routes_tried),
+                           "swings": len(mp.route.nodes) - 1 if mp.found else "",
+                           "plan_time_s": round(wall, 2),
+                           "duration_s": round(mp.trajectory.duration, 1) if mp.found else "",
+                           "reason": "" if mp.found else mp.message[:160].replace("\n", " ")}
+                    rows.append(row)
+                    print(", ".join(f"{k}={v}" for k, v in row.items()), flush=True)
+                    write_csv(csv_path, rows)  # after every query, so a stopped run keeps what it did
+                    atomic_write(md_path, report(rows, args))
+
+
+def report(rows: list[dict], args: argparse.Namespace) -> str:
+    lines = [f"# Truss families x robots ({args.tag})", "",
+             f"Machine: {machine()} (shared with other jobs; times are loaded wall-clock).",
+             f"Versions: {versions('numpy', 'pin', 'ompl')}.",
+             f"Command: `python benchmarks/bench_families.py --pairs {args.pairs} --sizes {args.sizes} "
+             f"--robots {args.robots} --families {args.families} --max-replans {args.max_replans} "
+             f"--tag {args.tag}`; random pairs from numpy seed 0 "
+             "per truss, plan seed = pair index; every found plan checked by check_trajectory.", "",
+             "| family | truss (nodes) | robot | pairs | found | verified | routes tried (median) | "
+             "plan time s (median [q1, q3]) | trajectory s (median) | corner pair |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["family"], r["truss"], r["nodes"], r["robot"]), []).append(r)
+    for (fam, name, n, robot), rs in groups.items():
+        found = [r for r in rs if r["status"] == "FOUND"]
+        ver = sum(1 for r in found if r["verified"])
+        t = spread([r["plan_time_s"] for r in rs])
+        dur = statistics.median([r["duration_s"] for r in found]) if found else float("nan")
+        corner = next((r for r in rs if r["pair"] == "corner"), None)
+        cs = "-" if corner is None else (f"{corner['status']} in {corner['plan_time_s']} s")
+        lines.append(f"| {fam} | {name} ({n}) | {robot} | {len(rs)} | {len(found)} ({100 * len(found) / len(rs):.0f} %)"
+                     f" | {ver}/{len(found)} | {statistics.median(r['routes_tried'] for r in rs):g} | "
+                     f"{t['median']:.1f} [{t['q1']:.1f}, {t['q3']:.1f}] | {dur:.1f} | {cs} |")
+    fails = [r for r in rows if r["status"] != "FOUND"]
+    if fails:
+        lines += ["", "Failures (status and the planner's reason, cut):", ""]
+        lines += [f"- {r['truss']} {r['robot']} {r['start']} -> {r['goal']}: {r['status']}: {r['reason']}"
+                  for r in fails]
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    main()
