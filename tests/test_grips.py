@@ -109,3 +109,44 @@ def test_corner_to_corner_plan_on_each_family(family, robot):
     # every landing approach in the plan keeps clear of the struts at its node
     for g in mp.trajectory.grips:
         assert _min_angle(truss, g["node"], [g["approach"]]) >= MIN_STRUT_ANGLE - 1e-6
+
+
+def test_out_of_reach_step_says_so(paper, robot):
+    from trussmp.motion import refine_route
+
+    traj, fail = refine_route(paper, [9, 13], robot)  # 3.5 m apart, the chain reaches 1.68 m
+    assert traj is None and fail.detail.startswith("out of reach") and "1.68 m" in fail.detail
+
+
+def test_nodes_whose_every_step_failed_are_named(paper):
+    from trussmp import build_step_graph
+    from trussmp.motion.refine import IK_UNREACHABLE, SWING_NOT_FOUND, StepFailure, cut_off_nodes
+
+    g = build_step_graph(paper)
+    nbrs = [int(paper.node_ids[j]) for j in g.neighbors(paper.index(9))]
+    fails = [StepFailure(9, n, IK_UNREACHABLE, "out of reach: far") for n in nbrs[:-1]]
+    assert 9 not in cut_off_nodes(g, fails)  # one step out of 9 is still untried
+    fails.append(StepFailure(nbrs[-1], 9, SWING_NOT_FOUND, "RRTConnect: no solution"))
+    assert cut_off_nodes(g, fails)[9] == ["out of reach", SWING_NOT_FOUND]
+
+
+def test_shipped_7dof_robot_and_urdf():
+    from trussmp.robot import load_robot, load_robot_spec, spec_to_urdf
+    from trussmp.truss import models_dir
+
+    spec = load_robot_spec(models_dir() / "cellular_7dof.yaml")
+    assert (models_dir() / "cellular_7dof.urdf").read_bytes() == spec_to_urdf(spec).encode()
+    r = load_robot(models_dir() / "cellular_7dof.yaml")
+    assert r.nq == 7 and np.isclose(r.max_reach, 1.68)
+    # a grip out of the step's plane, which the biped cannot make, docks with the 7-DOF chain
+    from trussmp.robot import solve_grip_ik
+
+    base = np.eye(4)
+    target, approach = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.5, 1.0]) / np.hypot(0.5, 1.0)
+    sols = solve_grip_ik(r, "A", base, target, approach, rng=np.random.default_rng(0))
+    assert sols
+    T = r.dock_pose(sols[0], "A", base)
+    assert np.linalg.norm(T[:3, 3] - target) < 1e-3 and T[:3, 2] @ approach > np.cos(np.radians(0.1))
+    from trussmp.robot import load_robot as load_default
+
+    assert not solve_grip_ik(load_default(), "A", base, target, approach, rng=np.random.default_rng(0))
