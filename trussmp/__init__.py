@@ -29,6 +29,7 @@ __version__ = "0.1.0"
 #: names resolved on first use: importing trussmp (and its command line) stays instant
 _LAZY = {
     "cubic_lattice": "trussmp.generators", "triangular_prism": "trussmp.generators",
+    "mast": "trussmp.generators", "octet_lattice": "trussmp.generators", "ring_segment": "trussmp.generators",
     "Box": "trussmp.obstacles", "Cylinder": "trussmp.obstacles", "MeshObstacle": "trussmp.obstacles",
     "Obstacle": "trussmp.obstacles", "Sphere": "trussmp.obstacles",
     "PLANNERS": "trussmp.routing", "get_planner": "trussmp.routing", "list_planners": "trussmp.routing",
@@ -60,6 +61,7 @@ __all__ = [
     "PLANNERS", "Box", "Cylinder", "IndexWeights", "MeshObstacle", "MissingExtraError", "Objective", "Obstacle",
     "OptionError", "QueryError", "RobotFileError", "RouteResult", "Sphere", "Status", "StepGraph",
     "TrajectoryFileError", "Truss", "TrussFileError", "TrussmpError", "__version__", "build_step_graph",
-    "cubic_lattice", "get_planner", "list_planners", "load_truss", "models_dir", "plan_route", "route_metrics",
-    "save_truss", "triangular_prism", "truss_from_dict", "truss_to_dict", *_LAZY,
+    "cubic_lattice", "get_planner", "list_planners", "load_truss", "mast", "models_dir", "octet_lattice",
+    "plan_route", "ring_segment", "route_metrics", "save_truss", "triangular_prism", "truss_from_dict",
+    "truss_to_dict", *_LAZY,
 ]
