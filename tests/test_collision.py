@@ -305,7 +305,7 @@ def test_fixed_shapes_are_checked_once(truss, robot, scene):
     st = Stance("A", 9, pose(truss.xyz[truss.index(9)], OUT9))
     scene = Scene(truss, robot, margin=0.01)
     ch = scene.checker(st)
-    names = {scene.shapes[i].name for i in ch._fixed}
+    names = {scene.shapes[i].name for i in ch.fixed_shapes}
     assert "grip_a" in names and "l1" not in names
     # a fixed shape in collision makes every configuration invalid
     T = pose(truss.xyz[truss.index(9)], OUT9)

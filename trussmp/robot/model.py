@@ -161,6 +161,59 @@ class Robot:
         return X if root is None else root @ X
 
     @cached_property
+    def _batch_tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int], list[int]]:
+        """Per joint: ``M``, ``M @ K`` and ``M @ K^2`` (K = the axis' cross-product matrix), parent, q index.
+
+        A revolute joint's placement in its parent is ``M @ rot(axis, q)`` and
+        ``rot = I + sin(q) K + (1 - cos(q)) K^2`` (Rodrigues).
+        """
+        A, B, C, parents, iq = [], [], [], [], []
+        for j in range(1, self._nj):
+            name = self.model.joints[j].shortname()
+            if name not in ("JointModelRX", "JointModelRY", "JointModelRZ"):
+                raise RobotFileError(f"batched kinematics: joint {self.model.names[j]!r} is a {name}")
+            axis = np.zeros(3)
+            axis["XYZ".index(name[-1])] = 1.0
+            K = np.zeros((4, 4))
+            K[:3, :3] = _skew(axis)
+            M = self.model.jointPlacements[j].homogeneous
+            A.append(M)
+            B.append(M @ K)
+            C.append(M @ K @ K)
+            parents.append(int(self.model.parents[j]))
+            iq.append(int(self.model.idx_qs[j]))
+        return np.array(A), np.array(B), np.array(C), parents, iq
+
+    def link_placements_batch(self, Q: np.ndarray, stance: str = "A",
+                              base_pose: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`link_placements` for many configurations at once: ``Q`` (n, nq) -> (n, k, 4, 4).
+
+        Plain numpy over the serial chain (equal to the Pinocchio pass to rounding).
+        """
+        _check_stance(stance)
+        Q = np.asarray(Q, dtype=float).reshape(-1, self.nq)
+        A, B, C, parents, iq = self._batch_tables
+        qj = Q[:, iq]
+        L = A + np.sin(qj)[:, :, None, None] * B + (1.0 - np.cos(qj))[:, :, None, None] * C
+        n = len(Q)
+        oMi = np.empty((n, self._nj, 4, 4))
+        oMi[:, 0] = np.eye(4)
+        for j, p in enumerate(parents, start=1):
+            oMi[:, j] = L[:, j - 1] if p == 0 else oMi[:, p] @ L[:, j - 1]
+        X = oMi[:, self._parents] @ self._jMf
+        if stance == "B":
+            Db = oMi[:, self._dockb_joint] @ self._dockb_jMf.homogeneous
+            Rt = np.swapaxes(Db[:, :3, :3], 1, 2)
+            root = np.zeros((n, 4, 4))
+            root[:, :3, :3] = Rt
+            root[:, :3, 3] = -np.einsum("nij,nj->ni", Rt, Db[:, :3, 3])
+            root[:, 3, 3] = 1.0
+            if base_pose is not None:
+                root = np.asarray(base_pose, dtype=float) @ root
+            return root[:, None] @ X
+        return X if base_pose is None else np.asarray(base_pose, dtype=float) @ X
+
+    @cached_property
     def _offsets(self) -> np.ndarray:
         return np.array([s.offset for s in self._shapes])
 

@@ -1,122 +1,33 @@
-"""The FCL collision scene: is a robot configuration (or a joint-space motion) collision-free?
+"""The per-configuration FCL scene as it was first built: the reference for the fast checker.
 
-The truss's struts, ball heads and obstacles are static FCL objects in one
-``DynamicAABBTreeCollisionManager``; the robot's :class:`~trussmp.robot.shapes.LinkShape`
-primitives are a second manager, moved per query. Manager-vs-manager collision gives
-the broad phase; a Python callback runs the narrow phase with early exit.
-
-Clearance margin: the *robot* shapes are inflated by ``margin`` (radii grow by
-``margin``, cylinder lengths and box sides by ``2 * margin``); truss and obstacles keep
-their true size. A robot-vs-truss pair is in collision when the true shapes are closer
-than ``margin``; a self-collision pair (both sides inflated) when closer than ``2 * margin``.
-
-Allowed contact. A gripper may touch the ball heads of its *allowed nodes* and the ends
-of the struts incident to them: for gripper ``g`` and allowed node ``n``, contact between a
-shape with ``shape.gripper == g`` and ball ``n`` is ignored, and contact with a strut incident
-to ``n`` is ignored only inside the *end zone* of that strut, the part whose axial distance
-from ``n``'s centre is at most ``end_zone`` (default ``node_radius`` + the longest gripper
-shape). Past the end zone the strut counts as an obstacle for every link, so a gripper
-docked on a ball is valid while a link swinging through the middle of a strut is not.
-The holding gripper's allowed nodes are the stance node plus ``Stance.allowed[g]``; the
-free gripper's are ``Stance.allowed[free]`` (e.g. the node it is leaving or docking on).
-Shapes that are not gripper shapes never get allowed contact.
-
-Self-collision is checked between shapes whose chain indices differ by at least
-``min_index_gap`` (2: neighbouring links, which touch at their joint, are skipped).
+Same semantics as :mod:`trussmp.collision` (margin, allowed contacts, end zones, self
+pairs; see :mod:`trussmp.collision.rules`): a static ``DynamicAABBTreeCollisionManager``,
+a robot manager moved per query and a Python narrow-phase callback. Kept unchanged so
+tests and ``benchmarks/bench_collision.py`` can compare the two (``ReferenceScene``).
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import Any, Protocol
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import fcl
 import numpy as np
 
-from .errors import QueryError, TrussmpError
-from .geometry import rot_z_to
-from .robot.shapes import LinkShape
-from .truss import Truss
+from ..errors import TrussmpError
+from ..geometry import rot_z_to
+from ..robot.shapes import LinkShape
+from ..truss import Truss
+from .report import Contact
+from .rules import GRIPPERS, Stance, shape_length
+from .table import RobotLike, strut_span
 
 log = logging.getLogger(__name__)
 
-GRIPPERS = ("A", "B")
 #: rule value: the pair may touch anywhere
 _SKIP = object()
-
-
-class RobotLike(Protocol):
-    """What the scene needs from a robot model."""
-
-    def collision_shapes(self) -> list[LinkShape]: ...
-
-    def link_placements(self, q: np.ndarray, stance: str, base_pose: np.ndarray) -> np.ndarray: ...
-
-
-@dataclass(frozen=True, eq=False)
-class Stance:
-    """Which gripper holds which node, where its docking frame is, and extra allowed contacts.
-
-    ``base_pose``: 4x4 world pose of the holding gripper's docking frame.
-    ``allowed``: per gripper, extra node ids whose ball and strut end zones that gripper
-    may touch, e.g. ``{"B": {source, target}}`` for the free gripper B leaving ``source``
-    and docking on ``target``. The holding gripper always may touch ``node``.
-    """
-
-    gripper: str
-    node: int
-    base_pose: np.ndarray = field(default_factory=lambda: np.eye(4))
-    allowed: Mapping[str, Iterable[int]] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        if self.gripper not in GRIPPERS:
-            raise QueryError(f"stance gripper: expected 'A' or 'B', got {self.gripper!r}")
-        pose = np.asarray(self.base_pose, dtype=float)
-        if pose.shape != (4, 4):
-            raise QueryError(f"stance base_pose: expected a 4x4 matrix, got shape {pose.shape}")
-        object.__setattr__(self, "base_pose", pose)
-        allowed: dict[str, frozenset[int]] = {}
-        for g, nodes in dict(self.allowed).items():
-            if g not in GRIPPERS:
-                raise QueryError(f"stance allowed: unknown gripper {g!r} (expected 'A' or 'B')")
-            allowed[g] = frozenset(int(n) for n in nodes)
-        object.__setattr__(self, "allowed", allowed)
-
-    @property
-    def free(self) -> str:
-        """The gripper that does not hold."""
-        return "B" if self.gripper == "A" else "A"
-
-    def allowed_nodes(self, gripper: str) -> frozenset[int]:
-        """Node ids whose ball and strut end zones ``gripper`` may touch."""
-        extra = frozenset(self.allowed.get(gripper, frozenset()))
-        return extra | {int(self.node)} if gripper == self.gripper else extra
-
-
-@dataclass(frozen=True)
-class Contact:
-    """One colliding pair: a robot shape and what it hits.
-
-    ``kind`` is ``"strut"``, ``"node"``, ``"obstacle"`` or ``"self"``; ``other`` names the
-    other side (``"strut 12 (nodes 3-7)"``, ``"node 9"``, ``"obstacle 'box1'"``, or a link
-    name for ``"self"``). ``depth`` is the penetration depth FCL reports (inflated shapes).
-    """
-
-    link: str
-    shape: str
-    kind: str
-    other: str
-    strut: int | None = None
-    nodes: tuple[int, ...] = ()
-    obstacle: str | None = None
-    depth: float = 0.0
-
-    def __str__(self) -> str:
-        if self.kind == "self":
-            return f"self: link {self.link} <-> link {self.other}"
-        return f"link {self.link} <-> {self.other}"
 
 
 @dataclass(frozen=True)
@@ -142,18 +53,6 @@ def _inflated_geometry(shape: LinkShape, margin: float) -> Any:
     raise TrussmpError(f"collision shape {shape.name!r}: unknown kind {shape.kind!r}")
 
 
-def shape_length(shape: LinkShape) -> float:
-    """Largest extent of a shape (used for the default strut end zone)."""
-    d = shape.dims
-    if shape.kind == "capsule":
-        return float(d[1] + 2 * d[0])
-    if shape.kind == "cylinder":
-        return float(max(d[1], 2 * d[0]))
-    if shape.kind == "sphere":
-        return float(2 * d[0])
-    return float(max(d))
-
-
 def _bounding_radius(shape: LinkShape, margin: float) -> float:
     d = shape.dims
     if shape.kind == "capsule":
@@ -165,19 +64,7 @@ def _bounding_radius(shape: LinkShape, margin: float) -> float:
     return float(np.linalg.norm(np.asarray(d) / 2 + margin))
 
 
-def strut_span(truss: Truss) -> np.ndarray:
-    """Axial interval (m, 2) of each strut's cylinder, measured from its first node.
-
-    The cylinder starts where its rim meets the ball head: ``sqrt(rn^2 - rs^2)`` from the
-    centre (at the surface ``rn`` when the strut is thicker than the ball).
-    """
-    rn, rs = truss.node_radius, truss.strut_radius
-    c0 = np.sqrt(rn**2 - rs**2) if rs < rn else rn
-    length = truss.strut_lengths()
-    return np.column_stack([np.full(len(length), c0), length - c0])
-
-
-class Scene:
+class ReferenceScene:
     """Static truss + obstacles and a robot's collision shapes, queried per configuration.
 
     ``robot`` provides ``collision_shapes()`` and ``link_placements(q, stance, base_pose)``
@@ -266,7 +153,7 @@ class Scene:
         self._self_pairs = np.array(pairs, dtype=np.int64).reshape(-1, 2)
         radii = np.array([_bounding_radius(s, self.margin) for s in self.shapes])
         self._self_reach = (radii[self._self_pairs[:, 0]] + radii[self._self_pairs[:, 1]]) ** 2
-        self._checkers: dict[int, StanceChecker] = {}
+        self._checkers: dict[int, ReferenceChecker] = {}
         self._request = fcl.CollisionRequest(num_max_contacts=1, enable_contact=True)
         self._plain = fcl.CollisionRequest()
         log.debug("scene: %d static objects, %d robot shapes, %d self pairs, end zone %.3f m",
@@ -377,16 +264,16 @@ class Scene:
         return frozenset(out)
 
     # ---- queries -----------------------------------------------------------------------
-    def checker(self, stance: Stance, resolution: float = 0.01) -> StanceChecker:
+    def checker(self, stance: Stance, resolution: float = 0.01) -> ReferenceChecker:
         """Validity functions bound to one stance (what a swing planner is given)."""
-        return StanceChecker(self, stance, resolution)
+        return ReferenceChecker(self, stance, resolution)
 
-    def _cached(self, stance: Stance) -> StanceChecker:
+    def _cached(self, stance: Stance) -> ReferenceChecker:
         ch = self._checkers.get(id(stance))
         if ch is None or ch.stance is not stance:
             if len(self._checkers) >= 16:
                 self._checkers.pop(next(iter(self._checkers)))
-            ch = self._checkers[id(stance)] = StanceChecker(self, stance)
+            ch = self._checkers[id(stance)] = ReferenceChecker(self, stance)
         return ch
 
     def is_valid(self, q: np.ndarray, stance: Stance) -> bool:
@@ -402,7 +289,7 @@ class Scene:
         return self._cached(stance).report(q)
 
 
-class StanceChecker:
+class ReferenceChecker:
     """``is_valid(q)``, ``is_motion_valid(q1, q2)`` and ``report(q)`` for one stance of a scene.
 
     Owns its own robot FCL objects, so checkers of different stances can be used in turn.
@@ -410,7 +297,7 @@ class StanceChecker:
     body) are checked against the truss once, here, and left out of the per-query broad phase.
     """
 
-    def __init__(self, scene: Scene, stance: Stance, resolution: float = 0.01) -> None:
+    def __init__(self, scene: ReferenceScene, stance: Stance, resolution: float = 0.01) -> None:
         if not resolution > 0:
             raise TrussmpError(f"resolution: expected a positive angle, got {resolution!r}")
         self.scene = scene

@@ -1,0 +1,322 @@
+"""Validity of configurations and joint-space segments in one stance, batched.
+
+Per stance, the static objects are cut down once to those within the robot's reach of
+the holding dock (so a check costs the same on any truss size), and the allowed-contact
+rules become a mask over (robot sphere, static object). Per query (or per batch of the
+states of a segment) the broad phase is plain numpy: every robot shape is covered by
+a few spheres along its axis, every static object by a capsule (struts; balls and
+obstacles are points with a radius). Only the pairs whose bounding volumes come
+within :data:`~trussmp.collision.table.BROAD_SLACK` of touching go to FCL's exact
+``collide``, called directly with the pair's known identity (no callback, no manager).
+The verdicts are those of the per-configuration reference scene.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import fcl
+import numpy as np
+
+from ..errors import TrussmpError
+from .report import Contact, self_contact, static_contact
+from .prefilter import CoalPrefilter
+from .rules import SKIP, Stance
+from .table import BROAD_SLACK
+
+if TYPE_CHECKING:
+    from .scene import Scene
+
+#: states per batch of a segment check, growing (early exit on a blocked segment)
+CHUNKS = (8, 32, 128)
+_EMPTY3 = (np.zeros(0, np.intp),) * 3
+_EMPTY2 = (np.zeros(0, np.intp),) * 2
+
+
+def bisection_order(n: int) -> Sequence[int]:
+    """0..n with the ends first, then midpoints of ever finer halvings."""
+    order = [n, 0]
+    seen = {0, n}
+    step = n
+    while step > 1:
+        half = step // 2 if step % 2 == 0 else (step + 1) // 2
+        for start in range(0, n, step):
+            m = start + half
+            if m < n and m not in seen:
+                seen.add(m)
+                order.append(m)
+        step = half
+    if len(order) < n + 1:
+        order.extend(i for i in range(n + 1) if i not in seen)
+    return order
+
+
+class StanceChecker:
+    """``is_valid(q)``, ``is_motion_valid(q1, q2)`` and ``report(q)`` for one stance of a scene.
+
+    Owns its own robot FCL objects, so checkers of different stances can be used in turn.
+    Shapes whose pose does not depend on ``q`` in this stance (the holding gripper's
+    body) are checked against the truss once, here, and left out of the per-query work.
+    ``checks`` counts configurations judged (a segment counts the states it visited).
+    """
+
+    def __init__(self, scene: Scene, stance: Stance, resolution: float = 0.01) -> None:
+        if not resolution > 0:
+            raise TrussmpError(f"resolution: expected a positive angle, got {resolution!r}")
+        self.scene = scene
+        self.stance = stance
+        self.resolution = float(resolution)
+        self.checks = 0
+        table, rt, place = scene.table, scene.robot_table, scene.placement
+        self.rules = scene.contact_rules(stance)
+        self._objs = rt.make_objects()
+        self._shapes = rt.shapes
+        self.fixed_shapes = place.fixed_shapes(stance)
+        k = len(rt)
+        moving = np.array([n for n in range(k) if n not in self.fixed_shapes], dtype=np.intp)
+        self.moving_shapes = moving
+        self._turn = np.array([len(self._shapes[n].dims) > 1 or self._shapes[n].kind == "box" for n in range(k)])
+        # static rows the robot can reach from the holding dock
+        reach = place.reach(rt.sphere_shape, rt.sphere_z, rt.sphere_radius)
+        cand = np.arange(len(table)) if reach is None else table.near(stance.base_pose[:3, 3], reach)
+        self.candidates = cand
+        # broad phase arrays: spheres of moving shapes vs candidate capsules
+        sph = np.flatnonzero(np.isin(rt.sphere_shape, moving))
+        self._sph = sph
+        self._sph_shape = rt.sphere_shape[sph]
+        self._sph_z = rt.sphere_z[sph]
+        a, u = table.seg_a[cand], table.seg_u[cand]
+        self._ut, self._at = np.ascontiguousarray(u.T), np.ascontiguousarray(a.T)
+        self._au = np.einsum("ij,ij->i", a, u)
+        self._len = table.seg_len[cand]
+        reach2 = (rt.sphere_radius[sph][:, None] + table.radius[cand][None, :] + 2 * BROAD_SLACK) ** 2
+        # |x - a - tc u|^2 - reach^2 = |x|^2 + (|a|^2 - reach^2) - 2 x.a - tc (2 t - tc), t = x.u - a.u
+        k2 = np.einsum("ij,ij->i", a, a)[None, :] - reach2
+        k2[self.rules.skipped(self._sph_shape, cand)] = np.inf
+        self._k2 = k2
+        # self pairs with at least one moving shape, as sphere pairs
+        pairs = scene.self_pairs
+        fixed = np.zeros(k, dtype=bool)
+        fixed[list(self.fixed_shapes)] = True
+        both = fixed[pairs[:, 0]] & fixed[pairs[:, 1]] if len(pairs) else np.zeros(0, dtype=bool)
+        self._pairs = pairs[~both]
+        si, sj, owner = [], [], []
+        by_shape = {n: np.flatnonzero(rt.sphere_shape == n) for n in range(k)}
+        for p, (a, b) in enumerate(self._pairs.tolist()):
+            for i in by_shape[a]:
+                for j in by_shape[b]:
+                    si.append(i)
+                    sj.append(j)
+                    owner.append(p)
+        self._self_i = np.array(si, dtype=np.intp)
+        self._self_j = np.array(sj, dtype=np.intp)
+        self._self_pair = np.array(owner, dtype=np.intp)
+        self._self_reach2 = (rt.sphere_radius[self._self_i] + rt.sphere_radius[self._self_j] + 2 * BROAD_SLACK) ** 2
+        self._all_z = rt.sphere_z
+        self._all_shape = rt.sphere_shape
+        self._plain = fcl.CollisionRequest()
+        self._request = fcl.CollisionRequest(num_max_contacts=1, enable_contact=True)
+        self._scratch = fcl.CollisionResult()
+        # what the fixed shapes hit is the same for every q
+        W0 = place.poses(np.zeros(place.n_joints), stance) if self.fixed_shapes else None
+        if W0 is not None:
+            for n in self.fixed_shapes:
+                self._set(n, W0[n])
+        self._pre = CoalPrefilter(table, rt.shapes, scene.margin, self.rules, cand, moving, scene.end_zone)
+        fixed_pairs = pairs[both]
+        self._fixed_contacts = self._fixed_static_contacts(cand) + [
+            c for a, b in fixed_pairs.tolist() if (c := self._self_pair_contact(a, b, True)) is not None]
+
+    # ---- placing -----------------------------------------------------------------------
+    def _set(self, n: int, T: np.ndarray) -> None:
+        obj = self._objs[n]
+        if self._turn[n]:
+            obj.setRotation(T[:3, :3])
+        obj.setTranslation(T[:3, 3])
+
+    # ---- broad phase -------------------------------------------------------------------
+    def _static_candidates(self, W: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Indices (state, sphere, candidate) of sphere-vs-static pairs that may touch.
+
+        Squared point-to-segment distance from expanded dot products, so one matrix
+        product per term serves every (sphere, static) pair of every state.
+        """
+        T = W[:, self._sph_shape, :3, :]
+        X = T[..., 3] + T[..., 2] * self._sph_z[:, None]
+        t = X @ self._ut - self._au
+        tc = np.minimum(np.maximum(t, 0.0), self._len)
+        m = np.einsum("...i,...i->...", X, X)[..., None] + self._k2
+        m -= 2.0 * (X @ self._at)
+        m -= tc * (2.0 * t - tc)
+        hit = m <= 0.0
+        if not hit.any():
+            return _EMPTY3
+        return np.nonzero(hit)
+
+    def _self_candidates(self, W: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Indices (state, sphere pair) of self pairs that may touch."""
+        if not len(self._self_i):
+            return _EMPTY2
+        T = W[:, self._all_shape, :3, :]
+        X = T[..., 3] + T[..., 2] * self._all_z[:, None]
+        d = X[:, self._self_i] - X[:, self._self_j]
+        hit = np.einsum("...i,...i->...", d, d) <= self._self_reach2
+        if not hit.any():
+            return _EMPTY2
+        return np.nonzero(hit)
+
+    # ---- narrow phase ------------------------------------------------------------------
+    def _static_hit(self, n: int, row: int) -> bool:
+        """FCL verdict for shape ``n`` (placed) against static ``row``, with its contact rule."""
+        rule = self.rules.rule(n, row)
+        if rule is SKIP:
+            return False
+        if not fcl.collide(self._objs[n], self.scene.table.objects[row], self._plain, self._scratch):
+            return False
+        return rule is None or bool(fcl.collide(self._objs[n], rule, self._plain, self._scratch))
+
+    def _state_valid(self, W: np.ndarray, static_pairs: list[tuple[int, int]], self_pairs: list[int]) -> bool:
+        placed: set[int] = set()
+        for p in self_pairs:
+            a, b = (int(v) for v in self._pairs[p])
+            for n in (a, b):
+                if n not in placed and n not in self.fixed_shapes:
+                    self._set(n, W[n])
+                    placed.add(n)
+            if fcl.collide(self._objs[a], self._objs[b], self._plain, self._scratch):
+                return False
+        for n, row in static_pairs:
+            if n not in placed:
+                self._set(n, W[n])
+                placed.add(n)
+            if self._static_hit(n, row):
+                return False
+        return True
+
+    def _first_invalid(self, W: np.ndarray) -> int:
+        """Index of the first invalid state of the batch ``W`` (n, k, 4, 4), or -1."""
+        ss, bs, cs = self._static_candidates(W)
+        ts, ps = self._self_candidates(W)
+        if not len(ss) and not len(ts):
+            return -1
+        if len(W) == 1:
+            static = sorted(set(zip(self._sph_shape[bs].tolist(), self.candidates[cs].tolist(), strict=True)))
+            own = sorted(set(self._self_pair[ps].tolist()))
+            return -1 if self._state_valid(W[0], static, own) else 0
+        shape = self._sph_shape[bs]
+        row = self.candidates[cs]
+        for s in np.unique(np.concatenate([ss, ts])).tolist():
+            m = ss == s
+            static = sorted(set(zip(shape[m].tolist(), row[m].tolist(), strict=True)))
+            if not self._state_valid(W[s], static, sorted(set(self._self_pair[ps[ts == s]].tolist()))):
+                return int(s)
+        return -1
+
+    # ---- queries -------------------------------------------------------------------------
+    def is_valid(self, q: np.ndarray) -> bool:
+        """True if ``q`` is collision-free."""
+        self.checks += 1
+        if self._fixed_contacts:
+            return False
+        W = self.scene.placement.poses(q, self.stance)
+        if self._pre.clear(W) and not len(self._self_candidates(W[None])[0]):
+            return True
+        return self._first_invalid(W[None]) < 0
+
+    def are_valid(self, Q: np.ndarray) -> np.ndarray:
+        """Validity of every row of ``Q`` (one batched pass; counts ``len(Q)`` checks)."""
+        Q = np.asarray(Q, dtype=float)
+        self.checks += len(Q)
+        ok = np.zeros(len(Q), dtype=bool)
+        if self._fixed_contacts or not len(Q):
+            return ok
+        W = self.scene.placement.poses_batch(Q, self.stance)
+        ok[:] = True
+        start = 0
+        while start < len(Q):
+            bad = self._first_invalid(W[start:])
+            if bad < 0:
+                break
+            ok[start + bad] = False
+            start += bad + 1
+        return ok
+
+    def is_motion_valid(self, q1: np.ndarray, q2: np.ndarray, resolution: float | None = None) -> bool:
+        """True if every sample of q1 -> q2 (both ends included, max joint step ``resolution``) is valid.
+
+        Samples are judged coarse to fine (bisection order) in growing batches, so a
+        blocked segment fails early; ``checks`` grows by the samples up to the first hit.
+        """
+        q1 = np.asarray(q1, dtype=float)
+        q2 = np.asarray(q2, dtype=float)
+        step = self.resolution if resolution is None else float(resolution)
+        n = max(1, int(np.ceil(np.abs(q2 - q1).max() / step)))
+        if self._fixed_contacts:
+            self.checks += 1
+            return False
+        t = np.asarray(bisection_order(n), dtype=float) / n
+        Q = q1 + t[:, None] * (q2 - q1)
+        start, c = 0, 0
+        while start < len(Q):
+            size = CHUNKS[min(c, len(CHUNKS) - 1)]
+            W = self.scene.placement.poses_batch(Q[start:start + size], self.stance)
+            bad = self._first_invalid(W)
+            if bad >= 0:
+                self.checks += bad + 1
+                return False
+            self.checks += len(W)
+            start += size
+            c += 1
+        return True
+
+    # ---- reports -------------------------------------------------------------------------
+    def _static_contact(self, n: int, row: int) -> Contact | None:
+        rule = self.rules.rule(n, row)
+        if rule is SKIP:
+            return None
+        res = fcl.CollisionResult()
+        if not fcl.collide(self._objs[n], self.scene.table.objects[row], self._request, res):
+            return None
+        depth = float(res.contacts[0].penetration_depth) if res.contacts else 0.0
+        if rule is not None:
+            far = fcl.CollisionResult()
+            if not fcl.collide(self._objs[n], rule, self._request, far):
+                return None
+            depth = float(far.contacts[0].penetration_depth) if far.contacts else depth
+        return static_contact(self._shapes[n], self.scene.table.entries[row], depth)
+
+    def _self_pair_contact(self, a: int, b: int, with_depth: bool) -> Contact | None:
+        res = fcl.CollisionResult()
+        if not fcl.collide(self._objs[a], self._objs[b], self._request, res):
+            return None
+        depth = float(res.contacts[0].penetration_depth) if res.contacts and with_depth else 0.0
+        return self_contact(self._shapes[a], self._shapes[b], depth)
+
+    def _fixed_static_contacts(self, rows: np.ndarray) -> list[Contact]:
+        out = []
+        for n in sorted(self.fixed_shapes):
+            for row in rows.tolist():
+                c = self._static_contact(n, row)
+                if c is not None:
+                    out.append(c)
+        return out
+
+    def report(self, q: np.ndarray) -> list[Contact]:
+        """All colliding pairs at ``q``: robot vs truss and obstacles, then self-collisions.
+
+        Within each group, pairs are in (shape, static row) order.
+        """
+        W = self.scene.placement.poses(q, self.stance)
+        for n in self.moving_shapes.tolist():
+            self._set(n, W[n])
+        _, bs, cs = self._static_candidates(W[None])
+        pairs = sorted(set(zip(self._sph_shape[bs].tolist(), self.candidates[cs].tolist(), strict=True)))
+        found = [c for n, row in pairs if (c := self._static_contact(n, row)) is not None]
+        _, ps = self._self_candidates(W[None])
+        own = sorted(set(self._self_pair[ps].tolist()))
+        selfs = [c for p in own if (c := self._self_pair_contact(*(int(v) for v in self._pairs[p]), True)) is not None]
+        fixed = [c for c in self._fixed_contacts if c.kind != "self"]
+        return fixed + found + [c for c in self._fixed_contacts if c.kind == "self"] + selfs
+
+
