@@ -101,20 +101,12 @@ class StanceChecker:
         fixed[list(self.fixed_shapes)] = True
         both = fixed[pairs[:, 0]] & fixed[pairs[:, 1]] if len(pairs) else np.zeros(0, dtype=bool)
         self._pairs = pairs[~both]
-        si, sj, owner = [], [], []
-        by_shape = {n: np.flatnonzero(rt.sphere_shape == n) for n in range(k)}
-        for p, (a, b) in enumerate(self._pairs.tolist()):
-            for i in by_shape[a]:
-                for j in by_shape[b]:
-                    si.append(i)
-                    sj.append(j)
-                    owner.append(p)
-        self._self_i = np.array(si, dtype=np.intp)
-        self._self_j = np.array(sj, dtype=np.intp)
-        self._self_pair = np.array(owner, dtype=np.intp)
-        self._self_reach2 = (rt.sphere_radius[self._self_i] + rt.sphere_radius[self._self_j] + 2 * BROAD_SLACK) ** 2
-        self._all_z = rt.sphere_z
-        self._all_shape = rt.sphere_shape
+        # one enclosing sphere per shape (centred on its origin) for the self broad phase
+        enclose = np.zeros(k)
+        np.maximum.at(enclose, rt.sphere_shape, np.abs(rt.sphere_z) + rt.sphere_radius)
+        self._self_i = np.ascontiguousarray(self._pairs[:, 0])
+        self._self_j = np.ascontiguousarray(self._pairs[:, 1])
+        self._self_reach2 = (enclose[self._self_i] + enclose[self._self_j] + 2 * BROAD_SLACK) ** 2
         self._plain = fcl.CollisionRequest()
         self._request = fcl.CollisionRequest(num_max_contacts=1, enable_contact=True)
         self._scratch = fcl.CollisionResult()
@@ -155,11 +147,10 @@ class StanceChecker:
         return np.nonzero(hit)
 
     def _self_candidates(self, W: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Indices (state, sphere pair) of self pairs that may touch."""
+        """Indices (state, self pair) of self pairs whose enclosing spheres touch."""
         if not len(self._self_i):
             return _EMPTY2
-        T = W[:, self._all_shape, :3, :]
-        X = T[..., 3] + T[..., 2] * self._all_z[:, None]
+        X = W[:, :, :3, 3]
         d = X[:, self._self_i] - X[:, self._self_j]
         hit = np.einsum("...i,...i->...", d, d) <= self._self_reach2
         if not hit.any():
@@ -194,22 +185,22 @@ class StanceChecker:
                 return False
         return True
 
-    def _first_invalid(self, W: np.ndarray) -> int:
+    def _first_invalid(self, W: np.ndarray, with_self: bool = True) -> int:
         """Index of the first invalid state of the batch ``W`` (n, k, 4, 4), or -1."""
         ss, bs, cs = self._static_candidates(W)
-        ts, ps = self._self_candidates(W)
+        ts, ps = self._self_candidates(W) if with_self else _EMPTY2
         if not len(ss) and not len(ts):
             return -1
         if len(W) == 1:
             static = sorted(set(zip(self._sph_shape[bs].tolist(), self.candidates[cs].tolist(), strict=True)))
-            own = sorted(set(self._self_pair[ps].tolist()))
+            own = sorted(set(ps.tolist()))
             return -1 if self._state_valid(W[0], static, own) else 0
         shape = self._sph_shape[bs]
         row = self.candidates[cs]
         for s in np.unique(np.concatenate([ss, ts])).tolist():
             m = ss == s
             static = sorted(set(zip(shape[m].tolist(), row[m].tolist(), strict=True)))
-            if not self._state_valid(W[s], static, sorted(set(self._self_pair[ps[ts == s]].tolist()))):
+            if not self._state_valid(W[s], static, sorted(set(ps[ts == s].tolist()))):
                 return int(s)
         return -1
 
@@ -220,9 +211,10 @@ class StanceChecker:
         if self._fixed_contacts:
             return False
         W = self.scene.placement.poses(q, self.stance)
-        if self._pre.clear(W) and not len(self._self_candidates(W[None])[0]):
-            return True
-        return self._first_invalid(W[None]) < 0
+        _, ps = self._self_candidates(W[None])
+        if len(ps) and not self._state_valid(W, [], ps.tolist()):
+            return False
+        return self._pre.clear(W) or self._first_invalid(W[None], with_self=False) < 0
 
     def are_valid(self, Q: np.ndarray) -> np.ndarray:
         """Validity of every row of ``Q`` (one batched pass; counts ``len(Q)`` checks)."""
@@ -261,7 +253,7 @@ class StanceChecker:
         while start < len(Q):
             size = CHUNKS[min(c, len(CHUNKS) - 1)]
             W = self.scene.placement.poses_batch(Q[start:start + size], self.stance)
-            bad = self._first_invalid(W)
+            bad = self._first_invalid_in_order(W)
             if bad >= 0:
                 self.checks += bad + 1
                 return False
@@ -269,6 +261,20 @@ class StanceChecker:
             start += size
             c += 1
         return True
+
+    def _first_invalid_in_order(self, W: np.ndarray) -> int:
+        """First invalid state of ``W`` (n, k, 4, 4): self pairs batched, then the C++ prefilter per state."""
+        ts, ps = self._self_candidates(W)
+        by_state: dict[int, list[int]] = {}
+        for s, p in zip(ts.tolist(), ps.tolist(), strict=True):
+            by_state.setdefault(s, []).append(p)
+        for s in range(len(W)):
+            own = by_state.get(s)
+            if own and not self._state_valid(W[s], [], own):
+                return s
+            if not self._pre.clear(W[s]) and self._first_invalid(W[s][None], with_self=False) >= 0:
+                return s
+        return -1
 
     # ---- reports -------------------------------------------------------------------------
     def _static_contact(self, n: int, row: int) -> Contact | None:
@@ -314,7 +320,7 @@ class StanceChecker:
         pairs = sorted(set(zip(self._sph_shape[bs].tolist(), self.candidates[cs].tolist(), strict=True)))
         found = [c for n, row in pairs if (c := self._static_contact(n, row)) is not None]
         _, ps = self._self_candidates(W[None])
-        own = sorted(set(self._self_pair[ps].tolist()))
+        own = sorted(set(ps.tolist()))
         selfs = [c for p in own if (c := self._self_pair_contact(*(int(v) for v in self._pairs[p]), True)) is not None]
         fixed = [c for c in self._fixed_contacts if c.kind != "self"]
         return fixed + found + [c for c in self._fixed_contacts if c.kind == "self"] + selfs

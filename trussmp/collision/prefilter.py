@@ -60,8 +60,12 @@ class CoalPrefilter:
             g = shapes[n].gripper
             key = g if g is not None and any(r[0] == n for r in rules.pairs) else None
             groups.setdefault(key, []).append(n)
-        base = {int(r): _static_object(table, int(r)) for r in candidates.tolist()}
-        self._pairs: list[tuple[Any, Any]] = []
+        cache: dict[int, Any] = table.derived.setdefault("coal", {})
+        for r in candidates.tolist():
+            if r not in cache:
+                cache[r] = _static_object(table, int(r))
+        base = {int(r): cache[int(r)] for r in candidates.tolist()}
+        self._pairs: list[tuple[Any, Any, Any]] = []
         idx = table.truss.strut_indices
         for key, members in sorted(groups.items(), key=lambda kv: (kv[0] is not None, kv[0] or "")):
             statics = []
@@ -91,20 +95,20 @@ class CoalPrefilter:
             for obj in statics:
                 world.registerObject(obj)
             world.setup()
-            self._pairs.append((robot, world))
-        self._order = sorted(self._objs)
+            self._pairs.append((robot, world, coal.CollisionCallBackDefault()))
+        self._place = [(n, self._objs[n], self._turn[n]) for n in sorted(self._objs)]
 
     def clear(self, W: np.ndarray) -> bool:
         """True if, with the moving shapes at poses ``W`` (k, 4, 4), no group touches its statics."""
-        for n in self._order:
-            obj, T = self._objs[n], W[n]
-            if self._turn[n]:
+        for n, obj, turn in self._place:
+            T = W[n]
+            if turn:
                 obj.setRotation(T[:3, :3])
             obj.setTranslation(T[:3, 3])
             obj.computeAABB()
-        for robot, world in self._pairs:
+        for robot, world, cb in self._pairs:
             robot.update()
-            cb = coal.CollisionCallBackDefault()
+            cb.init()
             robot.collide(world, cb)
             if cb.data.result.isCollision():
                 return False

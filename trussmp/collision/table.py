@@ -104,6 +104,8 @@ class StaticTable:
             self.incident[int(i)].append(k)
             self.incident[int(j)].append(k)
         self._far: dict[tuple[int, bool, bool, float], Any] = {}
+        #: objects derived from the rows by other modules (e.g. coal copies), built once per scene
+        self.derived: dict[str, Any] = {}
 
     def __len__(self) -> int:
         return len(self.entries)
