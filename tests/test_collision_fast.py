@@ -29,10 +29,10 @@ def pose(p, approach):
 def obstacle_truss():
     tr = triangular_prism(3, 3, 2)
     p = tr.xyz[tr.index(int(tr.node_ids[5]))]
-    m = trimesh.creation.icosphere(radius=0.12).apply_translation(p + [0.3, 0.3, 0.5])
-    obs = [Box("box1", p + [0.5, -0.2, 0.3], np.array([0.2, 0.3, 0.2]), np.array([10.0, 20.0, 30.0])),
-           Sphere("s1", p + [-0.4, 0.3, 0.4], 0.1),
-           Cylinder("c1", p + [-0.3, -0.5, 0.2], p + [0.2, -0.5, 0.6], 0.04),
+    m = trimesh.creation.icosphere(radius=0.12).apply_translation(p + np.array([0.3, 0.3, 0.5]))
+    obs = [Box("box1", p + np.array([0.5, -0.2, 0.3]), np.array([0.2, 0.3, 0.2]), np.array([10.0, 20.0, 30.0])),
+           Sphere("s1", p + np.array([-0.4, 0.3, 0.4]), 0.1),
+           Cylinder("c1", p + np.array([-0.3, -0.5, 0.2]), p + np.array([0.2, -0.5, 0.6]), 0.04),
            MeshObstacle("mesh1", "ball.stl", np.asarray(m.vertices), np.asarray(m.faces))]
     return tr.with_obstacles(obs), int(tr.node_ids[5])
 

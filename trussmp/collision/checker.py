@@ -20,8 +20,8 @@ import fcl
 import numpy as np
 
 from ..errors import TrussmpError
-from .report import Contact, self_contact, static_contact
 from .prefilter import CoalPrefilter
+from .report import Contact, self_contact, static_contact
 from .rules import SKIP, Stance
 from .table import BROAD_SLACK
 
@@ -111,7 +111,7 @@ class StanceChecker:
         self._request = fcl.CollisionRequest(num_max_contacts=1, enable_contact=True)
         self._scratch = fcl.CollisionResult()
         # what the fixed shapes hit is the same for every q
-        W0 = place.poses(np.zeros(place.n_joints), stance) if self.fixed_shapes else None
+        W0 = place.poses(np.zeros(place.n_joints or 0), stance) if self.fixed_shapes else None
         if W0 is not None:
             for n in self.fixed_shapes:
                 self._set(n, W0[n])
@@ -321,7 +321,8 @@ class StanceChecker:
         found = [c for n, row in pairs if (c := self._static_contact(n, row)) is not None]
         _, ps = self._self_candidates(W[None])
         own = sorted(set(ps.tolist()))
-        selfs = [c for p in own if (c := self._self_pair_contact(*(int(v) for v in self._pairs[p]), True)) is not None]
+        selfs = [c for p in own
+                 if (c := self._self_pair_contact(int(self._pairs[p, 0]), int(self._pairs[p, 1]), True)) is not None]
         fixed = [c for c in self._fixed_contacts if c.kind != "self"]
         return fixed + found + [c for c in self._fixed_contacts if c.kind == "self"] + selfs
 

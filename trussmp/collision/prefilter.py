@@ -74,14 +74,14 @@ class CoalPrefilter:
                 rule = rules.rule(n0, r) if key is not None else None
                 if rule is SKIP:
                     continue
-                if rule is None:
+                if rule is None or key is None:
                     statics.append(obj)
                     continue
                 # the strut's part past its end zone(s) at the allowed node(s)
                 k = table.entries[r].index
                 s0, s1 = table.span[k]
                 length = s1 + s0
-                allowed = {table.truss.index(v, "allowed") for g in (key,) for v in rules.stance.allowed_nodes(g)}
+                allowed = {table.truss.index(v, "allowed") for v in rules.stance.allowed_nodes(key)}
                 if int(idx[k, 0]) in allowed:
                     s0 = max(s0, end_zone)
                 if int(idx[k, 1]) in allowed:

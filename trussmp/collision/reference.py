@@ -319,7 +319,7 @@ class ReferenceChecker:
         # (index, object, needs its rotation): a sphere's rotation does not matter
         self._moving_place = [(n, self._objs[n], len(scene._signature(n, np.eye(4))) > 3) for n in self._moving]
         if self._fixed:
-            W = scene.shape_poses(np.zeros(scene.n_joints), stance)
+            W = scene.shape_poses(np.zeros(scene.n_joints or 0), stance)
             for n in self._fixed:
                 self._set(self._objs[n], W[n])
         self._manager = fcl.DynamicAABBTreeCollisionManager()
