@@ -1,12 +1,18 @@
-"""Time one configuration check of the FCL scene (and, for scale, the coal verifier).
+"""Time the collision scene against its per-configuration reference, in the same run.
 
-Random joint vectors (uniform in the joint limits) of the default robot docked with
-gripper A on node 9 of the paper truss, and on a node of a generated truss with more
-than 1,000 struts. Each case runs ``--repeats`` passes over ``--configs`` configurations;
-the table shows the median over all checks, the IQR, and the min-max of the per-pass
-medians. Writes benchmarks/results/collision.md and collision.csv.
+1. One configuration check (``StanceChecker.is_valid``): random joint vectors (uniform in
+   the joint limits) of the default robot docked with gripper A on node 9 of the paper
+   truss and on a node of a 1,586-strut generated truss; the fast scene and the reference
+   scene (:mod:`trussmp.collision.reference`) take turns, pass by pass.
+2. Segments (``is_motion_valid``, 0.01 rad): pairs of those configurations, the second
+   pulled towards the first; time per segment and per configuration visited.
+3. ``plan_motion(paper, 9, 21)`` end to end with either scene (the planner's ``Scene``
+   swapped for the reference); time, collision checks and whether the plans are equal.
 
-    python benchmarks/bench_collision.py [--configs 2000] [--repeats 7] [--seed 0]
+Medians over ``--repeats`` passes, spread = min-max of the per-pass medians.
+Writes benchmarks/results/collision.md and collision.csv.
+
+    python benchmarks/bench_collision.py [--configs 1000] [--repeats 5] [--plans 5] [--seed 0]
 """
 
 from __future__ import annotations
@@ -29,12 +35,13 @@ sys.path.insert(0, str(ROOT))
 import fcl  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
-from trussmp.collision import Scene, Stance  # noqa: E402
+import trussmp.motion.refine as refine_mod  # noqa: E402
+from trussmp.collision import Scene, Stance, StanceChecker  # noqa: E402
+from trussmp.collision.reference import ReferenceChecker, ReferenceScene  # noqa: E402
 from trussmp.generators import triangular_prism  # noqa: E402
 from trussmp.geometry import rot_z_to  # noqa: E402
 from trussmp.robot.model import load_robot  # noqa: E402
 from trussmp.truss import load_truss  # noqa: E402
-from trussmp.verify import Verifier  # noqa: E402
 
 OUT = ROOT / "benchmarks" / "results"
 
@@ -75,16 +82,11 @@ def atomic_write(path: Path, text: str) -> None:
         raise
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--configs", type=int, default=2000)
-    ap.add_argument("--repeats", type=int, default=7)
-    ap.add_argument("--verify-configs", type=int, default=300, help="configurations for the coal verifier row")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--no-write", action="store_true", help="print only")
-    args = ap.parse_args(argv)
+def _spread(passes: list[float]) -> str:
+    return f"{min(passes):.1f}-{max(passes):.1f}"
 
-    robot = load_robot("default")
+
+def check_rows(args, robot, rng) -> list[dict]:
     paper = load_truss("paper")
     big = triangular_prism(12, 12, 3)
     big_node = int(big.node_ids[6 * 13 + 6])  # middle of the bottom level
@@ -93,60 +95,142 @@ def main(argv: list[str] | None = None) -> int:
         ("paper", paper, dock(paper, 9, [1.0, -1.0, -1.0]), "node 9, approach out of the corner"),
         (big.name, big, dock(big, big_node, [0.0, 0.0, 1.0]), f"node {big_node}, approach +z"),
     ]
-    rng = np.random.default_rng(args.seed)
     Q = rng.uniform(robot.lower, robot.upper, (args.configs, robot.nq))
     rows = []
     for tname, truss, st, where in cases:
         t0 = time.perf_counter()
-        scene = Scene(truss, robot)
-        build = time.perf_counter() - t0
-        ch = scene.checker(st)
-        valid = float(np.mean([ch.is_valid(q) for q in Q]))
-        fk = np.concatenate([timed(lambda q, st=st: robot.link_placements(q, "A", st.base_pose), Q)
-                             for _ in range(max(1, args.repeats // 2))])
-        passes = [timed(ch.is_valid, Q) for _ in range(args.repeats)]
-        allt = np.concatenate(passes) * 1e6
-        meds = [float(np.median(p) * 1e6) for p in passes]
-        v = Verifier(truss, robot, scene.margin)
-        v._activate(st)
-        vt = timed(lambda q, v=v, st=st: v.is_valid(q, st, activate=False), Q[: args.verify_configs]) * 1e6
-        q25, q50, q75 = np.percentile(allt, [25, 50, 75])
+        new = Scene(truss, robot)
+        build_new = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        old = ReferenceScene(truss, robot)
+        build_old = time.perf_counter() - t0
+        a, b = new.checker(st), old.checker(st)
+        same = all(a.is_valid(q) == b.is_valid(q) for q in Q)
+        valid = float(np.mean([a.is_valid(q) for q in Q]))
+        pn, po, sn, so, vn, vo = [], [], [], [], [], []
+        segs = [(Q[i], Q[i] + 0.15 * (Q[i + 1] - Q[i])) for i in range(0, min(len(Q) - 1, 200), 2)]
+        for _ in range(args.repeats):
+            pn.append(float(np.median(timed(a.is_valid, Q)) * 1e6))
+            po.append(float(np.median(timed(b.is_valid, Q)) * 1e6))
+            for ch, per_seg, per_state in ((a, sn, vn), (b, so, vo)):
+                c0, t0 = ch.checks, time.perf_counter()
+                for q1, q2 in segs:
+                    ch.is_motion_valid(q1, q2)
+                dt = time.perf_counter() - t0
+                per_seg.append(dt / len(segs) * 1e6)
+                per_state.append(dt / max(1, ch.checks - c0) * 1e6)
         rows.append({
-            "truss": tname, "struts": truss.n_struts, "static_objects": len(scene.static_labels), "stance": where,
-            "configs": args.configs, "repeats": args.repeats, "valid_fraction": round(valid, 3),
-            "median_us": round(q50, 1), "q25_us": round(q25, 1), "q75_us": round(q75, 1),
-            "pass_median_min_us": round(min(meds), 1), "pass_median_max_us": round(max(meds), 1),
-            "fk_median_us": round(float(np.median(fk) * 1e6), 1),
-            "verifier_median_us": round(float(np.median(vt)), 1),
-            "scene_build_ms": round(build * 1e3, 1),
+            "part": "check", "truss": tname, "struts": truss.n_struts, "stance": where, "configs": args.configs,
+            "valid_fraction": round(valid, 3), "same_verdicts": same, "candidates": len(a.candidates),
+            "static_objects": len(new.static_labels),
+            "new_us": round(float(np.median(pn)), 1), "new_spread": _spread(pn),
+            "old_us": round(float(np.median(po)), 1), "old_spread": _spread(po),
+            "ratio": round(float(np.median(np.array(pn) / np.array(po))), 3),
+            "seg_new_us": round(float(np.median(sn)), 1), "seg_old_us": round(float(np.median(so)), 1),
+            "seg_state_new_us": round(float(np.median(vn)), 1), "seg_state_old_us": round(float(np.median(vo)), 1),
+            "seg_ratio": round(float(np.median(np.array(sn) / np.array(so))), 3),
+            "build_new_ms": round(build_new * 1e3, 1), "build_old_ms": round(build_old * 1e3, 1),
         })
-        print(f"{tname} {where}: median {q50:.1f} us", file=sys.stderr)
+        print(f"{tname} {where}: new {rows[-1]['new_us']} us, old {rows[-1]['old_us']} us", file=sys.stderr)
+    return rows
 
+
+def plan_rows(args) -> list[dict]:
+    paper = load_truss("paper")
+    counts = {"new": 0, "old": 0}
+    runs: dict[str, list[float]] = {"new": [], "old": []}
+    plans: dict[str, object] = {}
+
+    saved = refine_mod.Scene
+    try:
+        refine_mod.plan_motion(paper, 9, 21)  # warm-up: imports, OMPL
+        for _ in range(args.plans):
+            for key, cls in (("new", Scene), ("old", ReferenceScene)):
+                refine_mod.Scene = cls
+                t0 = time.perf_counter()
+                plan = refine_mod.plan_motion(paper, 9, 21)
+                runs[key].append(time.perf_counter() - t0)
+                plans[key] = plan
+    finally:
+        refine_mod.Scene = saved
+    # checks per plan (one extra, counted run each)
+    for key, cls, ch in (("new", Scene, StanceChecker), ("old", ReferenceScene, ReferenceChecker)):
+        refine_mod.Scene = cls
+        orig_init = ch.__init__
+        made: list = []
+
+        def init(self, *a, _orig=orig_init, _made=made, **k):
+            _orig(self, *a, **k)
+            _made.append(self)
+        ch.__init__ = init
+        try:
+            refine_mod.plan_motion(paper, 9, 21)
+        finally:
+            ch.__init__ = orig_init
+            refine_mod.Scene = saved
+        counts[key] = sum(c.checks for c in made)
+    pn, po = plans["new"], plans["old"]
+    same = (pn.trajectory is not None and po.trajectory is not None
+            and np.array_equal(np.asarray(pn.trajectory.q), np.asarray(po.trajectory.q)))
+    ratio = float(np.median(np.array(runs["new"]) / np.array(runs["old"])))
+    return [{
+        "part": "plan", "truss": "paper", "stance": "plan_motion 9 -> 21", "same_plan": same,
+        "route": "-".join(str(n) for n in pn.route.nodes) if pn.route is not None else "",
+        "new_s": round(float(np.median(runs["new"])), 3), "new_spread": _spread(runs["new"]),
+        "old_s": round(float(np.median(runs["old"])), 3), "old_spread": _spread(runs["old"]),
+        "ratio": round(ratio, 3), "checks_new": counts["new"], "checks_old": counts["old"],
+    }]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--configs", type=int, default=1000)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--plans", type=int, default=5, help="plan_motion runs per scene")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--no-write", action="store_true", help="print only")
+    args = ap.parse_args(argv)
+
+    robot = load_robot("default")
+    rng = np.random.default_rng(args.seed)
+    checks = check_rows(args, robot, rng)
+    plan = plan_rows(args)
     machine = (f"{cpu_name()}, {os.cpu_count()} logical cores; Python {platform.python_version()}, "
                f"python-fcl {fcl.__version__}, pin {pin.__version__}, numpy {np.__version__}")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     md = io.StringIO()
-    md.write("# Collision check timings\n\n")
-    md.write(f"Machine: {machine}.  \nSeed {args.seed}: {args.configs} joint vectors uniform in the limits of the "
-             f"default robot, gripper A docked; {args.repeats} passes, single thread.  \n")
-    md.write("Check = `StanceChecker.is_valid(q)`: robot FK + placing the FCL shapes + self pairs + "
-             "robot-vs-truss broad and narrow phase (python-fcl), early exit. FK alone is shown for "
-             "reference; the verifier column is the independent Pinocchio/coal check "
-             f"(all pairs, {args.verify_configs} configs).\n\n")
-    md.write("| truss | struts | stance | valid | median (us) | IQR (us) | pass medians min-max (us) "
-             "| FK (us) | verifier (us) | scene build (ms) |\n")
-    md.write("|---|---|---|---|---|---|---|---|---|---|\n")
-    for r in rows:
-        md.write(f"| {r['truss']} | {r['struts']} | {r['stance']} | {r['valid_fraction']:.3f} | {r['median_us']} "
-                 f"| {r['q25_us']}-{r['q75_us']} | {r['pass_median_min_us']}-{r['pass_median_max_us']} "
-                 f"| {r['fk_median_us']} | {r['verifier_median_us']} | {r['scene_build_ms']} |\n")
+    md.write("# Collision check timings: fast scene vs the per-configuration reference\n\n")
+    md.write(f"Machine: {machine}; shared, 1-min load {load:.1f} at the end of the run (times are "
+             "inflated by the load; the ratios are measured pass by pass in the same run).  \n")
+    md.write(f"Seed {args.seed}: {args.configs} joint vectors uniform in the limits of the default robot, gripper A "
+             f"docked; {args.repeats} passes alternating new and reference; spread = min-max of the pass medians.  \n")
+    md.write("`new` = `trussmp.collision.Scene` (numpy FK and sphere broad phase, coal prefilter over padded shapes, "
+             "FCL `collide` on the pairs left, batched segments); `old` = `trussmp.collision.reference.ReferenceScene` "
+             "(FCL managers, Python narrow-phase callback).\n\n")
+    md.write("## One configuration (`is_valid`) and one segment (`is_motion_valid`, 0.01 rad)\n\n")
+    md.write("| truss | struts | stance | valid | same verdicts | candidates / static | new (us) | old (us) | ratio "
+             "| segment new / old (us) | per visited state new / old (us) | segment ratio |\n")
+    md.write("|---|---|---|---|---|---|---|---|---|---|---|---|\n")
+    for r in checks:
+        md.write(f"| {r['truss']} | {r['struts']} | {r['stance']} | {r['valid_fraction']:.3f} | {r['same_verdicts']} "
+                 f"| {r['candidates']} / {r['static_objects']} | {r['new_us']} ({r['new_spread']}) "
+                 f"| {r['old_us']} ({r['old_spread']}) | {r['ratio']} | {r['seg_new_us']} / {r['seg_old_us']} "
+                 f"| {r['seg_state_new_us']} / {r['seg_state_old_us']} | {r['seg_ratio']} |\n")
+    p = plan[0]
+    md.write("\n## `plan_motion(paper, 9, 21)` end to end\n\n")
+    md.write("| route | same plan | new (s) | old (s) | ratio | collision checks new / old |\n")
+    md.write("|---|---|---|---|---|---|\n")
+    md.write(f"| {p['route']} | {p['same_plan']} | {p['new_s']} ({p['new_spread']}) | {p['old_s']} ({p['old_spread']}) "
+             f"| {p['ratio']} | {p['checks_new']} / {p['checks_old']} |\n")
     text = md.getvalue()
     print(text)
     if not args.no_write:
         atomic_write(OUT / "collision.md", text)
         buf = io.StringIO()
-        w = csv.DictWriter(buf, fieldnames=["machine", "seed", *rows[0].keys()])
+        keys = sorted({k for r in checks + plan for k in r})
+        w = csv.DictWriter(buf, fieldnames=["machine", "seed", *keys])
         w.writeheader()
-        for r in rows:
+        for r in checks + plan:
             w.writerow({"machine": machine, "seed": args.seed, **r})
         atomic_write(OUT / "collision.csv", buf.getvalue())
     return 0
