@@ -107,6 +107,12 @@ class StanceChecker:
         self._self_i = np.ascontiguousarray(self._pairs[:, 0])
         self._self_j = np.ascontiguousarray(self._pairs[:, 1])
         self._self_reach2 = (enclose[self._self_i] + enclose[self._self_j] + 2 * BROAD_SLACK) ** 2
+        # coarse static stage: one enclosing sphere per moving shape
+        reach1 = (enclose[moving][:, None] + table.radius[cand][None, :] + 2 * BROAD_SLACK) ** 2
+        k1 = np.einsum("ij,ij->i", a, a)[None, :] - reach1
+        skip1 = self.rules.skipped(moving, cand)
+        k1[skip1] = np.inf
+        self._k1 = k1
         self._plain = fcl.CollisionRequest()
         self._request = fcl.CollisionRequest(num_max_contacts=1, enable_contact=True)
         self._scratch = fcl.CollisionResult()
@@ -145,6 +151,21 @@ class StanceChecker:
         if not hit.any():
             return _EMPTY3
         return np.nonzero(hit)
+
+    def _static_pairs(self, W: np.ndarray) -> list[tuple[int, int]]:
+        """(shape, static row) pairs of one state whose enclosing sphere and capsule may touch."""
+        X = W[self.moving_shapes, :3, 3]
+        t = X @ self._ut - self._au
+        tc = np.minimum(np.maximum(t, 0.0), self._len)
+        m = np.einsum("...i,...i->...", X, X)[:, None] + self._k1
+        m -= 2.0 * (X @ self._at)
+        m -= tc * (2.0 * t - tc)
+        i, c = np.nonzero(m <= 0.0)
+        return list(zip(self.moving_shapes[i].tolist(), self.candidates[c].tolist(), strict=True))
+
+    def _static_valid(self, W: np.ndarray) -> bool:
+        """Exact robot-vs-static verdict for one state (moving shapes; FCL on the coarse survivors)."""
+        return self._state_valid(W, self._static_pairs(W), [])
 
     def _self_candidates(self, W: np.ndarray) -> tuple[np.ndarray, ...]:
         """Indices (state, self pair) of self pairs whose enclosing spheres touch."""
@@ -214,7 +235,7 @@ class StanceChecker:
         _, ps = self._self_candidates(W[None])
         if len(ps) and not self._state_valid(W, [], ps.tolist()):
             return False
-        return self._pre.clear(W) or self._first_invalid(W[None], with_self=False) < 0
+        return self._pre.clear(W) or self._static_valid(W)
 
     def are_valid(self, Q: np.ndarray) -> np.ndarray:
         """Validity of every row of ``Q`` (one batched pass; counts ``len(Q)`` checks)."""
@@ -272,7 +293,7 @@ class StanceChecker:
             own = by_state.get(s)
             if own and not self._state_valid(W[s], [], own):
                 return s
-            if not self._pre.clear(W[s]) and self._first_invalid(W[s][None], with_self=False) >= 0:
+            if not self._pre.clear(W[s]) and not self._static_valid(W[s]):
                 return s
         return -1
 
