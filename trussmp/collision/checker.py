@@ -107,6 +107,11 @@ class StanceChecker:
         self._self_i = np.ascontiguousarray(self._pairs[:, 0])
         self._self_j = np.ascontiguousarray(self._pairs[:, 1])
         self._self_reach2 = (enclose[self._self_i] + enclose[self._self_j] + 2 * BROAD_SLACK) ** 2
+        # centre differences of all self pairs as one product: (+1 at i, -1 at j) @ centres
+        diff = np.zeros((len(self._pairs), k))
+        diff[np.arange(len(self._pairs)), self._self_i] = 1.0
+        diff[np.arange(len(self._pairs)), self._self_j] -= 1.0
+        self._self_diff = diff
         # coarse static stage: one enclosing sphere per moving shape
         reach1 = (enclose[moving][:, None] + table.radius[cand][None, :] + 2 * BROAD_SLACK) ** 2
         k1 = np.einsum("ij,ij->i", a, a)[None, :] - reach1
@@ -171,8 +176,7 @@ class StanceChecker:
         """Indices (state, self pair) of self pairs whose enclosing spheres touch."""
         if not len(self._self_i):
             return _EMPTY2
-        X = W[:, :, :3, 3]
-        d = X[:, self._self_i] - X[:, self._self_j]
+        d = self._self_diff @ W[:, :, :3, 3]
         hit = np.einsum("...i,...i->...", d, d) <= self._self_reach2
         if not hit.any():
             return _EMPTY2
