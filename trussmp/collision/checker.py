@@ -76,7 +76,7 @@ class StanceChecker:
         k = len(rt)
         moving = np.array([n for n in range(k) if n not in self.fixed_shapes], dtype=np.intp)
         self.moving_shapes = moving
-        self._turn = np.array([len(self._shapes[n].dims) > 1 or self._shapes[n].kind == "box" for n in range(k)])
+        self._turn = [len(self._shapes[n].dims) > 1 or self._shapes[n].kind == "box" for n in range(k)]
         # static rows the robot can reach from the holding dock
         reach = place.reach(rt.sphere_shape, rt.sphere_z, rt.sphere_radius)
         cand = np.arange(len(table)) if reach is None else table.near(stance.base_pose[:3, 3], reach)
@@ -104,6 +104,7 @@ class StanceChecker:
         # one enclosing sphere per shape (centred on its origin) for the self broad phase
         enclose = np.zeros(k)
         np.maximum.at(enclose, rt.sphere_shape, np.abs(rt.sphere_z) + rt.sphere_radius)
+        self._pair_list: list[tuple[int, int]] = [(int(a), int(b)) for a, b in self._pairs.tolist()]
         self._self_i = np.ascontiguousarray(self._pairs[:, 0])
         self._self_j = np.ascontiguousarray(self._pairs[:, 1])
         self._self_reach2 = (enclose[self._self_i] + enclose[self._self_j] + 2 * BROAD_SLACK) ** 2
@@ -193,13 +194,15 @@ class StanceChecker:
         return rule is None or bool(fcl.collide(self._objs[n], rule, self._plain, self._scratch))
 
     def _state_valid(self, W: np.ndarray, static_pairs: list[tuple[int, int]], self_pairs: list[int]) -> bool:
-        placed: set[int] = set()
+        placed = set(self.fixed_shapes)
         for p in self_pairs:
-            a, b = (int(v) for v in self._pairs[p])
-            for n in (a, b):
-                if n not in placed and n not in self.fixed_shapes:
-                    self._set(n, W[n])
-                    placed.add(n)
+            a, b = self._pair_list[p]
+            if a not in placed:
+                self._set(a, W[a])
+                placed.add(a)
+            if b not in placed:
+                self._set(b, W[b])
+                placed.add(b)
             if fcl.collide(self._objs[a], self._objs[b], self._plain, self._scratch):
                 return False
         for n, row in static_pairs:
