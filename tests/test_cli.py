@@ -235,6 +235,7 @@ def test_ctrl_c_at_any_moment_is_one_line():
         time.sleep(delay)  # a point in the run, not a measurement
         p.send_signal(signal.SIGINT)
         _out, err = p.communicate(timeout=60)
-        if p.returncode != 130 and "trussmp" not in err:  # interrupted in this boot line, before trussmp
+        started = "trussmp/__main__.py" in err or "trussmp/cli.py" in err
+        if p.returncode != 130 and not started:  # interrupted in this boot line or runpy, before trussmp's entry
             continue
         assert p.returncode == 130 and err == "trussmp: interrupted\n", (delay, err[-300:])
