@@ -6,8 +6,16 @@ stowed, and ends with a gripper docked on the goal. Each swing is: retreat from 
 node being left along its approach, a joint-space swing (direct, or OMPL), and the
 approach along the landing approach into the dock. Grips are chosen by a depth-first
 search with backtracking over approach candidates and IK branches, so consecutive
-grips are consistent for the chain. When a step cannot be refined, :func:`plan_motion`
-removes it from the step graph and plans the route again (lazy replanning).
+grips are consistent for the chain; its retry budget is constant per swing, so a
+step that cannot be made costs the same on a long route as on a short one. When a
+step cannot be refined, :func:`plan_motion` removes it from the step graph and
+plans the route again (lazy replanning); it learns by local context
+(:mod:`trussmp.motion.context`): every step sharing the failed step's context is
+removed too, and swings that succeeded are replayed on their twins after
+re-validation.
+
+Seeding: ``rng`` is a numpy Generator, an int seed or ``None`` (fresh entropy), as in
+:func:`trussmp.routing.plan_route`; the same seed gives the same plan.
 """
 
 from __future__ import annotations
@@ -31,6 +39,7 @@ from ..routing import as_rng, plan_route
 from ..routing.base import Objective, RouteResult
 from ..steps import StepGraph, build_step_graph
 from ..truss import Truss
+from .context import StepMemory
 from .grips import DEFAULT_TILTS, Grip, grip_pose, landing_candidates, start_candidates
 from .swing import TIME_LIMIT_MESSAGE, SwingOptions, ompl_seeded, plan_swing
 from .timing import DEFAULT_TIMING, check_timing, time_swing
@@ -62,10 +71,15 @@ class RefineOptions:
     after a swing. tilts: landing-approach tilts (deg) tried, in order. ik_solutions:
     IK branches tried per approach. margin: collision clearance (m). grip_time: dwell
     (s) at each grip. max_replans: route replans before giving up. stow: joint vector
-    of the free gripper's stowed pose at the start (default: first collision-free of a
-    few folded poses). max_tries: grip choices tried per swing while backtracking;
-    budget_per_swing: grip choices tried in all, per swing of the route, before the
-    deepest failure is reported (bounds backtracking, which is otherwise exponential).
+    of the free gripper's stowed pose at the start (default: the first collision-free of
+    :func:`stow_candidates`). max_tries: grip choices tried per visit of a swing;
+    retry_budget: grip choices the search may try after it last reached a swing it had
+    not reached before (a constant per swing: the cost of a step that cannot be made
+    does not grow with the route); max_backtrack: swings the search may back up behind
+    the deepest swing reached before it reports that swing's failure. Both bound
+    backtracking, which is otherwise exponential. learn: learn by local context
+    (remove the twins of failed steps, replay swings on twins; see
+    :mod:`trussmp.motion.context`).
     timing: time law of the swings (:data:`trussmp.motion.timing.TIMING_LAWS`): "topp"
     (blended corners, TOPP-RA, rests at release, retreat/approach corners and grip),
     "quintic" or "step" (rest-to-rest at every waypoint).
@@ -84,7 +98,9 @@ class RefineOptions:
     max_replans: int = 25
     stow: tuple[float, ...] | None = None
     max_tries: int = 4
-    budget_per_swing: float = 2.5
+    retry_budget: int = 6
+    max_backtrack: int = 2
+    learn: bool = True
     timing: str = DEFAULT_TIMING
     retreat_max_jump: float = 0.6
     retreat_ik_restarts: int = 3
@@ -93,8 +109,11 @@ class RefineOptions:
         check_timing(self.timing)
         if not (self.retreat >= 0 and math.isfinite(self.retreat)):
             raise OptionError(f"retreat: must be >= 0 m, got {self.retreat!r}")
-        if min(self.ik_solutions, self.ik_restarts, self.max_tries, self.retreat_ik_restarts) < 1:
-            raise OptionError("ik_solutions, ik_restarts, retreat_ik_restarts and max_tries must be >= 1")
+        if min(self.ik_solutions, self.ik_restarts, self.max_tries, self.retreat_ik_restarts, self.retry_budget) < 1:
+            raise OptionError("ik_solutions, ik_restarts, retreat_ik_restarts, max_tries and retry_budget "
+                              "must be >= 1")
+        if self.max_backtrack < 0:
+            raise OptionError(f"max_backtrack: must be >= 0, got {self.max_backtrack!r}")
         if not self.retreat_max_jump > 0:
             raise OptionError(f"retreat_max_jump: must be > 0 rad, got {self.retreat_max_jump!r}")
         if self.margin < 0 or self.grip_time < 0 or self.max_replans < 0:
@@ -161,17 +180,60 @@ class _TimeLimitFired(Exception):
     """A swing's wall-clock safety stop fired: abandon the whole search."""
 
 
+_DEG = math.pi / 180
+#: swings kept per local context (they differ by which side of a joint limit the state is on)
+MAX_SWING_VARIANTS = 4
+
+
+def stow_candidates(robot: Robot) -> list[np.ndarray]:
+    """Folded poses for the free gripper at the start, from the robot's joint count and limits.
+
+    A small deterministic search: all joints at zero; the middle joint at +-90 deg; that
+    fold with its neighbours at +-45 deg; the first joint at 90 deg with the middle one
+    at +-90 deg; then every other single joint at +-90 deg. Each pose is clipped to the
+    joint limits; duplicates are dropped. (For a 5-joint chain the first seven are the
+    classic folded poses.)
+    """
+    n = robot.nq
+    m = n // 2
+    raw: list[dict[int, float]] = [{}, {m: 90}, {m: -90}]
+    if 0 < m < n - 1:
+        raw += [{m - 1: 45, m: 90, m + 1: 45}, {m - 1: -45, m: -90, m + 1: -45}]
+    if m != 0:
+        raw += [{0: 90, m: 90}, {0: 90, m: -90}]
+    for j in sorted(range(n), key=lambda j: (abs(j - m), j)):
+        if j != m:
+            raw += [{j: 90}, {j: -90}]
+    out: list[np.ndarray] = []
+    for r in raw:
+        q = np.zeros(n)
+        for j, deg in r.items():
+            q[j] = deg * _DEG
+        q = np.clip(q, robot.lower, robot.upper)
+        if not any(np.array_equal(q, o) for o in out):
+            out.append(q)
+    return out
+
+
+def _round_bytes(v: np.ndarray | None, decimals: int) -> bytes:
+    # + 0.0 turns -0.0 into 0.0, so that equal values give equal bytes
+    return b"" if v is None else (np.round(np.asarray(v, dtype=float), decimals) + 0.0).tobytes()
+
+
 class _Refiner:
     """Depth-first grip and swing search along one route."""
 
     def __init__(self, scene: Scene, robot: Robot, truss: Truss, route: list[int], options: RefineOptions,
-                 rng: np.random.Generator, on_swing: Callable[[int, int], None] | None = None) -> None:
+                 rng: np.random.Generator, on_swing: Callable[[int, int], None] | None = None,
+                 memory: StepMemory | None = None) -> None:
         self.on_swing = on_swing
         self.scene, self.robot, self.truss, self.route = scene, robot, truss, route
         self.opt, self.rng = options, rng
+        self.memory = memory
         self.failure: StepFailure | None = None
         self.deepest = -1
-        self.budget = max(2, int(options.budget_per_swing * (len(route) - 1)))
+        self.reached = 0
+        self.budget = options.retry_budget
 
     def p(self, node: int) -> np.ndarray:
         return self.truss.xyz[self.truss.index(node)]
@@ -194,12 +256,9 @@ class _Refiner:
         if self.opt.stow is not None:
             q = np.asarray(self.opt.stow, dtype=float)
             return q if self.scene.is_valid(q, stance) else None
-        d = math.radians
-        for q in ([0, 0, 0, 0, 0], [0, 0, d(90), 0, 0], [0, 0, d(-90), 0, 0], [0, d(45), d(90), d(45), 0],
-                  [0, d(-45), d(-90), d(-45), 0], [d(90), 0, d(90), 0, 0], [d(90), 0, d(-90), 0, 0]):
-            qa = np.asarray(q[: self.robot.nq] + [0] * max(0, self.robot.nq - len(q)), dtype=float)
-            if self.scene.is_valid(qa, stance):
-                return qa
+        for q in stow_candidates(self.robot):
+            if self.scene.is_valid(q, stance):
+                return q
         return None
 
     def run(self) -> list[_Swing] | None:
@@ -218,21 +277,95 @@ class _Refiner:
                                        f"no collision-free start grip and stowed pose on node {n0}")
         return None
 
+    def _cache_key(self, k: int, holder: str, base: np.ndarray, q_prev: np.ndarray,
+                   left_approach: np.ndarray | None) -> tuple | None:
+        """Key of swing k in its local context: the step's context, the holding approach, the
+        node being left and where the robot's shapes are (relative to the holding node, 0.1 mm),
+        so that states differing only by a spin about a gripper axis share a key."""
+        if self.memory is None:
+            return None
+        h, t = self.route[k - 1], self.route[k]
+        frm = self.route[k - 2] if k >= 2 else None
+        d_from = None if frm is None else self.p(frm) - self.p(h)
+        shapes = self.robot.shape_placements(q_prev, holder, base)[:, :3, 3] - self.p(h)
+        return (self.memory.key(h, t), holder, _round_bytes(base[:3, 2], 6), _round_bytes(shapes, 4),
+                _round_bytes(d_from, 3), _round_bytes(left_approach, 6))
+
+    def _identity(self, k: int, holder: str, base: np.ndarray, q_prev: np.ndarray) -> tuple:
+        """Exact identity of swing k's start (node ids and the state's bytes)."""
+        return (tuple(self.route[max(0, k - 2): k + 1]), holder, np.asarray(base).tobytes(),
+                np.asarray(q_prev).tobytes())
+
+    def _free_at(self, q: np.ndarray, holder: str, base: np.ndarray, point: np.ndarray, approach: np.ndarray) -> bool:
+        dock = self.robot.dock_pose(q, holder, base)
+        return bool(np.linalg.norm(dock[:3, 3] - point) < 1e-6 and float(dock[:3, 2] @ approach) > 1 - 1e-9)
+
+    def _replay(self, key: tuple | None, k: int, holder: str, base: np.ndarray, q_prev: np.ndarray,
+                checker) -> tuple[np.ndarray, str, np.ndarray, np.ndarray] | None:
+        """A cached swing for this context, re-validated in the actual scene, or None."""
+        if key is None or self.memory is None:
+            return None
+        ident = self._identity(k, holder, base, q_prev)
+        same = self.memory.exact.get(ident) if self.memory.scene is self.scene else None
+        if same is not None:  # this very swing, validated in this very scene before: nothing to re-check
+            self.memory.hits += 1
+            return same
+        variants = self.memory.swings.get(key)
+        if not variants:
+            self.memory.misses += 1
+            return None
+        target = self.p(self.route[k])
+        for path, method, a, left, n_head in variants:
+            path = path + (q_prev - path[0])  # the same motion from this state (offsets = spins about axes)
+            path[0] = q_prev
+            q_dock = path[-1]
+            ok = (self.robot.within_limits(path.min(axis=0)) and self.robot.within_limits(path.max(axis=0))
+                  and self._free_at(q_dock, holder, base, target, a)
+                  and (self.opt.retreat == 0
+                       or self._free_at(path[-2], holder, base, target + self.opt.retreat * a, a))
+                  and (n_head < 2 or left is None
+                       or self._free_at(path[1], holder, base, self.p(self.route[k - 2]) + self.opt.retreat * left,
+                                        left))
+                  and all(checker.is_motion_valid(path[i], path[i + 1]) for i in range(len(path) - 1)))
+            if ok:
+                self.memory.hits += 1
+                self.memory.exact[ident] = (path, method, a, q_dock)
+                return path, method, a, q_dock
+        self.memory.rejected += 1
+        return None
+
     def _swing(self, k: int, holder: str, base: np.ndarray, q_prev: np.ndarray, left_approach: np.ndarray | None,
                done: list[_Swing]) -> list[_Swing] | None:
         """Plan swings k..K given the holder's pose and the current configuration."""
         route = self.route
         if k == len(route):
             return done
+        if k > self.reached:  # a swing not reached before: a fresh retry budget
+            self.reached = k
+            self.budget = self.opt.retry_budget
         h_node, t_node = route[k - 1], route[k]
         from_node = route[k - 2] if k >= 2 else None
         free = _other(holder)
         allowed = {t_node} | ({from_node} if from_node is not None else set())
         stance = Stance(holder, h_node, base, {free: allowed})
         checker = self.scene.checker(stance, self.opt.swing.resolution)
+        holding_approach = base[:3, 2]
+        ckey = self._cache_key(k, holder, base, q_prev, left_approach)
+        replay = self._replay(ckey, k, holder, base, q_prev, checker)
+        if replay is not None:
+            path, method, a, q_dock = replay
+            self.budget -= 1
+            rec = _Swing(k, holder, base, path, method, 0.0, a, q_dock)
+            if self.on_swing is not None:
+                self.on_swing(k, len(route) - 1)
+            out = self._swing(k + 1, free, self.robot.dock_pose(q_dock, holder, base), q_dock, holding_approach,
+                              [*done, rec])
+            if out is not None or self.budget <= 0 or self.reached - k > self.opt.max_backtrack:
+                return out
         # retreat from the node being left, along its approach
         waypoints_head = [q_prev]
         if from_node is not None and self.opt.retreat > 0:
+            assert left_approach is not None
             q_ret = self.ik(holder, base, self.p(from_node) + self.opt.retreat * left_approach, left_approach,
                             q_prev, 1, self.opt.retreat_ik_restarts)
             if not q_ret or np.abs(q_ret[0] - q_prev).max() > self.opt.retreat_max_jump:
@@ -242,7 +375,6 @@ class _Refiner:
                 self._fail(k, SWING_NOT_FOUND, f"retreat from node {from_node} collides")
                 return None
             waypoints_head.append(q_ret[0])
-        holding_approach = base[:3, 2]
         tries = 0
         any_ik = False
         for a in landing_candidates(self.truss, holding_approach, h_node, t_node, self.opt.tilts):
@@ -250,7 +382,8 @@ class _Refiner:
             sols = self.ik(holder, base, target, a, q_prev, self.opt.ik_solutions, self.opt.ik_restarts)
             any_ik |= bool(sols)
             for q_dock in sols:
-                if tries >= self.opt.max_tries or self.budget <= 0:
+                if (tries >= self.opt.max_tries or self.budget <= 0
+                        or self.reached - k > self.opt.max_backtrack):
                     return None
                 if not checker.is_valid(q_dock):
                     self._fail(k, GRIP_BLOCKED, f"docked on node {t_node} the robot collides: "
@@ -279,6 +412,14 @@ class _Refiner:
                 path = np.vstack([np.array(waypoints_head[:-1]).reshape(-1, self.robot.nq), sw.path,
                                   np.array(tail[1:]).reshape(-1, self.robot.nq)])
                 rec = _Swing(k, holder, base, path, sw.method, sw.plan_time_s, a, q_dock)
+                if ckey is not None and self.memory is not None:
+                    if self.memory.scene is self.scene:
+                        self.memory.exact[self._identity(k, holder, base, q_prev)] = (path, sw.method, a, q_dock)
+                    variants = self.memory.swings.setdefault(ckey, [])
+                    if len(variants) < MAX_SWING_VARIANTS:
+                        variants.append((path.copy(), sw.method, np.array(a, dtype=float),
+                                         None if left_approach is None else np.array(left_approach),
+                                         len(waypoints_head)))
                 if self.on_swing is not None:
                     self.on_swing(k, len(route) - 1)
                 new_base = self.robot.dock_pose(q_dock, holder, base)
@@ -293,8 +434,13 @@ class _Refiner:
 def _trajectory(swings: list[_Swing], robot: Robot, truss: Truss, route: list[int], options: RefineOptions,
                 route_res: RouteResult | None, scene: Scene | None = None) -> Trajectory:
     vmax, amax = robot.max_velocity, robot.max_acceleration
-    ts, qs, st, sn, bp = [], [], [], [], []
-    records, grips = [], []
+    ts: list[np.ndarray] = []
+    qs: list[np.ndarray] = []
+    st: list[str] = []
+    sn: list[int] = []
+    bp: list[np.ndarray] = []
+    records: list[dict[str, Any]] = []
+    grips: list[dict[str, Any]] = []
     t = 0.0
     first = swings[0]
     grips.append(Grip(route[0], "A", tuple(first.base[:3, 2]), first.base).to_dict(0.0))
@@ -344,18 +490,20 @@ def _trajectory(swings: list[_Swing], robot: Robot, truss: Truss, route: list[in
 
 
 def refine_route(truss: Truss, route: list[int], robot: Robot | None = None, scene: Scene | None = None,
-                 options: RefineOptions | None = None, rng: np.random.Generator | int | None = 1,
+                 options: RefineOptions | None = None, rng: np.random.Generator | int | None = None,
                  route_result: RouteResult | None = None, on_swing: Callable[[int, int], None] | None = None,
-                 ) -> tuple[Trajectory | None, StepFailure | None]:
+                 memory: StepMemory | None = None) -> tuple[Trajectory | None, StepFailure | None]:
     """Refine a node route into a trajectory; on failure, the step that failed and why.
 
+    ``rng``: Generator, int seed or ``None`` (fresh entropy), as in ``plan_route``.
     ``on_swing(k, K)`` is called each time swing k of K has been planned (progress).
+    ``memory`` replays swings learnt on steps of the same local context (re-validated).
     """
     options = options or RefineOptions()
     robot = robot or load_robot("default")
     scene = scene or Scene(truss, robot, options.margin)
     gen = as_rng(rng)
-    ref = _Refiner(scene, robot, truss, list(route), options, gen, on_swing)
+    ref = _Refiner(scene, robot, truss, list(route), options, gen, on_swing, memory)
     try:
         with ompl_seeded(int(gen.integers(1, 2**31 - 1))):
             swings = ref.run()
@@ -369,21 +517,27 @@ def refine_route(truss: Truss, route: list[int], robot: Robot | None = None, sce
 def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path | None = None,
                 route_planner: str = "astar", route_options: Any = None,
                 reach: tuple[float, float] | None = None, objective: Objective | str = "length",
-                options: RefineOptions | None = None, rng: np.random.Generator | int | None = 1,
+                options: RefineOptions | None = None, rng: np.random.Generator | int | None = None,
                 graph: StepGraph | None = None, on_swing: Callable[[int, int], None] | None = None) -> MotionPlan:
     """Route + refinement with lazy replanning: failing steps leave the graph until a route refines.
 
     ``reach`` (min, max) in metres bounds the step graph's steps; ``None`` takes
     (0, the robot's reach) from :func:`trussmp.robot.reach.robot_reach`. A given
     ``graph`` is used as it is. If a swing's wall-clock safety stop fires, the plan
-    stops with status ``TIME_LIMIT`` instead of replanning.
+    stops with status ``TIME_LIMIT`` instead of replanning. ``rng``: Generator, int
+    seed or ``None`` (fresh entropy), as in ``plan_route``.
+
+    With ``options.learn``, a failed step removes every step of the graph with the same
+    local context (:class:`trussmp.motion.context.StepMemory`) before the next route is
+    planned; if that leaves no route, only the steps that failed themselves stay removed
+    (and learning stops removing twins). Swings are replayed on twins after re-validation.
     """
     t0 = time.perf_counter()
     options = options or RefineOptions()
     if not isinstance(robot, Robot):
         robot = load_robot(robot or "default")
     if graph is not None:
-        reach_info = {"min": graph.reach_min, "max": graph.reach_max, "source": "graph"}
+        reach_info: dict[str, Any] = {"min": graph.reach_min, "max": graph.reach_max, "source": "graph"}
     elif reach is None:
         from ..robot.reach import robot_reach  # here: robot.reach imports motion.grips
 
@@ -396,19 +550,33 @@ def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path |
     failures: list[StepFailure] = []
     tried: list[list[int]] = []
     res: RouteResult | None = None
+    full = graph
+    memory = StepMemory(full, scene=scene) if options.learn else None
+    learn_twins = memory is not None
+    exact: list[tuple[int, int]] = []
 
     def done(status: MotionStatus, traj: Trajectory | None, msg: str) -> MotionPlan:
         return MotionPlan(status, res, traj, failures, tried, time.perf_counter() - t0, msg, reach_info)
 
     for _ in range(options.max_replans + 1):
-        res = plan_route(graph, start, goal, route_planner, route_options, rng=gen, objective=objective)
+        if learn_twins:
+            assert memory is not None
+            res = plan_route(full.without_steps(exact + memory.failed_pairs()), start, goal, route_planner,
+                             route_options, rng=gen, objective=objective)
+            if not res.found and failures:
+                log.info("no route avoids every twin of a failed step; removing only the failed steps")
+                learn_twins = False
+        if not learn_twins:
+            res = plan_route(full.without_steps(exact), start, goal, route_planner, route_options, rng=gen,
+                             objective=objective)
+        assert res is not None
         if not res.found:
             if failures:
                 return done(MotionStatus.NO_MOTION, None, "no route is left after removing steps the robot "
                             f"cannot make: {'; '.join(map(str, failures))}")
             return done(MotionStatus.NO_ROUTE, None, res.message or "no route")
         tried.append(res.nodes)
-        traj, fail = refine_route(truss, res.nodes, robot, scene, options, gen, res, on_swing)
+        traj, fail = refine_route(truss, res.nodes, robot, scene, options, gen, res, on_swing, memory)
         if traj is not None:
             return done(MotionStatus.FOUND, traj, "" if not failures else
                         "replanned around: " + "; ".join(map(str, failures)))
@@ -419,6 +587,8 @@ def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path |
         if fail.reason == TIME_LIMIT:
             return done(MotionStatus.TIME_LIMIT, None, str(fail))
         log.info("%s; replanning", fail)
-        graph = graph.without_steps([(fail.holding, fail.target)])
+        exact.append((fail.holding, fail.target))
+        if memory is not None:
+            memory.learn_failure(fail.holding, fail.target)
     return done(MotionStatus.NO_MOTION, None,
                 f"gave up after {options.max_replans} replans: " + "; ".join(map(str, failures)))
