@@ -174,6 +174,8 @@ class _Swing:
     plan_time: float
     landing: np.ndarray
     q_end: np.ndarray
+    #: the stance's checker built by the search, reused for timing (None: build it again)
+    checker: Any = None
 
 
 class _TimeLimitFired(Exception):
@@ -301,7 +303,7 @@ class _Refiner:
         return bool(np.linalg.norm(dock[:3, 3] - point) < 1e-6 and float(dock[:3, 2] @ approach) > 1 - 1e-9)
 
     def _replay(self, key: tuple | None, k: int, holder: str, base: np.ndarray, q_prev: np.ndarray,
-                checker) -> tuple[np.ndarray, str, np.ndarray, np.ndarray] | None:
+                checker: Callable[[], Any], made: list[Any]) -> tuple[np.ndarray, str, np.ndarray, np.ndarray] | None:
         """A cached swing for this context, re-validated in the actual scene, or None."""
         if key is None or self.memory is None:
             return None
@@ -309,7 +311,9 @@ class _Refiner:
         same = self.memory.exact.get(ident) if self.memory.scene is self.scene else None
         if same is not None:  # this very swing, validated in this very scene before: nothing to re-check
             self.memory.hits += 1
-            return same
+            if same[4] is not None and not made:
+                made.append(same[4])
+            return same[:4]
         variants = self.memory.swings.get(key)
         if not variants:
             self.memory.misses += 1
@@ -326,10 +330,10 @@ class _Refiner:
                   and (n_head < 2 or left is None
                        or self._free_at(path[1], holder, base, self.p(self.route[k - 2]) + self.opt.retreat * left,
                                         left))
-                  and all(checker.is_motion_valid(path[i], path[i + 1]) for i in range(len(path) - 1)))
+                  and all(checker().is_motion_valid(path[i], path[i + 1]) for i in range(len(path) - 1)))
             if ok:
                 self.memory.hits += 1
-                self.memory.exact[ident] = (path, method, a, q_dock)
+                self.memory.exact[ident] = (path, method, a, q_dock, checker())
                 return path, method, a, q_dock
         self.memory.rejected += 1
         return None
@@ -348,20 +352,27 @@ class _Refiner:
         free = _other(holder)
         allowed = {t_node} | ({from_node} if from_node is not None else set())
         stance = Stance(holder, h_node, base, {free: allowed})
-        checker = self.scene.checker(stance, self.opt.swing.resolution)
+        made: list[Any] = []
+
+        def lazy_checker() -> Any:  # built only when needed: its cost grows with the truss
+            if not made:
+                made.append(self.scene.checker(stance, self.opt.swing.resolution))
+            return made[0]
+
         holding_approach = base[:3, 2]
         ckey = self._cache_key(k, holder, base, q_prev, left_approach)
-        replay = self._replay(ckey, k, holder, base, q_prev, checker)
+        replay = self._replay(ckey, k, holder, base, q_prev, lazy_checker, made)
         if replay is not None:
             path, method, a, q_dock = replay
             self.budget -= 1
-            rec = _Swing(k, holder, base, path, method, 0.0, a, q_dock)
+            rec = _Swing(k, holder, base, path, method, 0.0, a, q_dock, made[0] if made else None)
             if self.on_swing is not None:
                 self.on_swing(k, len(route) - 1)
             out = self._swing(k + 1, free, self.robot.dock_pose(q_dock, holder, base), q_dock, holding_approach,
                               [*done, rec])
             if out is not None or self.budget <= 0 or self.reached - k > self.opt.max_backtrack:
                 return out
+        checker = lazy_checker()
         # retreat from the node being left, along its approach
         waypoints_head = [q_prev]
         if from_node is not None and self.opt.retreat > 0:
@@ -411,10 +422,11 @@ class _Refiner:
                     continue
                 path = np.vstack([np.array(waypoints_head[:-1]).reshape(-1, self.robot.nq), sw.path,
                                   np.array(tail[1:]).reshape(-1, self.robot.nq)])
-                rec = _Swing(k, holder, base, path, sw.method, sw.plan_time_s, a, q_dock)
+                rec = _Swing(k, holder, base, path, sw.method, sw.plan_time_s, a, q_dock, checker)
                 if ckey is not None and self.memory is not None:
                     if self.memory.scene is self.scene:
-                        self.memory.exact[self._identity(k, holder, base, q_prev)] = (path, sw.method, a, q_dock)
+                        self.memory.exact[self._identity(k, holder, base, q_prev)] = (path, sw.method, a, q_dock,
+                                                                                      checker)
                     variants = self.memory.swings.setdefault(ckey, [])
                     if len(variants) < MAX_SWING_VARIANTS:
                         variants.append((path.copy(), sw.method, np.array(a, dtype=float),
@@ -451,7 +463,7 @@ def _trajectory(swings: list[_Swing], robot: Robot, truss: Truss, route: list[in
         frm = route[sw.k - 2] if sw.k >= 2 else None
         stance = Stance(sw.holder, route[sw.k - 1], sw.base,
                         {_other(sw.holder): {route[sw.k]} | ({frm} if frm is not None else set())})
-        checker = scene.checker(stance, options.swing.resolution)
+        checker = sw.checker or scene.checker(stance, options.swing.resolution)
         tt, qq, timing = time_swing(sw.path, vmax, amax, t, options.timing, checker.is_valid, ends, robot.lower,
                                     robot.upper, resolution=options.swing.resolution)
         if ts:  # the first sample repeats the previous swing's last: drop it

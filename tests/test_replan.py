@@ -1,0 +1,158 @@
+"""Replanning that learns: local-context keys, twin removal, swing replay, constant retry budgets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from trussmp import build_step_graph
+from trussmp.errors import OptionError
+from trussmp.generators import triangular_prism
+from trussmp.motion import refine as refine_mod
+from trussmp.motion.context import StepMemory, node_signatures
+from trussmp.motion.refine import RefineOptions, plan_motion, refine_route, stow_candidates
+from trussmp.obstacles import Sphere
+
+
+@pytest.fixture(scope="module")
+def chord_truss():
+    return triangular_prism(8, 1, 2)
+
+
+def _key(mem: StepMemory, a: int, b: int) -> int:
+    return mem.key(a, b)
+
+
+def test_translated_twins_share_a_key_and_ends_do_not(chord_truss):
+    g = build_step_graph(chord_truss, 0.0, 1.41)
+    mem = StepMemory(g)
+    # bottom chord: nodes 1..9 along x; interior steps 4->5 and 5->6 are translated twins
+    assert _key(mem, 4, 5) == _key(mem, 5, 6)
+    assert _key(mem, 4, 5) != _key(mem, 5, 4)  # the opposite displacement
+    assert _key(mem, 1, 2) != _key(mem, 4, 5)  # the end of the truss is a different neighbourhood
+    sig = mem.signatures
+    assert sig[chord_truss.index(4)] == sig[chord_truss.index(5)] != sig[chord_truss.index(1)]
+
+
+def test_an_obstacle_makes_its_neighbourhood_unique(chord_truss):
+    t = chord_truss.with_obstacles([Sphere(name="ball", center=chord_truss.xyz[chord_truss.index(5)] + [0, 0.5, 0.3],
+                                           radius=0.05)])
+    sig = node_signatures(t, 1.66)
+    assert sig[t.index(5)] != sig[t.index(4)]
+    assert sig[t.index(5)] != node_signatures(chord_truss, 1.66)[chord_truss.index(5)]
+
+
+def test_a_failure_removes_every_twin_and_the_step_itself(chord_truss):
+    g = build_step_graph(chord_truss, 0.0, 1.41)
+    mem = StepMemory(g)
+    mem.learn_failure(4, 5)
+    pairs = {tuple(sorted(p)) for p in mem.failed_pairs()}
+    assert (4, 5) in pairs and (5, 6) in pairs
+    assert (1, 2) not in pairs
+    twins = {tuple(sorted(p)) for p in g.step_pairs_ids().tolist() if mem.key(*p) == mem.key(4, 5)
+             or mem.key(p[1], p[0]) == mem.key(4, 5)}
+    assert pairs == twins
+    assert g.without_steps(mem.failed_pairs()).n_steps == g.n_steps - len(pairs)
+
+
+def test_stow_candidates_come_from_the_robot(robot):
+    d = np.radians
+    classic = [[0, 0, 0, 0, 0], [0, 0, d(90), 0, 0], [0, 0, d(-90), 0, 0], [0, d(45), d(90), d(45), 0],
+               [0, d(-45), d(-90), d(-45), 0], [d(90), 0, d(90), 0, 0], [d(90), 0, d(-90), 0, 0]]
+    got = stow_candidates(robot)
+    assert np.allclose(got[:7], classic)
+
+    class Seven:  # a 7-joint chain with tight limits on joint 3
+        nq = 7
+        lower = np.array([-3.0, -1.5, -3.0, -0.5, -3.0, -1.5, -3.0])
+        upper = -lower
+
+    cands = stow_candidates(Seven())  # type: ignore[arg-type]
+    assert all(len(q) == 7 and np.all(q >= Seven.lower) and np.all(q <= Seven.upper) for q in cands)
+    assert len({q.tobytes() for q in cands}) == len(cands) > 7
+    assert np.isclose(cands[1][3], 0.5)  # the middle joint's fold is clipped to its limit
+
+
+def test_retry_budget_is_constant_in_the_route_length(chord_truss, robot, monkeypatch):
+    """The last step cannot be made: its failure costs the same number of grip tries on any route length."""
+    calls: list[int] = []
+    real = refine_mod.plan_swing
+
+    def counted(*a, **k):
+        calls.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(refine_mod, "plan_swing", counted)
+    opts = RefineOptions(retry_budget=3, max_backtrack=1, learn=False)
+    cost = []
+    for n in (4, 8):
+        route = list(range(1, n + 1))
+        bad = route[-1]
+        real_lc = refine_mod.landing_candidates
+
+        def lc(truss, ha, h, t, tilts, bad=bad, real_lc=real_lc):
+            out = real_lc(truss, ha, h, t, tilts)
+            return out if t != bad else [np.array([0.0, 0.0, -1.0])] * 4  # docks from below: never clear
+
+        monkeypatch.setattr(refine_mod, "landing_candidates", lc)
+        calls.clear()
+        traj, fail = refine_route(chord_truss, route, robot, options=opts, rng=1)
+        monkeypatch.setattr(refine_mod, "landing_candidates", real_lc)
+        assert traj is None and fail is not None and fail.target == bad
+        cost.append(len(calls) - (n - 2))  # swings beyond the n-2 good ones
+    assert cost[0] == cost[1] <= 3 + 1
+
+
+def test_options_are_checked():
+    with pytest.raises(OptionError):
+        RefineOptions(retry_budget=0)
+    with pytest.raises(OptionError):
+        RefineOptions(max_backtrack=-1)
+
+
+def test_learning_removes_twins_before_the_next_route(robot, monkeypatch):
+    """Steps of one displacement class cannot be made: learning needs fewer routes than pair-by-pair removal."""
+    t = triangular_prism(6, 1, 2)
+    bay = float(t.xyz[t.index(2)][0] - t.xyz[t.index(1)][0])
+    real_lc = refine_mod.landing_candidates
+
+    def lc(truss, ha, h, tn, tilts):
+        d = truss.xyz[truss.index(tn)] - truss.xyz[truss.index(h)]
+        if np.allclose(d, [bay, 0, 0]):  # along +x: never possible
+            return []
+        return real_lc(truss, ha, h, tn, tilts)
+
+    monkeypatch.setattr(refine_mod, "landing_candidates", lc)
+    tried = {}
+    for learn in (True, False):
+        mp = plan_motion(t, 1, 7, robot, rng=1, options=RefineOptions(learn=learn, max_replans=40))
+        assert mp.found, mp.message
+        xyz = t.xyz[t.indices(mp.route.nodes)]
+        assert not any(np.allclose(b - a, [bay, 0, 0]) for a, b in zip(xyz[:-1], xyz[1:]))
+        tried[learn] = len(mp.routes_tried)
+    assert tried[True] < tried[False]
+
+
+def test_a_wrong_key_never_gives_a_colliding_plan(tmp_path, paper, robot, monkeypatch):
+    """Every step made a 'twin' of every other: replays are attempted everywhere, and must be re-validated."""
+    from trussmp.verify import check_files
+
+    monkeypatch.setattr(StepMemory, "key", lambda self, a, b: 7)
+    mp = plan_motion(paper, 9, 21, robot, rng=1)
+    assert mp.found
+    tr = mp.trajectory
+    tr.robot_urdf_path = robot.write_urdf(tmp_path / "robot.urdf")
+    tr.save(tmp_path / "trajectory.json")
+    assert check_files(tmp_path) == []
+
+
+def test_replay_reuses_swings_on_a_periodic_chord(robot):
+    chord_truss = triangular_prism(12, 1, 2)
+    g = build_step_graph(chord_truss, 0.0, 1.41)
+    mem = StepMemory(g)
+    traj, fail = refine_route(chord_truss, list(range(1, 14)), robot, rng=1, memory=mem)
+    assert traj is not None and fail is None
+    assert mem.hits >= 3  # interior steps repeat: some swings are replays
+    again = StepMemory(g)
+    traj2, _ = refine_route(chord_truss, list(range(1, 14)), robot, rng=1, memory=again)
+    assert traj2 is not None and np.array_equal(traj.q, traj2.q)  # same seed, same plan
