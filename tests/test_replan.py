@@ -111,26 +111,54 @@ def test_options_are_checked():
 
 
 def test_learning_removes_twins_before_the_next_route(robot, monkeypatch):
-    """Steps of one displacement class cannot be made: learning needs fewer routes than pair-by-pair removal."""
-    t = triangular_prism(6, 1, 2)
+    """Steps along +x cannot be made (a stand-in refinement says so): learning needs far fewer routes."""
+    from trussmp.motion.refine import StepFailure
+
+    t = triangular_prism(20, 1, 2)
     bay = float(t.xyz[t.index(2)][0] - t.xyz[t.index(1)][0])
-    real_lc = refine_mod.landing_candidates
 
-    def lc(truss, ha, h, tn, tilts):
-        d = truss.xyz[truss.index(tn)] - truss.xyz[truss.index(h)]
-        if np.allclose(d, [bay, 0, 0]):  # along +x: never possible
-            return []
-        return real_lc(truss, ha, h, tn, tilts)
+    def fake_refine(truss, nodes, *a, **k):
+        xyz = truss.xyz[truss.indices(nodes)]
+        for i in range(len(nodes) - 1):
+            if np.allclose(xyz[i + 1] - xyz[i], [bay, 0, 0]):
+                return None, StepFailure(nodes[i], nodes[i + 1], refine_mod.IK_UNREACHABLE)
+        return "trajectory", None
 
-    monkeypatch.setattr(refine_mod, "landing_candidates", lc)
+    monkeypatch.setattr(refine_mod, "refine_route", fake_refine)
     tried = {}
     for learn in (True, False):
-        mp = plan_motion(t, 1, 7, robot, rng=1, options=RefineOptions(learn=learn, max_replans=40))
+        mp = plan_motion(t, 1, 21, robot, rng=1, options=RefineOptions(learn=learn, max_replans=100))
         assert mp.found, mp.message
         xyz = t.xyz[t.indices(mp.route.nodes)]
-        assert not any(np.allclose(b - a, [bay, 0, 0]) for a, b in zip(xyz[:-1], xyz[1:]))
+        assert not any(np.allclose(b - a, [bay, 0, 0]) for a, b in zip(xyz[:-1], xyz[1:], strict=False))
         tried[learn] = len(mp.routes_tried)
-    assert tried[True] < tried[False]
+    assert tried[True] <= 16 and tried[True] * 2 < tried[False]
+
+
+def test_learning_falls_back_to_the_failed_steps_alone(robot, monkeypatch):
+    """A ladder: the middle steps of both rails fail; their twins cut every route, so only the
+    steps that failed stay removed, and the plan is found through twins of them."""
+    from trussmp.motion.refine import StepFailure
+
+    t = triangular_prism(20, 1, 1)  # two parallel chords joined by rungs
+    g = build_step_graph(t, 0.0, 1.0)  # chord and rung steps only
+    failed: list[tuple[int, int]] = []
+
+    def fake_refine(truss, nodes, *a, **k):
+        if len(failed) < 2:
+            i = len(nodes) // 2 - 4 * len(failed)  # the second in another bay, so the ladder stays connected
+            failed.append((nodes[i], nodes[i + 1]))
+            return None, StepFailure(nodes[i], nodes[i + 1], refine_mod.IK_UNREACHABLE)
+        return "trajectory", None
+
+    monkeypatch.setattr(refine_mod, "refine_route", fake_refine)
+    mp = plan_motion(t, 1, 21, robot, rng=1, graph=g)
+    assert mp.found and len(mp.routes_tried) == 3
+    steps = list(zip(mp.route.nodes[:-1], mp.route.nodes[1:], strict=False))
+    assert not any(s in failed or s[::-1] in failed for s in steps)
+    mem = StepMemory(g)
+    twin_keys = {mem.key(*f) for f in failed}
+    assert any(mem.key(*s) in twin_keys for s in steps)  # a twin of a failed step is used: the fallback
 
 
 def test_a_wrong_key_never_gives_a_colliding_plan(tmp_path, paper, robot, monkeypatch):

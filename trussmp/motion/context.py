@@ -123,7 +123,8 @@ class StepMemory:
     ``graph`` is the full step graph; keys of all its steps (both directions) are
     computed once, lazily. ``failed`` holds failed contexts; ``swings`` successful
     swings by (context, state) key -> up to a few recorded joint paths and landings,
-    replayed on twins only after re-validation in the actual scene.
+    replayed on twins only after re-validation in the actual scene. A memory belongs to
+    one truss, scene and set of refinement options (one :func:`plan_motion` call).
     """
 
     graph: StepGraph

@@ -185,6 +185,9 @@ class _TimeLimitFired(Exception):
 _DEG = math.pi / 180
 #: swings kept per local context (they differ by which side of a joint limit the state is on)
 MAX_SWING_VARIANTS = 4
+#: a replayed swing must put the free gripper this close (m, rad) to where the grip must be
+REPLAY_TOL_M = 1e-6
+REPLAY_TOL_RAD = 1e-5
 
 
 def stow_candidates(robot: Robot) -> list[np.ndarray]:
@@ -300,7 +303,8 @@ class _Refiner:
 
     def _free_at(self, q: np.ndarray, holder: str, base: np.ndarray, point: np.ndarray, approach: np.ndarray) -> bool:
         dock = self.robot.dock_pose(q, holder, base)
-        return bool(np.linalg.norm(dock[:3, 3] - point) < 1e-6 and float(dock[:3, 2] @ approach) > 1 - 1e-9)
+        return bool(np.linalg.norm(dock[:3, 3] - point) < REPLAY_TOL_M
+                    and float(dock[:3, 2] @ approach) > math.cos(REPLAY_TOL_RAD))
 
     def _replay(self, key: tuple | None, k: int, holder: str, base: np.ndarray, q_prev: np.ndarray,
                 checker: Callable[[], Any], made: list[Any]) -> tuple[np.ndarray, str, np.ndarray, np.ndarray] | None:
