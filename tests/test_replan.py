@@ -169,7 +169,9 @@ def test_a_wrong_key_never_gives_a_colliding_plan(tmp_path, paper, robot, monkey
     mp = plan_motion(paper, 9, 21, robot, rng=1)
     assert mp.found
     tr = mp.trajectory
-    tr.robot_urdf_path = robot.write_urdf(tmp_path / "robot.urdf")
+    from trussmp.robot import load_robot
+
+    tr.robot_urdf_path = load_robot("default").write_urdf(tmp_path / "robot.urdf")  # not the shared fixture
     tr.save(tmp_path / "trajectory.json")
     assert check_files(tmp_path) == []
 
