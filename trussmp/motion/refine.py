@@ -20,10 +20,12 @@ Seeding: ``rng`` is a numpy Generator, an int seed or ``None`` (fresh entropy), 
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
+import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
@@ -505,6 +507,17 @@ def _trajectory(swings: list[_Swing], robot: Robot, truss: Truss, route: list[in
     return tr
 
 
+@contextlib.contextmanager
+def _recursion_room(steps: int) -> Iterator[None]:
+    """The grip search recurses once per swing (a few frames each): make room for long routes."""
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old, 4 * steps + 1000))
+    try:
+        yield
+    finally:
+        sys.setrecursionlimit(old)
+
+
 def refine_route(truss: Truss, route: list[int], robot: Robot | None = None, scene: Scene | None = None,
                  options: RefineOptions | None = None, rng: np.random.Generator | int | None = None,
                  route_result: RouteResult | None = None, on_swing: Callable[[int, int], None] | None = None,
@@ -521,7 +534,7 @@ def refine_route(truss: Truss, route: list[int], robot: Robot | None = None, sce
     gen = as_rng(rng)
     ref = _Refiner(scene, robot, truss, list(route), options, gen, on_swing, memory)
     try:
-        with ompl_seeded(int(gen.integers(1, 2**31 - 1))):
+        with ompl_seeded(int(gen.integers(1, 2**31 - 1))), _recursion_room(len(route)):
             swings = ref.run()
     except _TimeLimitFired:
         swings = None
