@@ -46,7 +46,9 @@ def _recording(plan_motion):
     @functools.wraps(plan_motion)
     def recorded(truss, *args, **kwargs):
         plan = plan_motion(truss, *args, **kwargs)
-        if plan.found:
+        from trussmp.motion.trajectory import Trajectory
+
+        if plan.found and isinstance(plan.trajectory, Trajectory):  # not a test's stand-in refinement
             robot = kwargs.get("robot", args[2] if len(args) > 2 else None)
             _FOUND_PLANS.append((truss, robot, plan))
         return plan

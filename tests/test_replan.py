@@ -1,0 +1,188 @@
+"""Replanning that learns: local-context keys, twin removal, swing replay, constant retry budgets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from trussmp import build_step_graph
+from trussmp.errors import OptionError
+from trussmp.generators import triangular_prism
+from trussmp.motion import refine as refine_mod
+from trussmp.motion.context import StepMemory, node_signatures
+from trussmp.motion.refine import RefineOptions, plan_motion, refine_route, stow_candidates
+from trussmp.obstacles import Sphere
+
+
+@pytest.fixture(scope="module")
+def chord_truss():
+    return triangular_prism(8, 1, 2)
+
+
+def _key(mem: StepMemory, a: int, b: int) -> int:
+    return mem.key(a, b)
+
+
+def test_translated_twins_share_a_key_and_ends_do_not(chord_truss):
+    g = build_step_graph(chord_truss, 0.0, 1.41)
+    mem = StepMemory(g)
+    # bottom chord: nodes 1..9 along x; interior steps 4->5 and 5->6 are translated twins
+    assert _key(mem, 4, 5) == _key(mem, 5, 6)
+    assert _key(mem, 4, 5) != _key(mem, 5, 4)  # the opposite displacement
+    assert _key(mem, 1, 2) != _key(mem, 4, 5)  # the end of the truss is a different neighbourhood
+    sig = mem.signatures
+    assert sig[chord_truss.index(4)] == sig[chord_truss.index(5)] != sig[chord_truss.index(1)]
+
+
+def test_an_obstacle_makes_its_neighbourhood_unique(chord_truss):
+    t = chord_truss.with_obstacles([Sphere(name="ball", center=chord_truss.xyz[chord_truss.index(5)] + [0, 0.5, 0.3],
+                                           radius=0.05)])
+    sig = node_signatures(t, 1.66)
+    assert sig[t.index(5)] != sig[t.index(4)]
+    assert sig[t.index(5)] != node_signatures(chord_truss, 1.66)[chord_truss.index(5)]
+
+
+def test_a_failure_removes_every_twin_and_the_step_itself(chord_truss):
+    g = build_step_graph(chord_truss, 0.0, 1.41)
+    mem = StepMemory(g)
+    mem.learn_failure(4, 5)
+    pairs = {tuple(sorted(p)) for p in mem.failed_pairs()}
+    assert (4, 5) in pairs and (5, 6) in pairs
+    assert (1, 2) not in pairs
+    twins = {tuple(sorted(p)) for p in g.step_pairs_ids().tolist() if mem.key(*p) == mem.key(4, 5)
+             or mem.key(p[1], p[0]) == mem.key(4, 5)}
+    assert pairs == twins
+    assert g.without_steps(mem.failed_pairs()).n_steps == g.n_steps - len(pairs)
+
+
+def test_stow_candidates_come_from_the_robot(robot):
+    d = np.radians
+    classic = [[0, 0, 0, 0, 0], [0, 0, d(90), 0, 0], [0, 0, d(-90), 0, 0], [0, d(45), d(90), d(45), 0],
+               [0, d(-45), d(-90), d(-45), 0], [d(90), 0, d(90), 0, 0], [d(90), 0, d(-90), 0, 0]]
+    got = stow_candidates(robot)
+    assert np.allclose(got[:7], classic)
+
+    from trussmp import models_dir
+    from trussmp.robot import load_robot
+
+    seven = load_robot(models_dir() / "cellular_7dof.yaml")
+    cands = stow_candidates(seven)
+    knee = [j.name for j in seven.spec.joints].index("j4")
+    assert all(len(q) == 7 and np.all(q >= seven.lower) and np.all(q <= seven.upper) for q in cands)
+    assert len({q.tobytes() for q in cands}) == len(cands) > 7
+    assert np.isclose(cands[1][knee], d(90)) and np.count_nonzero(cands[1]) == 1  # the knee folds first
+
+
+def test_retry_budget_is_constant_in_the_route_length(chord_truss, robot, monkeypatch):
+    """The last step cannot be made: its failure costs the same number of grip tries on any route length."""
+    calls: list[int] = []
+    real = refine_mod.plan_swing
+
+    def counted(*a, **k):
+        calls.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(refine_mod, "plan_swing", counted)
+    opts = RefineOptions(retry_budget=3, max_backtrack=1, learn=False)
+    cost = []
+    for n in (4, 8):
+        route = list(range(1, n + 1))
+        bad = route[-1]
+        real_lc = refine_mod.landing_candidates
+
+        def lc(truss, ha, h, t, tilts, *args, _bad=bad, _real=real_lc, **kw):
+            out = _real(truss, ha, h, t, tilts, *args, **kw)
+            return out if t != _bad else [np.array([0.0, 0.0, -1.0])] * 4  # docks from below: never clear
+
+        monkeypatch.setattr(refine_mod, "landing_candidates", lc)
+        calls.clear()
+        traj, fail = refine_route(chord_truss, route, robot, options=opts, rng=1)
+        monkeypatch.setattr(refine_mod, "landing_candidates", real_lc)
+        assert traj is None and fail is not None and fail.target == bad
+        cost.append(len(calls) - (n - 2))  # swings beyond the n-2 good ones
+    assert cost[0] == cost[1] <= 3 + 1
+
+
+def test_options_are_checked():
+    with pytest.raises(OptionError):
+        RefineOptions(retry_budget=0)
+    with pytest.raises(OptionError):
+        RefineOptions(max_backtrack=-1)
+
+
+def test_learning_removes_twins_before_the_next_route(robot, monkeypatch):
+    """Steps along +x cannot be made (a stand-in refinement says so): learning needs far fewer routes."""
+    from trussmp.motion.refine import StepFailure
+
+    t = triangular_prism(20, 1, 2)
+    bay = float(t.xyz[t.index(2)][0] - t.xyz[t.index(1)][0])
+
+    def fake_refine(truss, nodes, *a, **k):
+        xyz = truss.xyz[truss.indices(nodes)]
+        for i in range(len(nodes) - 1):
+            if np.allclose(xyz[i + 1] - xyz[i], [bay, 0, 0]):
+                return None, StepFailure(nodes[i], nodes[i + 1], refine_mod.IK_UNREACHABLE)
+        return "trajectory", None
+
+    monkeypatch.setattr(refine_mod, "refine_route", fake_refine)
+    tried = {}
+    for learn in (True, False):
+        mp = plan_motion(t, 1, 21, robot, rng=1, options=RefineOptions(learn=learn, max_replans=100))
+        assert mp.found, mp.message
+        xyz = t.xyz[t.indices(mp.route.nodes)]
+        assert not any(np.allclose(b - a, [bay, 0, 0]) for a, b in zip(xyz[:-1], xyz[1:], strict=False))
+        tried[learn] = len(mp.routes_tried)
+    assert tried[True] <= 16 and tried[True] * 2 < tried[False]
+
+
+def test_learning_falls_back_to_the_failed_steps_alone(robot, monkeypatch):
+    """A ladder: the middle steps of both rails fail; their twins cut every route, so only the
+    steps that failed stay removed, and the plan is found through twins of them."""
+    from trussmp.motion.refine import StepFailure
+
+    t = triangular_prism(20, 1, 1)  # two parallel chords joined by rungs
+    g = build_step_graph(t, 0.0, 1.0)  # chord and rung steps only
+    failed: list[tuple[int, int]] = []
+
+    def fake_refine(truss, nodes, *a, **k):
+        if len(failed) < 2:
+            i = len(nodes) // 2 - 4 * len(failed)  # the second in another bay, so the ladder stays connected
+            failed.append((nodes[i], nodes[i + 1]))
+            return None, StepFailure(nodes[i], nodes[i + 1], refine_mod.IK_UNREACHABLE)
+        return "trajectory", None
+
+    monkeypatch.setattr(refine_mod, "refine_route", fake_refine)
+    mp = plan_motion(t, 1, 21, robot, rng=1, graph=g)
+    assert mp.found and len(mp.routes_tried) == 3
+    steps = list(zip(mp.route.nodes[:-1], mp.route.nodes[1:], strict=False))
+    assert not any(s in failed or s[::-1] in failed for s in steps)
+    mem = StepMemory(g)
+    twin_keys = {mem.key(*f) for f in failed}
+    assert any(mem.key(*s) in twin_keys for s in steps)  # a twin of a failed step is used: the fallback
+
+
+def test_a_wrong_key_never_gives_a_colliding_plan(tmp_path, paper, robot, monkeypatch):
+    """Every step made a 'twin' of every other: replays are attempted everywhere, and must be re-validated."""
+    from trussmp.verify import check_files
+
+    monkeypatch.setattr(StepMemory, "key", lambda self, a, b: 7)
+    mp = plan_motion(paper, 9, 21, robot, rng=1)
+    assert mp.found
+    tr = mp.trajectory
+    from trussmp.robot import load_robot
+
+    tr.robot_urdf_path = load_robot("default").write_urdf(tmp_path / "robot.urdf")  # not the shared fixture
+    tr.save(tmp_path / "trajectory.json")
+    assert check_files(tmp_path) == []
+
+
+def test_replay_reuses_swings_on_a_periodic_chord(robot):
+    chord_truss = triangular_prism(12, 1, 2)
+    g = build_step_graph(chord_truss, 0.0, 1.41)
+    mem = StepMemory(g)
+    traj, fail = refine_route(chord_truss, list(range(1, 14)), robot, rng=1, memory=mem)
+    assert traj is not None and fail is None
+    assert mem.hits >= 3  # interior steps repeat: some swings are replays
+    again = StepMemory(g)
+    traj2, _ = refine_route(chord_truss, list(range(1, 14)), robot, rng=1, memory=again)
+    assert traj2 is not None and np.array_equal(traj.q, traj2.q)  # same seed, same plan
