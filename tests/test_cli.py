@@ -219,6 +219,13 @@ def test_time_limit_holds_in_the_gsa_seeding(capsys):
     assert code in (0, 3) and "time limit 0.3 s reached" in d["message"] and d["iterations"] == 0
 
 
+def _ctrl_c_reaches_child() -> None:
+    """A shell that runs the suite in the background ignores SIGINT, and children inherit that."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_at_any_moment_is_one_line():
     """SIGINT while trussmp imports, parses or plans: exit 130 and one line, never a traceback."""
     import signal
@@ -230,7 +237,8 @@ def test_ctrl_c_at_any_moment_is_one_line():
             " '--planner', 'aco', '--ants', '1000', '--iterations', '100000']; sys.stderr.write('ready\\n');"
             " sys.stderr.flush(); runpy.run_module('trussmp', run_name='__main__', alter_sys=True)")
     for delay in (0.05, 0.2, 0.5, 1.0, 2.0):
-        p = subprocess.Popen([sys.executable, "-c", boot], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        p = subprocess.Popen([sys.executable, "-c", boot], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             preexec_fn=_ctrl_c_reaches_child)
         assert p.stderr.readline() == "ready\n"
         time.sleep(delay)  # a point in the run, not a measurement
         p.send_signal(signal.SIGINT)
