@@ -281,7 +281,7 @@ def test_view_live_until_stopped(tmp_path, sig):
     env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     p = subprocess.Popen([sys.executable, str(script), "view", "--truss", "paper", "--route", "9,16,18"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # even from a background shell
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # from any shell
     try:
         line = p.stdout.readline()
         m = re.search(r"(http://127\.0\.0\.1:\d+/static/)", line)
