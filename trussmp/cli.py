@@ -260,6 +260,49 @@ def _print_failures(failures: list[Any]) -> None:
         print(f"  {f}")
 
 
+def _cmd_mission(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .mission import MissionOptions, load_mission, plan_mission
+    from .mission.check import check_mission
+
+    mission = load_mission(args.file)
+    o = mission.options
+    options = MissionOptions(method=args.method or o.get("method", "auto"),
+                             budget=args.budget or int(o.get("budget", 200)), horizon_s=o.get("horizon_s"),
+                             swing_time=float(o.get("swing_time", 0.5)), max_rounds=int(o.get("max_rounds", 60)),
+                             baselines=not args.no_baselines)
+    plan = plan_mission(mission, options, seed=args.seed)
+    out = plan.to_dict()
+    if not plan.found:
+        if args.json:
+            _print_json(out)
+        else:
+            print(f"status {plan.status}: {plan.message}")
+        return EXIT_NO_ROUTE
+    out_dir = Path(args.out or f"mission_{mission.name}")
+    path = plan.save(out_dir)
+    check = check_mission(out_dir) if args.verify else None
+    out |= {"out": str(out_dir), "mission": str(path), "verified": None if check is None else check.ok,
+            "verification": None if check is None else check.summary()}
+    if args.json:
+        _print_json(out)
+    else:
+        for r in plan.robots:
+            print(f"{r.name}: " + " -> ".join(map(str, r.route)) + f"  done at {r.end_s:.1f} s "
+                  f"(alone {r.solo_duration_s:.1f} s; waits {r.wait_s:.1f} s; {r.resolved_by})")
+        print(f"makespan {plan.makespan:.1f} s, sum of durations {plan.sum_of_durations:.1f} s "
+              f"({plan.sum_of_durations / plan.lower_bound:.3f} x the lower bound); {len(plan.conflicts)} conflicts "
+              f"resolved ({plan.method}); planned in {plan.time_s:.1f} s")
+        if check is not None:
+            print(check.summary())
+        print(f"wrote {path} and one folder per robot")
+    if check is not None and not check.ok:
+        sys.stderr.write(f"trussmp: the independent check failed: {check.summary()}\n")
+        return 1
+    return EXIT_OK
+
+
 def add_reach(p: argparse.ArgumentParser, from_robot: bool = True) -> None:
     """--reach-min/--reach-max; with ``from_robot`` the default longest step is the robot's reach."""
     from .steps import DEFAULT_REACH
@@ -393,6 +436,17 @@ def build_parser() -> argparse.ArgumentParser:
     ri.add_argument("file", nargs="?", default="default", help="robot module file, or 'default'")
     ri.add_argument("--json", action="store_true", help="print one JSON object")
     ri.set_defaults(func=_cmd_robot_info)
+
+    mi = sub.add_parser("mission", help="several robots on one truss (trussmp.mission/1 file), conflict-free")
+    mi.add_argument("file", help="mission file (.json, .yaml)")
+    mi.add_argument("--out", default=None, help="output folder (default mission_NAME)")
+    mi.add_argument("--seed", type=seed_type, default=None, help="override the mission's seed")
+    mi.add_argument("--method", default=None, help="auto | ccbs | prioritised (default: the file's, else auto)")
+    mi.add_argument("--budget", type=int, default=None, help="constraint-tree expansions CCBS may spend")
+    mi.add_argument("--no-baselines", action="store_true", help="skip the prioritised baseline where not needed")
+    mi.add_argument("--no-verify", dest="verify", action="store_false", help="skip the independent check")
+    mi.add_argument("--json", action="store_true", help="print one JSON object")
+    mi.set_defaults(func=_cmd_mission)
 
     for register in _EXTRA_COMMANDS:
         register(sub)

@@ -1,0 +1,176 @@
+"""Motion level: refine each robot's route with the single-robot pipeline, put it on the mission clock.
+
+A route is refined by :func:`trussmp.refine_route` (grips, OMPL swings, timing) exactly
+as ``trussmp plan`` does, once per distinct route (cached). The timed route says when
+each swing starts and how long its slot is; the refined swing is played from the
+start of its slot and the robot then holds still, docked, until its next swing: so a
+waiting robot holds still with both grippers docked (or, before its first swing, with
+gripper A on the start node and B stowed). The result is one trajectory per robot on
+the common clock, t = 0 being the mission's start.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..motion import RefineOptions, Trajectory, refine_route
+from .bodies import TrajectoryBody
+from .timeline import INF, TimedRoute
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Refined:
+    """A route refined on its own clock: the trajectory, each swing's slot (motion + dwell), and
+    the sample index range of each swing ``[lo, hi]`` (``lo`` exclusive except for the first)."""
+
+    route_ids: tuple[int, ...]
+    traj: Trajectory
+    slots: list[float]
+    bounds: list[tuple[int, int]]
+    starts: list[float]
+    sample_poses: np.ndarray | None = None
+
+
+@dataclass
+class Failed:
+    """The refinement of a route failed at step ``holding -> target`` (node ids)."""
+
+    route_ids: tuple[int, ...]
+    holding: int
+    target: int
+    reason: str
+
+
+class Refiner:
+    """Refines routes of one robot model (cached per route), with a fixed seed for every route so
+    that the result does not depend on which robot asks or in which order."""
+
+    def __init__(self, truss, robot, scene, options: RefineOptions, seed: int) -> None:
+        self.truss, self.robot, self.scene, self.options, self.seed = truss, robot, scene, options, seed
+        self.cache: dict[tuple[int, ...], Refined | Failed] = {}
+        self.calls = 0
+
+    def refine(self, route_ids: tuple[int, ...]) -> Refined | Failed:
+        hit = self.cache.get(route_ids)
+        if hit is not None:
+            return hit
+        self.calls += 1
+        traj, fail = refine_route(self.truss, list(route_ids), self.robot, self.scene, self.options, rng=self.seed)
+        if traj is None:
+            out: Refined | Failed = Failed(route_ids, fail.holding, fail.target, str(fail)) if fail else \
+                Failed(route_ids, route_ids[0], route_ids[1], "refinement failed")
+        else:
+            out = _segments(route_ids, traj, self.options.grip_time)
+        self.cache[route_ids] = out
+        return out
+
+
+def _segments(route_ids, traj: Trajectory, grip_time: float) -> Refined:
+    starts = [float(sw["t_start"]) for sw in traj.swings]
+    ends = [*starts[1:], float(traj.swings[-1]["t_end"]) + grip_time]
+    slots = [b - a for a, b in zip(starts, ends)]
+    bounds = []
+    lo = 0
+    for e in ends:
+        hi = int(np.searchsorted(traj.t, e + 1e-9, side="right")) - 1
+        bounds.append((lo, hi))
+        lo = hi
+    return Refined(tuple(route_ids), traj, slots, bounds, starts)
+
+
+@dataclass
+class Placed:
+    """One robot's refined trajectory on the mission clock, with where each sample came from."""
+
+    name: str
+    timed: TimedRoute
+    refined: Refined
+    t: np.ndarray
+    own: np.ndarray  # index of each sample in the refined trajectory
+    offsets: list[float] = field(default_factory=list)  # mission time - own time, per swing
+    _body: TrajectoryBody | None = None
+
+    @property
+    def finish(self) -> float:
+        return self.timed.finish
+
+    def body(self, robot, margin: float) -> TrajectoryBody:
+        if self._body is None:
+            tr = self.refined.traj
+            if self.refined.sample_poses is None:
+                self.refined.sample_poses = np.array([robot.shape_placements(q, s, b)
+                                                      for q, s, b in zip(tr.q, tr.stance, tr.base_pose)])
+            self._body = TrajectoryBody(self.name, robot, self.t, tr.q[self.own], [tr.stance[i] for i in self.own],
+                                        tr.base_pose[self.own], margin, self.refined.sample_poses[self.own])
+        return self._body
+
+    def segment_at(self, t: float) -> tuple[str, int]:
+        """("swing", k) if ``t`` lies in swing k's slot (1-based), else ("wait", j): waiting in
+        state j of :meth:`TimedRoute.states` (0 = before the first swing)."""
+        for sw in self.timed.swings:
+            if sw.t0 - 1e-9 <= t < sw.t1:
+                return "swing", sw.k
+        j = 0
+        for i, (_, _, _, a, _) in enumerate(self.timed.states()):
+            if t >= a - 1e-9:
+                j = i
+        return "wait", j
+
+    def trajectory(self, until: float) -> Trajectory:
+        """The mission-clock trajectory, held still after the robot finishes up to ``until``."""
+        tr = self.refined.traj
+        t, own = self.t, self.own
+        if until > t[-1] + 1e-9:
+            t, own = np.append(t, until), np.append(own, own[-1])
+        swings, grips = [], []
+        for k, sw in enumerate(tr.swings):
+            off = self.offsets[k]
+            swings.append(sw | {"t_start": sw["t_start"] + off, "t_end": sw["t_end"] + off,
+                                "wait_before_s": float(self.timed.swings[k].t0
+                                                       - (self.timed.swings[k - 1].t1 if k else 0.0))})
+        for g in tr.grips:
+            k = next((i for i, sw in enumerate(tr.swings) if abs(sw["t_end"] - g["t"]) < 1e-9), None)
+            grips.append(g | {"t": g["t"] + (self.offsets[k] if k is not None else 0.0)})
+        out = Trajectory(list(tr.joint_names), t.copy(), tr.q[own].copy(), [tr.stance[i] for i in own],
+                         [tr.stance_node[i] for i in own], tr.base_pose[own].copy(), swings, grips,
+                         list(tr.route), dict(tr.meta), tr.truss_path, tr.robot_path, tr.robot_urdf_path)
+        return out
+
+
+def place(name: str, timed: TimedRoute, refined: Refined) -> Placed:
+    """Play each refined swing from the start of its slot; hold still in between (see module docstring)."""
+    tr = refined.traj
+    ts: list[float] = [0.0]
+    own: list[int] = [0]
+    offsets = []
+    for k, sw in enumerate(timed.swings):
+        lo, hi = refined.bounds[k]
+        off = sw.t0 - refined.starts[k]
+        offsets.append(off)
+        if sw.t0 > ts[-1] + 1e-9:  # wait: hold the last configuration until the swing starts
+            ts.append(sw.t0)
+            own.append(own[-1])
+        idx = np.arange(lo + 1, hi + 1)
+        ts.extend((tr.t[idx] + off).tolist())
+        own.extend(idx.tolist())
+    if timed.finish > ts[-1] + 1e-9:
+        ts.append(timed.finish)
+        own.append(own[-1])
+    return Placed(name, timed, refined, np.array(ts), np.array(own, dtype=np.int64), offsets)
+
+
+def slot_shortfalls(timed: TimedRoute, refined: Refined) -> list[tuple[int, float]]:
+    """(transition, refined slot) of every swing whose refined motion is longer than its planned slot."""
+    out = []
+    for sw, actual in zip(timed.swings, refined.slots):
+        if actual > (sw.t1 - sw.t0) + 1e-6:
+            out.append((sw.transition, actual))
+    return out
+
+
+__all__ = ["INF", "Failed", "Placed", "Refined", "Refiner", "place", "slot_shortfalls"]

@@ -1,0 +1,315 @@
+"""``plan_mission``: several robots on one truss, conflict-free on one clock.
+
+Steps: load the truss (plus the mission's static obstacles) and every robot; plan each
+robot alone (its own optimum with the moving obstacles: the lower bound); try
+prioritised planning; if it is not already optimal, run CCBS (trussmp.mission.ccbs)
+from the solo plans and keep the better plan. Independent planning (every robot
+alone, conflicts ignored) and prioritised planning are reported as baselines.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import fcl
+import numpy as np
+
+from ..errors import QueryError
+from ..motion import RefineOptions, SwingOptions, load_trajectory
+from ..robot import Robot, load_robot
+from ..steps import build_step_graph
+from ..truss import Truss, load_truss
+from .bodies import Body, KeyframeBody, TrajectoryBody, bounding_radius
+from .ccbs import Agent, Search, SearchResult, ccbs, prioritised, refine_solo
+from .format import Mission, MissionFileError, load_mission
+from .motion import Placed, Refiner
+from .result import MissionPlan, MissionStatus, RobotPlan
+from .sipp import Constraints, Sipp
+from .timeline import INF, DurationModel, Heuristic, StateSpace
+
+log = logging.getLogger(__name__)
+
+METHODS = ("auto", "ccbs", "prioritised")
+
+
+@dataclass
+class MissionOptions:
+    """method: ``auto`` (prioritised first, CCBS unless that is already optimal), ``ccbs`` or
+    ``prioritised``. budget: constraint-tree nodes CCBS may expand. horizon_s: latest finish
+    SIPP considers (default: twice the longest solo plan plus the sum of all). swing_time: OMPL
+    seconds per attempt (as ``plan --swing-time``). max_rounds: motion-level rounds per robot in
+    prioritised and solo planning. baselines: also run independent and prioritised planning."""
+
+    method: str = "auto"
+    budget: int = 200
+    horizon_s: float | None = None
+    swing_time: float = 0.5
+    max_rounds: int = 60
+    baselines: bool = True
+    resolution: float = 0.01
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise QueryError(f"method: expected one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.budget < 1 or self.max_rounds < 1:
+            raise QueryError("budget and max_rounds must be >= 1")
+
+
+class RobotContext:
+    """Everything one robot model needs: the robot, its collision scene and refiner, its
+    state space, duration model, heuristic and SIPP (robots of one model share them)."""
+
+    def __init__(self, truss: Truss, graph, robot: Robot, margin: float, seed: int, swing_time: float) -> None:
+        from ..collision import Scene
+
+        self.truss, self.robot = truss, robot
+        options = RefineOptions(swing=SwingOptions(time_limit=swing_time), margin=margin)
+        self.scene = Scene(truss, robot, margin)
+        self.refiner = Refiner(truss, robot, self.scene, options, seed)
+        self.space = StateSpace(graph)
+        self.model = DurationModel(self.space, float(np.min(robot.max_velocity)), options.grip_time)
+        self.heuristic = Heuristic(self.space, self.model)
+        self.sipp: Sipp | None = None
+
+
+def _node_zone(truss: Truss, robots: list[Robot], margin: float) -> float:
+    """Radius around a ball centre that a robot docked there fills: ball + longest gripper shape."""
+    grip = max((bounding_radius(s.kind, tuple(s.dims), 0.0) * 2 for r in robots for s in r.collision_shapes()
+                if s.gripper is not None), default=0.1)
+    return truss.node_radius + grip + margin
+
+
+def _obstacle_node_constraints(truss: Truss, ob: KeyframeBody, zone: float, cons: Constraints) -> None:
+    """Ball heads the obstacle comes within ``zone`` of are forbidden to every robot then (route level)."""
+    t0, t1 = float(ob.times[0]), float(ob.times[-1])
+    P = ob.poses_at(ob.times)[:, 0, :3, 3]
+    path_len = float(np.linalg.norm(np.diff(P, axis=0), axis=1).sum()) if len(P) > 1 else 0.0
+    n = max(2, math.ceil(path_len / 0.02) + 1)
+    ts = np.linspace(t0, t1, n) if t1 > t0 else np.array([t0])
+    poses = ob.poses_at(ts)[:, 0]
+    lo = P.min(axis=0) - ob.radii[0] - zone
+    hi = P.max(axis=0) + ob.radii[0] + zone
+    near = np.flatnonzero(np.all((truss.xyz >= lo) & (truss.xyz <= hi), axis=1))
+    geom = ob.geoms[0]
+    obj = fcl.CollisionObject(geom, fcl.Transform())
+    req, res = fcl.CollisionRequest(), fcl.CollisionResult()
+    dt = (ts[1] - ts[0]) if len(ts) > 1 else 0.0
+    for v in near.tolist():
+        ball = fcl.CollisionObject(fcl.Sphere(zone), fcl.Transform(truss.xyz[v]))
+        hit = []
+        for T in poses:
+            obj.setTransform(fcl.Transform(T[:3, :3], T[:3, 3]))
+            hit.append(bool(fcl.collide(obj, ball, req, res)))
+        hit_arr = np.array(hit)
+        if not hit_arr.any():
+            continue
+        k = 0
+        while k < len(ts):
+            if not hit_arr[k]:
+                k += 1
+                continue
+            m = k
+            while m + 1 < len(ts) and hit_arr[m + 1]:
+                m += 1
+            a = 0.0 if k == 0 else ts[k] - dt
+            b = INF if m == len(ts) - 1 else ts[m] + dt
+            cons.forbid_node(v, max(0.0, a), b)
+            k = m + 1
+
+
+def _trajectory_obstacle(ob, margin: float, truss: Truss, cons: Constraints) -> TrajectoryBody:
+    """Another robot's trajectory file as a moving obstacle; the ball heads it grips are taken."""
+    tr = load_trajectory(ob.trajectory)
+    robot = load_robot(tr.robot_path) if tr.robot_path is not None else load_robot("default")
+    t = tr.t + ob.t_offset
+    for g in tr.grips:
+        gt = float(g["t"]) + ob.t_offset
+        release = min((float(s["t_start"]) + ob.t_offset for s in tr.swings
+                       if s.get("from_node") == g["node"] and float(s["t_start"]) + ob.t_offset >= gt - 1e-9),
+                      default=INF)
+        try:
+            v = truss.index(int(g["node"]))
+        except Exception:
+            raise MissionFileError(f"obstacle {ob.name!r}: its trajectory grips node {g['node']}, "
+                                   "which is not in the mission's truss") from None
+        cons.forbid_node(v, max(0.0, gt if gt > t[0] + 1e-9 else 0.0), release)
+    return TrajectoryBody(ob.name, robot, t, tr.q, tr.stance, tr.base_pose, margin)
+
+
+def _check_task(truss: Truss, graph, name: str, start: int, goal: int) -> None:
+    for role, nid in (("start", start), ("goal", goal)):
+        try:
+            i = truss.index(nid)
+        except Exception:
+            raise QueryError(f"robot {name!r}: {role} node {nid} is not in truss {truss.name!r}") from None
+        if not graph.usable[i]:
+            raise QueryError(f"robot {name!r}: {role} node {nid} is blocked or covered by an obstacle")
+
+
+def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions | None = None,
+                 seed: int | None = None) -> MissionPlan:
+    """Plan every robot of ``mission`` (a :class:`Mission` or a mission file) conflict-free.
+
+    Returns a :class:`MissionPlan`; an unsolvable mission is a status (``NO_PLAN``, ``BUDGET``,
+    ``NO_MOTION``) with a message, bad input raises a :class:`~trussmp.TrussmpError`.
+    """
+    t_start = time.perf_counter()
+    if not isinstance(mission, Mission):
+        mission = load_mission(mission)
+    if options is None:
+        o = mission.options
+        options = MissionOptions(method=o.get("method", "auto"), budget=o.get("budget", 200),
+                                 horizon_s=o.get("horizon_s"), swing_time=float(o.get("swing_time", 0.5)),
+                                 max_rounds=int(o.get("max_rounds", 60)))
+    seed = mission.seed if seed is None else seed
+    truss = load_truss(mission.truss)
+    if mission.static_obstacles:
+        truss = truss.with_obstacles(tuple(truss.obstacles) + tuple(mission.static_obstacles))
+    graph = build_step_graph(truss, *mission.reach)
+    robots: dict[str, Robot] = {}
+    for task in mission.robots:
+        if task.robot not in robots:
+            robots[task.robot] = load_robot(task.robot)
+        _check_task(truss, graph, task.name, task.start, task.goal)
+    contexts = {k: RobotContext(truss, graph, r, mission.margin, seed, options.swing_time) for k, r in robots.items()}
+    # moving obstacles: bodies for the motion level, forbidden ball heads for the route level
+    shared = Constraints()
+    bodies: list[Body] = []
+    zone = _node_zone(truss, list(robots.values()), mission.margin)
+    for ob in mission.moving_obstacles:
+        if ob.trajectory is not None:
+            bodies.append(_trajectory_obstacle(ob, mission.margin, truss, shared))
+        else:
+            kb = KeyframeBody(ob)
+            _obstacle_node_constraints(truss, kb, zone, shared)
+            bodies.append(kb)
+    for ctx in contexts.values():
+        ctx.sipp = Sipp(ctx.space, ctx.model, ctx.heuristic, shared)
+    # canonical order: never the listing order or the names
+    tasks = sorted(mission.robots, key=lambda r: (r.start, r.goal, r.robot))
+    agents = [Agent(r.name, truss.index(r.start), truss.index(r.goal), contexts[r.robot], (r.start, r.goal, r.robot))
+              for r in tasks]
+    search = Search(agents, shared, bodies, INF, mission.margin, options.resolution)
+    plan = MissionPlan(MissionStatus.NO_MOTION, mission=mission, truss=truss)
+
+    # each robot alone: the lower bound, the root of CCBS and the independent baseline
+    solo: list[tuple[Any, Placed]] = []
+    for i in range(len(agents)):
+        out = refine_solo(search, i, options.max_rounds)
+        if isinstance(out, str):
+            plan.message = f"robot {agents[i].name!r} cannot reach its goal even alone: {out}"
+            plan.time_s = time.perf_counter() - t_start
+            plan.stats = _stats(search)
+            return plan
+        solo.append(out)
+    # the durations may have been learnt after an early robot's solo plan: re-plan until stable
+    for i in range(len(agents)):
+        out = refine_solo(search, i, options.max_rounds)
+        if not isinstance(out, str):
+            solo[i] = out
+    solo_t = [r.finish for r, _ in solo]
+    search.horizon = options.horizon_s or (2 * max(solo_t) + sum(solo_t))
+    independent = _independent(search, [p for _, p in solo])
+    plan.baselines["independent"] = independent
+    order = sorted(range(len(agents)), key=lambda i: (-solo_t[i], agents[i].key))
+
+    best: SearchResult | None = None
+    method = ""
+    pp: SearchResult | None = None
+    if options.method in ("auto", "prioritised") or options.baselines:
+        t0 = time.perf_counter()
+        pp = prioritised(search, order, options.max_rounds)
+        pp_time = time.perf_counter() - t0
+        plan.baselines["prioritised"] = _summary(pp, solo_t) | {"time_s": pp_time}
+        if pp.status == "FOUND" and options.method != "ccbs":
+            best, method = pp, "prioritised"
+    lb = sum(solo_t)
+    if options.method == "ccbs" or (options.method == "auto" and
+                                    (best is None or _sum(best) > lb + 1e-6)):
+        t0 = time.perf_counter()
+        cb = ccbs(search, options.budget, [r for r, _ in solo])
+        plan.stats["ccbs_time_s"] = time.perf_counter() - t0
+        plan.stats["ccbs_status"] = cb.status
+        if cb.status == "FOUND" and (best is None or _sum(cb) <= _sum(best) + 1e-9):
+            best, method = cb, "ccbs"
+        elif best is None:
+            plan.status = MissionStatus(cb.status)
+            plan.message = cb.message
+            plan.conflicts = cb.history
+    if best is None:
+        if pp is not None and options.method == "prioritised":
+            plan.status = MissionStatus(pp.status)
+            plan.message = pp.message
+        plan.stats |= _stats(search)
+        plan.time_s = time.perf_counter() - t_start
+        return plan
+    assert best.routes is not None and best.placed is not None
+    plan.status, plan.method, plan.conflicts = MissionStatus.FOUND, method, best.history
+    makespan = max(r.finish for r in best.routes)
+    by_name = {}
+    for i, (a, r, p) in enumerate(zip(agents, best.routes, best.placed)):
+        ids = list(search.ids(i, r))
+        first = r.swings[0].t0 if r.swings else 0.0
+        wait = r.finish - sum(p.refined.slots)
+        by_name[a.name] = RobotPlan(a.name, ids[0], ids[-1], ids, first, r.finish, max(0.0, wait),
+                                    list(search.ids(i, solo[i][0])), solo_t[i], p.trajectory(makespan),
+                                    a.ctx.robot)
+    plan.robots = [by_name[t.name] for t in mission.robots]  # listing order for output
+    plan.stats |= _stats(search)
+    plan.time_s = time.perf_counter() - t_start
+    plan.stats["time_s"] = plan.time_s
+    return plan
+
+
+def _sum(r: SearchResult) -> float:
+    return float(sum(x.finish for x in r.routes or []))
+
+
+def _summary(r: SearchResult, solo_t: list[float]) -> dict[str, Any]:
+    d: dict[str, Any] = {"status": r.status}
+    if r.status == "FOUND":
+        fin = [x.finish for x in r.routes or []]
+        d |= {"makespan_s": max(fin), "sum_of_durations_s": sum(fin),
+              "sum_over_lower_bound": sum(fin) / sum(solo_t), "conflicts_resolved": len(r.history)}
+    else:
+        d["message"] = r.message
+    return d
+
+
+def _independent(search: Search, placed: list[Placed]) -> dict[str, Any]:
+    """Every robot alone, conflicts ignored: how many pairs would collide or share a ball head."""
+    n = len(placed)
+    routes = [p.timed for p in placed]
+    bad = 0
+    kinds = {"ball head": 0, "robots": 0}
+    for i in range(n):
+        for j in range(i + 1, n):
+            c = search.ball_head_conflict([routes[i], routes[j]])
+            if c is not None:
+                bad += 1
+                kinds["ball head"] += 1
+                continue
+            if search.robot_conflict(placed, [(i, j)]) is not None:
+                bad += 1
+                kinds["robots"] += 1
+    fin = [r.finish for r in routes]
+    return {"pairs": n * (n - 1) // 2, "colliding_pairs": bad, "by_kind": kinds, "collision_free": bad == 0,
+            "makespan_s": max(fin), "sum_of_durations_s": sum(fin)}
+
+
+def _stats(search: Search) -> dict[str, Any]:
+    s = search.stats
+    contexts = {id(a.ctx): a.ctx for a in search.agents}.values()
+    return {"ct_expansions": s.expansions, "ct_generated": s.generated, "sipp_calls": s.sipp_calls,
+            "sipp_expansions": s.sipp_expansions, "route_level_time_s": s.route_time_s,
+            "motion_level_time_s": s.motion_time_s, "refinements": sum(c.refiner.calls for c in contexts),
+            "replans_for_durations": s.replans_for_durations, "banned_steps": s.banned_steps}
+
+
+__all__ = ["METHODS", "MissionOptions", "Path", "plan_mission"]
