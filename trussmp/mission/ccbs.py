@@ -39,7 +39,7 @@ import numpy as np
 from .bodies import FOREVER, Body, TrajectoryBody, collisions
 from .motion import Failed, Placed, Refined, place, slot_shortfalls
 from .sipp import Constraints
-from .timeline import INF, TimedRoute
+from .timeline import BANNED, INF, TimedRoute
 
 log = logging.getLogger(__name__)
 
@@ -138,15 +138,16 @@ class Search:
             ref = a.ctx.refiner.refine(self.ids(i, route))
             if isinstance(ref, Failed):
                 truss = a.ctx.truss
-                tag = f"{ref.holding}-{ref.target}"
-                if tag not in self.banned:
-                    a.ctx.model.ban(truss.index(ref.holding), truss.index(ref.target))
-                    self.banned.add(tag)
-                    self.stats.banned_steps.append(f"{ref.reason}")
+                h, g = truss.index(ref.holding), truss.index(ref.target)
+                k = next((sw.transition for sw in route.swings if sw.c == h and sw.n == g), None)
+                if k is not None and a.ctx.model.slot(k) < BANNED:
+                    n = a.ctx.model.ban(k)
+                    self.stats.banned_steps.append(f"{ref.reason} (and {n - 1} swings like it)")
                 return ref
+            changed = False
             for sw, actual in zip(route.swings, ref.slots):
-                a.ctx.model.learn(sw.transition, actual)
-            if slot_shortfalls(route, ref):
+                changed |= a.ctx.model.learn(sw.transition, actual)
+            if changed or slot_shortfalls(route, ref):
                 self.stats.replans_for_durations += 1
                 return "durations"
             return place(a.name, route, ref)
@@ -351,6 +352,7 @@ def ccbs(search: Search, budget: int, root_routes: list[TimedRoute] | None = Non
             return SearchResult("FOUND", node.routes, info, node.history)
         conflict, placed, _ = info
         last = conflict
+        log.info("CT node %d (cost %.1f): %s", search.stats.expansions, node.cost, _conflict_text(search, conflict))
         search.stats.expansions += 1
         if search.stats.expansions > budget:
             return SearchResult("BUDGET", history=node.history,

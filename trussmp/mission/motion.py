@@ -12,6 +12,7 @@ the common clock, t = 0 being the mission's start.
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -60,7 +61,10 @@ class Refiner:
         if hit is not None:
             return hit
         self.calls += 1
+        t0 = time.perf_counter()
         traj, fail = refine_route(self.truss, list(route_ids), self.robot, self.scene, self.options, rng=self.seed)
+        log.info("refined a route of %d steps in %.2f s: %s", len(route_ids) - 1, time.perf_counter() - t0,
+                 "ok" if traj is not None else fail)
         if traj is None:
             out: Refined | Failed = Failed(route_ids, fail.holding, fail.target, str(fail)) if fail else \
                 Failed(route_ids, route_ids[0], route_ids[1], "refinement failed")

@@ -43,13 +43,16 @@ class MissionOptions:
     """method: ``auto`` (prioritised first, CCBS unless that is already optimal), ``ccbs`` or
     ``prioritised``. budget: constraint-tree nodes CCBS may expand. horizon_s: latest finish
     SIPP considers (default: twice the longest solo plan plus the sum of all). swing_time: OMPL
-    seconds per attempt (as ``plan --swing-time``). max_rounds: motion-level rounds per robot in
+    seconds per attempt (as ``plan --swing-time``; shorter than ``plan``'s 0.5 s: a mission tries
+    many routes, and a swing that needs more is rarely found at all). refine_budget: grip choices
+    per swing the refinement may try while backtracking (``RefineOptions.budget_per_swing``). max_rounds: motion-level rounds per robot in
     prioritised and solo planning. baselines: also run independent and prioritised planning."""
 
     method: str = "auto"
     budget: int = 200
     horizon_s: float | None = None
-    swing_time: float = 0.5
+    swing_time: float = 0.15
+    refine_budget: float = 1.5
     max_rounds: int = 60
     baselines: bool = True
     resolution: float = 0.01
@@ -65,11 +68,13 @@ class RobotContext:
     """Everything one robot model needs: the robot, its collision scene and refiner, its
     state space, duration model, heuristic and SIPP (robots of one model share them)."""
 
-    def __init__(self, truss: Truss, graph, robot: Robot, margin: float, seed: int, swing_time: float) -> None:
+    def __init__(self, truss: Truss, graph, robot: Robot, margin: float, seed: int, swing_time: float,
+                 refine_budget: float = 1.5) -> None:
         from ..collision import Scene
 
         self.truss, self.robot = truss, robot
-        options = RefineOptions(swing=SwingOptions(time_limit=swing_time), margin=margin)
+        options = RefineOptions(swing=SwingOptions(time_limit=swing_time), margin=margin,
+                                budget_per_swing=refine_budget)
         self.scene = Scene(truss, robot, margin)
         self.refiner = Refiner(truss, robot, self.scene, options, seed)
         self.space = StateSpace(graph)
@@ -165,7 +170,7 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
     if options is None:
         o = mission.options
         options = MissionOptions(method=o.get("method", "auto"), budget=o.get("budget", 200),
-                                 horizon_s=o.get("horizon_s"), swing_time=float(o.get("swing_time", 0.5)),
+                                 horizon_s=o.get("horizon_s"), swing_time=float(o.get("swing_time", 0.15)),
                                  max_rounds=int(o.get("max_rounds", 60)))
     seed = mission.seed if seed is None else seed
     truss = load_truss(mission.truss)
@@ -177,7 +182,8 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
         if task.robot not in robots:
             robots[task.robot] = load_robot(task.robot)
         _check_task(truss, graph, task.name, task.start, task.goal)
-    contexts = {k: RobotContext(truss, graph, r, mission.margin, seed, options.swing_time) for k, r in robots.items()}
+    contexts = {k: RobotContext(truss, graph, r, mission.margin, seed, options.swing_time, options.refine_budget)
+                for k, r in robots.items()}
     # moving obstacles: bodies for the motion level, forbidden ball heads for the route level
     shared = Constraints()
     bodies: list[Body] = []
@@ -204,8 +210,7 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
         out = refine_solo(search, i, options.max_rounds)
         if isinstance(out, str):
             plan.message = f"robot {agents[i].name!r} cannot reach its goal even alone: {out}"
-            plan.time_s = time.perf_counter() - t_start
-            plan.stats = _stats(search)
+            _finish(plan, search, t_start)
             return plan
         solo.append(out)
     # the durations may have been learnt after an early robot's solo plan: re-plan until stable
@@ -226,7 +231,8 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
         t0 = time.perf_counter()
         pp = prioritised(search, order, options.max_rounds)
         pp_time = time.perf_counter() - t0
-        plan.baselines["prioritised"] = _summary(pp, solo_t) | {"time_s": pp_time}
+        plan.baselines["prioritised"] = _summary(pp, solo_t)
+        plan.timings["prioritised"] = pp_time
         if pp.status == "FOUND" and options.method != "ccbs":
             best, method = pp, "prioritised"
     lb = sum(solo_t)
@@ -234,7 +240,7 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
                                     (best is None or _sum(best) > lb + 1e-6)):
         t0 = time.perf_counter()
         cb = ccbs(search, options.budget, [r for r, _ in solo])
-        plan.stats["ccbs_time_s"] = time.perf_counter() - t0
+        plan.timings["ccbs"] = time.perf_counter() - t0
         plan.stats["ccbs_status"] = cb.status
         if cb.status == "FOUND" and (best is None or _sum(cb) <= _sum(best) + 1e-9):
             best, method = cb, "ccbs"
@@ -246,8 +252,7 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
         if pp is not None and options.method == "prioritised":
             plan.status = MissionStatus(pp.status)
             plan.message = pp.message
-        plan.stats |= _stats(search)
-        plan.time_s = time.perf_counter() - t_start
+        _finish(plan, search, t_start)
         return plan
     assert best.routes is not None and best.placed is not None
     plan.status, plan.method, plan.conflicts = MissionStatus.FOUND, method, best.history
@@ -261,9 +266,7 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
                                     list(search.ids(i, solo[i][0])), solo_t[i], p.trajectory(makespan),
                                     a.ctx.robot)
     plan.robots = [by_name[t.name] for t in mission.robots]  # listing order for output
-    plan.stats |= _stats(search)
-    plan.time_s = time.perf_counter() - t_start
-    plan.stats["time_s"] = plan.time_s
+    _finish(plan, search, t_start)
     return plan
 
 
@@ -303,13 +306,14 @@ def _independent(search: Search, placed: list[Placed]) -> dict[str, Any]:
             "makespan_s": max(fin), "sum_of_durations_s": sum(fin)}
 
 
-def _stats(search: Search) -> dict[str, Any]:
+def _finish(plan: MissionPlan, search: Search, t_start: float) -> None:
     s = search.stats
     contexts = {id(a.ctx): a.ctx for a in search.agents}.values()
-    return {"ct_expansions": s.expansions, "ct_generated": s.generated, "sipp_calls": s.sipp_calls,
-            "sipp_expansions": s.sipp_expansions, "route_level_time_s": s.route_time_s,
-            "motion_level_time_s": s.motion_time_s, "refinements": sum(c.refiner.calls for c in contexts),
-            "replans_for_durations": s.replans_for_durations, "banned_steps": s.banned_steps}
+    plan.stats |= {"ct_expansions": s.expansions, "ct_generated": s.generated, "sipp_calls": s.sipp_calls,
+                   "sipp_expansions": s.sipp_expansions, "refinements": sum(c.refiner.calls for c in contexts),
+                   "replans_for_durations": s.replans_for_durations, "banned_steps": s.banned_steps}
+    plan.time_s = time.perf_counter() - t_start
+    plan.timings |= {"route_level": s.route_time_s, "motion_level": s.motion_time_s, "total": plan.time_s}
 
 
 __all__ = ["METHODS", "MissionOptions", "Path", "plan_mission"]

@@ -81,6 +81,8 @@ class MissionPlan:
     conflicts: list[dict[str, Any]] = field(default_factory=list)
     baselines: dict[str, Any] = field(default_factory=dict)
     stats: dict[str, Any] = field(default_factory=dict)
+    #: wall-clock seconds (route level, motion level, each method); not written to mission.json
+    timings: dict[str, float] = field(default_factory=dict)
     mission: Any = None
     truss: Any = None
     time_s: float = 0.0
@@ -101,7 +103,8 @@ class MissionPlan:
     def lower_bound(self) -> float:
         return float(sum(r.solo_duration_s for r in self.robots))
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self, timings: bool = True) -> dict[str, Any]:
+        """The plan as JSON data; ``timings=False`` leaves wall-clock times out (mission.json)."""
         d: dict[str, Any] = {"format": PLAN_FORMAT, "status": str(self.status), "message": self.message,
                              "method": self.method}
         if self.found:
@@ -110,6 +113,8 @@ class MissionPlan:
                   "sum_over_lower_bound": self.sum_of_durations / self.lower_bound if self.lower_bound else None,
                   "robots": [r.to_dict() for r in self.robots]}
         d |= {"conflicts": self.conflicts, "baselines": self.baselines, "stats": self.stats}
+        if timings:
+            d["timings_s"] = self.timings
         return d
 
     def save(self, out_dir: str | Path) -> Path:
@@ -139,7 +144,7 @@ class MissionPlan:
             tr.save(rdir / "trajectory.json", rdir / "trajectory.csv")
             files[r.name] = {"trajectory": f"{r.name}/trajectory.json", "csv": f"{r.name}/trajectory.csv",
                              "urdf": f"{r.name}/{urdf.name}"} | ({"robot": f"{r.name}/{module.name}"} if module else {})
-        d = self.to_dict()
+        d = self.to_dict(timings=False)
         d["truss"] = truss_name
         d["margin_m"] = float(self.mission.margin) if self.mission is not None else 0.005
         d["moving_obstacles"] = self._save_obstacles(out, truss_path)

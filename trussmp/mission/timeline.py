@@ -12,9 +12,10 @@ Step durations come from the motion model: the free gripper turns about the held
 through the angle between ``p - c`` and ``n - c``, so a rest-to-rest joint motion lasts
 ``V_PEAK * angle / v_max`` (the quintic's peak-to-mean ratio, trussmp.motion.timing),
 plus a fixed part for the retreat, the approach and the dwell. The fixed part and the
-first swing from the stowed pose are calibrated on refined swings (benchmarks/results/
-mission.md); once a route is refined, the measured duration of each of its swings
-replaces the estimate (:class:`DurationModel` overrides).
+first swing from the stowed pose are calibrated on refined swings (direct swings on the
+paper truss and a 6 x 6 prism: 12.6 s at 180 deg, 9.7 s at 135 deg, 5.4 s at 66 deg, first
+swings 4.7-8.9 s), on the long side; once a route is refined, the measured duration of
+each of its swings replaces the estimate (:meth:`DurationModel.learn`).
 """
 
 from __future__ import annotations
@@ -31,9 +32,12 @@ from ..steps import StepGraph
 #: quintic rest-to-rest peak speed / mean speed (trussmp.motion.timing.V_PEAK)
 V_PEAK = 15.0 / 8.0
 #: seconds added to every swing for retreat, approach and dwell (calibrated, see module docstring)
-FIXED_S = 1.7
+FIXED_S = 2.5
+#: factor on the turning time: estimates err on the long side, so that the search prefers swings
+#: it has already refined (and measured) over ones it has not
+PESSIMISM = 1.15
 #: slot of the first swing, from the stowed pose (calibrated: the refined first swings take 4.7-8.9 s)
-FIRST_SWING_S = 9.5
+FIRST_SWING_S = 10.0
 INF = math.inf
 #: slot of a swing the robot cannot make (kept finite for scipy's Dijkstra)
 BANNED = 1e12
@@ -115,11 +119,24 @@ class DurationModel:
         with np.errstate(invalid="ignore", divide="ignore"):
             cos = np.einsum("ij,ij->i", u, v) / np.sqrt(np.einsum("ij,ij->i", u, u) * np.einsum("ij,ij->i", v, v))
         angle = np.arccos(np.clip(np.nan_to_num(cos), -1.0, 1.0))
-        self.estimates = np.where(first, first_s, fixed_s + V_PEAK * angle / self.vmax)
+        self.estimates = np.where(first, first_s, fixed_s + PESSIMISM * V_PEAK * angle / self.vmax)
         self.slots = self.estimates.copy()
         self._slots_l = self.slots.tolist()
         self.overrides: dict[int, float] = {}
         self.version = 0
+        # geometric class of each swing: the two step vectors (mm), the held node's height and the
+        # number of struts at the held and the reached node (edges of the truss differ from its
+        # inside); on a regular truss the same swing recurs, so what is learnt of one holds for its class
+        deg = np.bincount(space.graph.truss.strut_indices.ravel(), minlength=space.graph.n_nodes)
+        vec = np.column_stack([np.where(first[:, None], 0.0, u), v, xyz[sp.c][:, 2:3]])
+        key = np.column_stack([np.round(vec * 1000).astype(np.int64), deg[sp.c], deg[sp.n]])
+        _, self.cls = np.unique(key, axis=0, return_inverse=True)
+        self.cls = self.cls.ravel()
+        order = np.argsort(self.cls, kind="stable")
+        bounds = np.searchsorted(self.cls[order], np.arange(self.cls.max() + 2))
+        self._members = [order[bounds[i]:bounds[i + 1]] for i in range(len(bounds) - 1)]
+        self.class_slot: dict[int, float] = {}
+        self.banned_classes: set[int] = set()
 
     def slot(self, k: int) -> float:
         """Slot of transition ``k`` (seconds)."""
@@ -127,25 +144,39 @@ class DurationModel:
 
     def learn(self, k: int, seconds: float) -> bool:
         """Record a refined swing's slot: the first one replaces the estimate, later ones only
-        lengthen it (the same swing refined in another route's context). True if the slot grew."""
-        grew = seconds > self._slots_l[k] + 1e-9
-        if k in self.overrides and not grew:
+        lengthen it (the same swing refined in another route's context). Swings of the same
+        class not refined yet take the longest slot measured in the class. True if the slot changed."""
+        old = self._slots_l[k]
+        new = max(float(seconds), self.overrides.get(k, 0.0))
+        if k in self.overrides and new <= old + 1e-9:
             return False
-        self.overrides[k] = max(float(seconds), self.overrides.get(k, 0.0))
-        self.slots[k] = self.overrides[k]
-        self._slots_l[k] = self.overrides[k]
+        self.overrides[k] = new
+        self._set(k, new)
+        c = int(self.cls[k])
+        if c not in self.banned_classes and new > self.class_slot.get(c, 0.0):
+            self.class_slot[c] = new
+            for m in self._members[c].tolist():
+                if m not in self.overrides:
+                    self._set(m, new)
+        if abs(new - old) <= 1e-9:
+            return False
         self.version += 1
-        return grew
+        return True
 
-    def ban(self, a: int, b: int) -> None:
-        """The robot cannot make the step a <-> b: no swing along it in either direction."""
-        sp = self.space
-        hit = np.flatnonzero(((sp.c == a) & (sp.n == b)) | ((sp.c == b) & (sp.n == a)))
-        for k in hit.tolist():
-            self.overrides[k] = BANNED
-            self.slots[k] = BANNED
-            self._slots_l[k] = BANNED
+    def _set(self, k: int, value: float) -> None:
+        self.slots[k] = value
+        self._slots_l[k] = value
+
+    def ban(self, k: int) -> int:
+        """The robot could not make swing ``k``: no swing of its class is tried again (returns how many)."""
+        c = int(self.cls[k])
+        self.banned_classes.add(c)
+        members = self._members[c].tolist()
+        for m in members:
+            self.overrides[m] = BANNED
+            self._set(m, BANNED)
         self.version += 1
+        return len(members)
 
 
 class Heuristic:

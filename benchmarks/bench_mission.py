@@ -1,0 +1,151 @@
+"""Multi-robot missions on generated prism trusses: CCBS against independent and prioritised planning.
+
+Instances: triangular_prism(B, B, 2) (B = 10: 242 nodes, B = 20: 882 nodes), k robots
+(2, 4, 8, 16) with random distinct starts and goals, seeded; starts (and goals) at least
+``SPREAD`` m apart so that no two robots overlap where they stand at t = 0 or at the end.
+Per row: success rate, makespan and sum of durations against the lower bound (each robot's
+own optimum with no other robot), conflicts resolved, planning time split into route level
+(SIPP) and motion level (refinement and FCL checks), and the baselines.
+
+    python benchmarks/bench_mission.py [--sizes 10,20] [--robots 2,4,8,16] [--instances 20] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import trussmp as tm
+from trussmp.mission import Mission, MissionOptions, RobotTask, plan_mission
+
+SPREAD = 2.5
+
+
+def instance(bays: int, k: int, seed: int) -> Mission | None:
+    truss = tm.triangular_prism(bays, bays, 2)
+    rng = np.random.default_rng([bays, k, seed])
+    ids = truss.node_ids
+    xyz = truss.xyz
+
+    def pick(exclude: set[int]) -> list[int] | None:
+        out: list[int] = []
+        for i in rng.permutation(len(ids)).tolist():
+            if i in exclude:
+                continue
+            if all(np.linalg.norm(xyz[i] - xyz[j]) >= SPREAD for j in out):
+                out.append(i)
+                if len(out) == k:
+                    return out
+        return None
+
+    starts = pick(set())
+    goals = pick(set(starts or []))
+    if starts is None or goals is None:
+        return None
+    robots = tuple(RobotTask(f"r{n + 1}", "default", int(ids[s]), int(ids[g])) for n, (s, g) in
+                   enumerate(zip(starts, goals)))
+    path = Path(f"/tmp/trussmp_bench_prism_{bays}.json")
+    if not path.exists():
+        tm.save_truss(truss, path)
+    return Mission(str(path), robots, seed=seed, name=f"prism{bays}_k{k}_s{seed}")
+
+
+def run(bays: int, k: int, seed: int, budget: int) -> dict:
+    m = instance(bays, k, seed)
+    if m is None:
+        return {"bays": bays, "robots": k, "seed": seed, "status": "NO_INSTANCE"}
+    t0 = time.perf_counter()
+    plan = plan_mission(m, MissionOptions(budget=budget))
+    wall = time.perf_counter() - t0
+    d = plan.to_dict()
+    row = {"bays": bays, "nodes": 2 * (bays + 1) ** 2, "robots": k, "seed": seed, "status": str(plan.status),
+           "method": plan.method, "time_s": wall, "route_s": plan.timings.get("route_level"),
+           "motion_s": plan.timings.get("motion_level"), "ct_expansions": d["stats"].get("ct_expansions"),
+           "refinements": d["stats"].get("refinements"), "independent": d["baselines"].get("independent"),
+           "prioritised": d["baselines"].get("prioritised"), "message": plan.message}
+    if plan.found:
+        row |= {"makespan_s": plan.makespan, "sum_s": plan.sum_of_durations, "lower_bound_s": plan.lower_bound,
+                "ratio": plan.sum_of_durations / plan.lower_bound, "conflicts": len(plan.conflicts)}
+    return row
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sizes", default="10,20")
+    ap.add_argument("--robots", default="2,4,8,16")
+    ap.add_argument("--instances", type=int, default=20)
+    ap.add_argument("--budget", type=int, default=200)
+    ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows_path = out / "mission_rows.jsonl"
+    done = set()
+    if rows_path.exists():
+        for line in rows_path.read_text().splitlines():
+            r = json.loads(line)
+            done.add((r["bays"], r["robots"], r["seed"]))
+    with rows_path.open("a") as fh:
+        for bays in map(int, args.sizes.split(",")):
+            for k in map(int, args.robots.split(",")):
+                for seed in range(args.instances):
+                    if (bays, k, seed) in done:
+                        continue
+                    row = run(bays, k, seed, args.budget)
+                    fh.write(json.dumps(row, default=float) + "\n")
+                    fh.flush()
+                    print(json.dumps({x: row.get(x) for x in ("bays", "robots", "seed", "status", "method", "time_s",
+                                                             "ratio", "conflicts")}, default=float), flush=True)
+    table(rows_path, out / "mission.md")
+    return 0
+
+
+def _med(xs: list[float]) -> str:
+    if not xs:
+        return "-"
+    return f"{statistics.median(xs):.3g} ({min(xs):.3g}-{max(xs):.3g})"
+
+
+def table(rows_path: Path, md_path: Path) -> None:
+    rows = [json.loads(x) for x in rows_path.read_text().splitlines()]
+    groups: dict[tuple[int, int], list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["bays"], r["robots"]), []).append(r)
+    lines = [
+        "# Multi-robot missions on generated prism trusses",
+        "",
+        f"Machine: {platform.machine()}, {platform.processor() or 'cpu'}; Python {sys.version.split()[0]}; "
+        "shared 2-core VM (other jobs ran at the same time: times are noisy).",
+        "Command: `nice python benchmarks/bench_mission.py` (seeds 0..19 per row; rows in mission_rows.jsonl).",
+        "Cells: median (min-max) over the solved instances; ratio = sum of durations / lower bound (each",
+        "robot's own optimum alone). Independent = every robot planned alone: instances where some pair",
+        "collides or shares a ball head. Prioritised = baseline, longest solo plan first.",
+        "",
+        "| nodes | robots | solved | ratio | makespan s | conflicts | plan s | route s | motion s "
+        "| independent collides | prioritised solved | prioritised ratio |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for (bays, k), rs in sorted(groups.items()):
+        ok = [r for r in rs if r["status"] == "FOUND"]
+        ind = [r for r in rs if r.get("independent")]
+        pp = [r for r in rs if r.get("prioritised")]
+        pok = [r for r in pp if r["prioritised"].get("status") == "FOUND"]
+        lines.append(
+            f"| {2 * (bays + 1) ** 2} | {k} | {len(ok)}/{len(rs)} | {_med([r['ratio'] for r in ok])} "
+            f"| {_med([r['makespan_s'] for r in ok])} | {_med([r['conflicts'] for r in ok])} "
+            f"| {_med([r['time_s'] for r in rs])} | {_med([r['route_s'] for r in rs if r.get('route_s') is not None])} "
+            f"| {_med([r['motion_s'] for r in rs if r.get('motion_s') is not None])} "
+            f"| {sum(1 for r in ind if not r['independent']['collision_free'])}/{len(ind)} "
+            f"| {len(pok)}/{len(pp)} | {_med([r['prioritised']['sum_over_lower_bound'] for r in pok])} |")
+    md_path.write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

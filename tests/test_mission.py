@@ -1,0 +1,152 @@
+"""Missions end to end: two robots crossing on the paper truss, a corridor, a moving box, order, checks."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from trussmp.cli import main
+from trussmp.mission import MissionStatus, load_mission, plan_mission
+from trussmp.mission.check import check_mission
+
+CROSS = """format: trussmp.mission/1
+truss: paper
+seed: 1
+robots:
+  - {name: r1, robot: default, start: 9, holding: A, goal: 21}
+  - {name: r2, robot: default, start: 21, holding: A, goal: 9}
+"""
+SWAPPED = """format: trussmp.mission/1
+truss: paper
+seed: 1
+robots:
+  - {name: first, robot: default, start: 21, holding: A, goal: 9}
+  - {name: second, robot: default, start: 9, holding: A, goal: 21}
+"""
+
+
+@pytest.fixture(scope="module")
+def crossing(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cross")
+    (d / "cross.yaml").write_text(CROSS)
+    plan = plan_mission(d / "cross.yaml")
+    if plan.found:
+        plan.save(d / "out")
+    return d, plan
+
+
+def test_crossing_robots_plan_is_found_and_verified(crossing):
+    d, plan = crossing
+    assert plan.status is MissionStatus.FOUND, plan.message
+    r1, r2 = plan.robots
+    assert (r1.route[0], r1.route[-1], r2.route[0], r2.route[-1]) == (9, 21, 21, 9)
+    # they cannot both follow their own optimum: one waits or detours
+    assert {r1.resolved_by, r2.resolved_by} - {"none"}
+    assert plan.sum_of_durations > plan.lower_bound
+    assert plan.baselines["independent"]["colliding_pairs"] == 1
+    check = check_mission(d / "out")
+    assert check.ok, check.summary()
+    # one clock: every trajectory starts at 0 and runs to the makespan
+    for r in plan.robots:
+        assert r.trajectory.t[0] == 0.0 and r.trajectory.t[-1] == pytest.approx(plan.makespan)
+
+
+def test_saved_folder_is_self_contained_and_names_the_conflicts(crossing, tmp_path):
+    d, plan = crossing
+    moved = tmp_path / "moved"
+    shutil.copytree(d / "out", moved)
+    m = json.loads((moved / "mission.json").read_text())
+    assert m["status"] == "FOUND" and m["conflicts"] and "timings_s" not in m
+    for c in m["conflicts"]:
+        assert c["kind"] in ("ball head", "robots") and c["constrained"] in ("r1", "r2")
+    for r in m["robots"]:
+        tj = json.loads((moved / r["files"]["trajectory"]).read_text())
+        assert not tj["truss"].startswith("/") and not tj["robot_urdf"].startswith("/")
+    assert check_mission(moved).ok
+
+
+def test_check_finds_a_collision_when_one_robot_is_moved_in_time(crossing, tmp_path):
+    """The independent check can fail: replay r2 without its waits (its solo timing)."""
+    d, plan = crossing
+    bad = tmp_path / "bad"
+    shutil.copytree(d / "out", bad)
+    m = json.loads((bad / "mission.json").read_text())
+    # put both robots' trajectories on top of each other: r2 plays r1's file
+    (bad / "r2" / "trajectory.json").write_text((bad / "r1" / "trajectory.json").read_text())
+    check = check_mission(bad)
+    assert not check.ok and (check.collisions or check.ball_heads)
+    assert m["robots"][0]["name"] == "r1"
+
+
+def test_listing_order_changes_nothing_but_names(crossing, tmp_path):
+    _, plan = crossing
+    (tmp_path / "swapped.yaml").write_text(SWAPPED)
+    other = plan_mission(tmp_path / "swapped.yaml")
+    assert other.found
+    by_start = {r.start: r for r in other.robots}
+    for r in plan.robots:
+        o = by_start[r.start]
+        assert o.route == r.route and o.end_s == pytest.approx(r.end_s)
+        assert np.array_equal(o.trajectory.q, r.trajectory.q) and np.array_equal(o.trajectory.t, r.trajectory.t)
+
+
+CORRIDOR = {"format": "trussmp.truss/1", "name": "corridor", "units": "m",
+            "nodes": [{"id": i + 1, "xyz": [float(i), 0.0, 0.0]} for i in range(6)],
+            "struts": [[i, i + 1] for i in range(1, 6)]}
+
+
+def test_corridor_where_robots_cannot_pass_exits_3_with_the_reason(tmp_path, capsys):
+    (tmp_path / "corridor.json").write_text(json.dumps(CORRIDOR))
+    (tmp_path / "m.yaml").write_text("format: trussmp.mission/1\ntruss: corridor.json\nrobots:\n"
+                                     "  - {name: east, start: 1, goal: 6}\n  - {name: west, start: 6, goal: 1}\n"
+                                     "options: {budget: 40}\n")
+    code = main(["mission", str(tmp_path / "m.yaml"), "--out", str(tmp_path / "out")])
+    out = capsys.readouterr().out
+    assert code == 3 and not (tmp_path / "out").exists()
+    assert ("NO_PLAN" in out or "BUDGET" in out) and "ball head" in out
+
+
+BOX = """format: trussmp.mission/1
+truss: paper
+seed: 1
+robots:
+  - {name: r1, start: 16, goal: 20}
+obstacles:
+  - name: sweeper
+    type: box
+    size: [0.3, 0.3, 0.3]
+    keyframes:
+      - {t: 5.0, center: [0.99, -0.5, 0.5]}
+      - {t: 15.0, center: [0.99, 3.5, 0.5]}
+"""
+
+
+def test_moving_box_across_node_18_is_avoided(tmp_path):
+    (tmp_path / "box.yaml").write_text(BOX)
+    m = load_mission(tmp_path / "box.yaml")
+    ob = m.moving_obstacles[0]
+    assert np.allclose(ob.pose_at(9.98)[:3, 3], [0.99, 1.49, 0.5], atol=0.01)  # over node 18 mid-sweep
+    alone = plan_mission(m.__class__(**{**m.__dict__, "moving_obstacles": ()}))
+    assert alone.found and 18 in alone.robots[0].route  # without the box the robot uses node 18 ...
+    plan = plan_mission(m)
+    assert plan.found, plan.message
+    plan.save(tmp_path / "out")
+    assert check_mission(tmp_path / "out").ok
+    traj = plan.robots[0].trajectory
+    held = {n for t, n in zip(traj.t, traj.stance_node) if 5.0 <= t <= 15.0}
+    assert 18 not in held  # ... and with it never holds 18 while the box passes
+    # the check sees the box: the obstacle-blind plan collides with it
+    alone.mission = m
+    alone.save(tmp_path / "blind")
+    assert not check_mission(tmp_path / "blind").ok
+
+
+def test_same_mission_same_bytes(tmp_path):
+    (tmp_path / "box.yaml").write_text(BOX)
+    a = plan_mission(tmp_path / "box.yaml")
+    b = plan_mission(tmp_path / "box.yaml")
+    a.save(tmp_path / "a")
+    b.save(tmp_path / "b")
+    for f in ("mission.json", "r1/trajectory.json", "r1/trajectory.csv"):
+        assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
