@@ -53,7 +53,7 @@ def test_crossing_robots_plan_is_found_and_verified(crossing):
 
 
 def test_saved_folder_is_self_contained_and_names_the_conflicts(crossing, tmp_path):
-    d, plan = crossing
+    d, _ = crossing
     moved = tmp_path / "moved"
     shutil.copytree(d / "out", moved)
     m = json.loads((moved / "mission.json").read_text())
@@ -68,7 +68,7 @@ def test_saved_folder_is_self_contained_and_names_the_conflicts(crossing, tmp_pa
 
 def test_check_finds_a_collision_when_one_robot_is_moved_in_time(crossing, tmp_path):
     """The independent check can fail: replay r2 without its waits (its solo timing)."""
-    d, plan = crossing
+    d, _ = crossing
     bad = tmp_path / "bad"
     shutil.copytree(d / "out", bad)
     m = json.loads((bad / "mission.json").read_text())
@@ -118,7 +118,7 @@ obstacles:
     size: [0.3, 0.3, 0.3]
     keyframes:
       - {t: 5.0, center: [0.99, -0.5, 0.5]}
-      - {t: 15.0, center: [0.99, 3.5, 0.5]}
+      - {t: 15.0, center: [0.99, 4.5, 0.5]}
 """
 
 
@@ -126,7 +126,7 @@ def test_moving_box_across_node_18_is_avoided(tmp_path):
     (tmp_path / "box.yaml").write_text(BOX)
     m = load_mission(tmp_path / "box.yaml")
     ob = m.moving_obstacles[0]
-    assert np.allclose(ob.pose_at(9.98)[:3, 3], [0.99, 1.49, 0.5], atol=0.01)  # over node 18 mid-sweep
+    assert np.allclose(ob.pose_at(8.98)[:3, 3], [0.99, 1.49, 0.5], atol=0.01)  # over node 18 mid-sweep
     alone = plan_mission(m.__class__(**{**m.__dict__, "moving_obstacles": ()}))
     assert alone.found and 18 in alone.robots[0].route  # without the box the robot uses node 18 ...
     plan = plan_mission(m)

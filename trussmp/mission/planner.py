@@ -45,8 +45,9 @@ class MissionOptions:
     SIPP considers (default: twice the longest solo plan plus the sum of all). swing_time: OMPL
     seconds per attempt (as ``plan --swing-time``; shorter than ``plan``'s 0.5 s: a mission tries
     many routes, and a swing that needs more is rarely found at all). refine_budget: grip choices
-    per swing the refinement may try while backtracking (``RefineOptions.budget_per_swing``). max_rounds: motion-level rounds per robot in
-    prioritised and solo planning. baselines: also run independent and prioritised planning."""
+    per swing the refinement may try while backtracking (``RefineOptions.budget_per_swing``).
+    max_rounds: motion-level rounds per robot in prioritised and solo planning. baselines: also
+    run prioritised planning when CCBS alone is asked for."""
 
     method: str = "auto"
     budget: int = 200
