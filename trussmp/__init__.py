@@ -47,6 +47,9 @@ _LAZY = {
     "Trajectory": "trussmp.motion", "load_trajectory": "trussmp.motion", "check_trajectory": "trussmp.motion",
     "save_plan": "trussmp.planfolder", "PlanFolder": "trussmp.planfolder",
     "robot_reach": "trussmp.robot.reach", "RobotReach": "trussmp.robot.reach",
+    "plan_mission": "trussmp.mission", "load_mission": "trussmp.mission", "Mission": "trussmp.mission",
+    "MissionPlan": "trussmp.mission", "MissionStatus": "trussmp.mission", "MissionOptions": "trussmp.mission",
+    "MissionFileError": "trussmp.mission", "check_mission": "trussmp.mission",
 }
 
 

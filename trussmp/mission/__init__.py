@@ -17,9 +17,10 @@ from .format import (
     load_mission,
     mission_from_dict,
 )
+from .check import MissionCheck, check_mission
 from .planner import METHODS, MissionOptions, plan_mission
 from .result import MissionPlan, MissionStatus, RobotPlan
 
-__all__ = ["FORMAT", "METHODS", "Keyframe", "Mission", "MissionFileError", "MissionOptions", "MissionPlan",
+__all__ = ["FORMAT", "METHODS", "Keyframe", "MissionCheck", "check_mission", "Mission", "MissionFileError", "MissionOptions", "MissionPlan",
            "MissionStatus", "MovingObstacle", "RobotPlan", "RobotTask", "load_mission", "mission_from_dict",
            "plan_mission"]
