@@ -148,5 +148,10 @@ def test_same_mission_same_bytes(tmp_path):
     b = plan_mission(tmp_path / "box.yaml")
     a.save(tmp_path / "a")
     b.save(tmp_path / "b")
-    for f in ("mission.json", "r1/trajectory.json", "r1/trajectory.csv"):
+    for f in ("mission.json", "r1/trajectory.csv", "r1/truss.json"):
         assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
+    ja, jb = (json.loads((tmp_path / x / "r1" / "trajectory.json").read_text()) for x in "ab")
+    for j in (ja, jb):  # planning wall time is the one field allowed to differ
+        for sw in j["swings"]:
+            sw.pop("plan_time_s")
+    assert ja == jb

@@ -270,7 +270,7 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     o = mission.options
     options = MissionOptions(method=args.method or o.get("method", "auto"),
                              budget=args.budget or int(o.get("budget", 200)), horizon_s=o.get("horizon_s"),
-                             swing_time=float(o.get("swing_time", 0.15)), max_rounds=int(o.get("max_rounds", 60)),
+                             swing_checks=int(o.get("swing_checks", 2500)), max_rounds=int(o.get("max_rounds", 60)),
                              baselines=not args.no_baselines)
     plan = plan_mission(mission, options, seed=args.seed)
     out = plan.to_dict()

@@ -7,6 +7,7 @@ on one clock (CCBS over SIPP at route level, FCL robot-robot checks at motion le
 
 from __future__ import annotations
 
+from .check import MissionCheck, check_mission
 from .format import (
     FORMAT,
     Keyframe,
@@ -17,10 +18,24 @@ from .format import (
     load_mission,
     mission_from_dict,
 )
-from .check import MissionCheck, check_mission
 from .planner import METHODS, MissionOptions, plan_mission
 from .result import MissionPlan, MissionStatus, RobotPlan
 
-__all__ = ["FORMAT", "METHODS", "Keyframe", "MissionCheck", "check_mission", "Mission", "MissionFileError", "MissionOptions", "MissionPlan",
-           "MissionStatus", "MovingObstacle", "RobotPlan", "RobotTask", "load_mission", "mission_from_dict",
-           "plan_mission"]
+__all__ = [
+    "FORMAT",
+    "METHODS",
+    "Keyframe",
+    "Mission",
+    "MissionCheck",
+    "MissionFileError",
+    "MissionOptions",
+    "MissionPlan",
+    "MissionStatus",
+    "MovingObstacle",
+    "RobotPlan",
+    "RobotTask",
+    "check_mission",
+    "load_mission",
+    "mission_from_dict",
+    "plan_mission",
+]

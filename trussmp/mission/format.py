@@ -26,7 +26,7 @@ UNITS = {"m": 1.0, "mm": 1000.0}
 _TOP_KEYS = {"format", "truss", "seed", "robots", "obstacles", "units", "reach", "margin", "options", "name"}
 _ROBOT_KEYS = {"name", "robot", "start", "holding", "goal"}
 _SHAPES = {"box": {"size"}, "sphere": {"radius"}, "cylinder": {"radius", "length"}}
-_OPTION_KEYS = {"method", "budget", "horizon_s", "swing_time", "max_rounds"}
+_OPTION_KEYS = {"method", "budget", "horizon_s", "swing_checks", "max_rounds"}
 
 
 class MissionFileError(TrussmpError):

@@ -42,9 +42,8 @@ METHODS = ("auto", "ccbs", "prioritised")
 class MissionOptions:
     """method: ``auto`` (prioritised first, CCBS unless that is already optimal), ``ccbs`` or
     ``prioritised``. budget: constraint-tree nodes CCBS may expand. horizon_s: latest finish
-    SIPP considers (default: twice the longest solo plan plus the sum of all). swing_time: OMPL
-    seconds per attempt (as ``plan --swing-time``; shorter than ``plan``'s 0.5 s: a mission tries
-    many routes, and a swing that needs more is rarely found at all). refine_budget: grip choices
+    SIPP considers (default: twice the longest solo plan plus the sum of all). swing_checks:
+    validity checks per OMPL attempt (``SwingOptions.max_checks``, a work budget). refine_budget: grip choices
     per swing the refinement may try while backtracking (``RefineOptions.budget_per_swing``).
     max_rounds: motion-level rounds per robot in prioritised and solo planning. baselines: also
     run prioritised planning when CCBS alone is asked for."""
@@ -52,7 +51,7 @@ class MissionOptions:
     method: str = "auto"
     budget: int = 200
     horizon_s: float | None = None
-    swing_time: float = 0.15
+    swing_checks: int = 2500
     refine_budget: float = 1.5
     max_rounds: int = 60
     baselines: bool = True
@@ -69,12 +68,12 @@ class RobotContext:
     """Everything one robot model needs: the robot, its collision scene and refiner, its
     state space, duration model, heuristic and SIPP (robots of one model share them)."""
 
-    def __init__(self, truss: Truss, graph, robot: Robot, margin: float, seed: int, swing_time: float,
+    def __init__(self, truss: Truss, graph, robot: Robot, margin: float, seed: int, swing_checks: int,
                  refine_budget: float = 1.5) -> None:
         from ..collision import Scene
 
         self.truss, self.robot = truss, robot
-        options = RefineOptions(swing=SwingOptions(time_limit=swing_time), margin=margin,
+        options = RefineOptions(swing=SwingOptions(max_checks=swing_checks), margin=margin,
                                 budget_per_swing=refine_budget)
         self.scene = Scene(truss, robot, margin)
         self.refiner = Refiner(truss, robot, self.scene, options, seed)
@@ -171,7 +170,7 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
     if options is None:
         o = mission.options
         options = MissionOptions(method=o.get("method", "auto"), budget=o.get("budget", 200),
-                                 horizon_s=o.get("horizon_s"), swing_time=float(o.get("swing_time", 0.15)),
+                                 horizon_s=o.get("horizon_s"), swing_checks=int(o.get("swing_checks", 2500)),
                                  max_rounds=int(o.get("max_rounds", 60)))
     seed = mission.seed if seed is None else seed
     truss = load_truss(mission.truss)
@@ -183,7 +182,7 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
         if task.robot not in robots:
             robots[task.robot] = load_robot(task.robot)
         _check_task(truss, graph, task.name, task.start, task.goal)
-    contexts = {k: RobotContext(truss, graph, r, mission.margin, seed, options.swing_time, options.refine_budget)
+    contexts = {k: RobotContext(truss, graph, r, mission.margin, seed, options.swing_checks, options.refine_budget)
                 for k, r in robots.items()}
     # moving obstacles: bodies for the motion level, forbidden ball heads for the route level
     shared = Constraints()

@@ -118,46 +118,53 @@ class MissionPlan:
         return d
 
     def save(self, out_dir: str | Path) -> Path:
-        """Write the self-contained folder (see the module docstring); returns mission.json's path."""
+        """Write the self-contained folder (see the module docstring) all at once; returns mission.json's path.
+
+        Each robot's folder is a plan folder as ``trussmp plan`` writes it (:func:`trussmp.save_plan`);
+        the whole mission folder is staged and put in place in one step, replacing a previous
+        mission folder (one holding ``mission.json``) and nothing else.
+        """
+        from ..errors import OutputError
+        from ..files import AtomicDirectory
+        from ..planfolder import save_plan
         from ..truss import save_truss
 
         if not self.found:
             raise ValueError("only a found plan can be saved")
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        truss_name = f"{self.truss.name or 'truss'}.json"
-        truss_path = save_truss(self.truss, out / truss_name)
-        files: dict[str, dict[str, str]] = {}
-        for r in self.robots:
+        target = Path(out_dir).absolute()
+        if target.exists() and (not target.is_dir() or (any(target.iterdir())
+                                                        and not (target / "mission.json").is_file())):
+            raise OutputError(f"output folder {out_dir}: exists and is not a mission folder (no mission.json)")
+        with AtomicDirectory(target) as tmp:
+            save_truss(self.truss, tmp / "truss.json")
+            files: dict[str, dict[str, str]] = {}
+            for r in self.robots:
+                assert r.trajectory is not None
+                folder = save_plan(r.trajectory, tmp / r.name, self.truss, r.robot)
+                files[r.name] = {k: f"{r.name}/{Path(v).name}" for k, v in
+                                 (("trajectory", folder.trajectory), ("csv", folder.csv), ("truss", folder.truss),
+                                  ("urdf", folder.robot_urdf), ("robot", folder.robot)) if v is not None}
+            d = self.to_dict(timings=False)
+            d["truss"] = "truss.json"
+            d["margin_m"] = float(self.mission.margin) if self.mission is not None else 0.005
+            d["moving_obstacles"] = self._save_obstacles(tmp)
+            for rd in d["robots"]:
+                rd["files"] = files[rd["name"]]
+            atomic_write_text(tmp / "mission.json", json.dumps(d, indent=1, default=float) + "\n")
+        for r in self.robots:  # the trajectories now name the files in the final folder
             assert r.trajectory is not None
-            rdir = out / r.name
-            rdir.mkdir(parents=True, exist_ok=True)
-            tr = r.trajectory
-            urdf = r.robot.write_urdf(rdir / f"{r.robot.spec.name}.urdf")
-            src = getattr(r.robot.spec, "source", None)
-            module = None
-            if src is not None and Path(src).is_file():
-                module = rdir / Path(src).name
-                text = Path(src).read_text(encoding="utf-8")
-                atomic_write_text(module, text)
-            tr.truss_path, tr.robot_urdf_path, tr.robot_path = truss_path, urdf, module
-            tr.save(rdir / "trajectory.json", rdir / "trajectory.csv")
-            files[r.name] = {"trajectory": f"{r.name}/trajectory.json", "csv": f"{r.name}/trajectory.csv",
-                             "urdf": f"{r.name}/{urdf.name}"} | ({"robot": f"{r.name}/{module.name}"} if module else {})
-        d = self.to_dict(timings=False)
-        d["truss"] = truss_name
-        d["margin_m"] = float(self.mission.margin) if self.mission is not None else 0.005
-        d["moving_obstacles"] = self._save_obstacles(out, truss_path)
-        for rd in d["robots"]:
-            rd["files"] = files[rd["name"]]
-        path = out / "mission.json"
-        atomic_write_text(path, json.dumps(d, indent=1, default=float) + "\n")
-        return path
+            for attr in ("truss_path", "robot_path", "robot_urdf_path"):
+                p = getattr(r.trajectory, attr)
+                if p is not None:
+                    setattr(r.trajectory, attr, target / r.name / Path(p).name)
+        return target / "mission.json"
 
-    def _save_obstacles(self, out: Path, truss_path: Path) -> list[dict[str, Any]]:
-        """Keyframed obstacles inline; another robot's trajectory copied under obstacles/<name>/."""
+    def _save_obstacles(self, out: Path) -> list[dict[str, Any]]:
+        """Keyframed obstacles inline; another robot's trajectory as a plan folder under obstacles/<name>/."""
         from ..motion import load_trajectory
+        from ..planfolder import save_plan
         from ..robot import load_robot
+        from ..truss import load_truss
 
         rows: list[dict[str, Any]] = []
         for ob in getattr(self.mission, "moving_obstacles", ()):
@@ -168,17 +175,12 @@ class MissionPlan:
                 continue
             tr = load_trajectory(ob.trajectory)
             robot = load_robot(tr.robot_path) if tr.robot_path is not None else load_robot("default")
-            odir = out / "obstacles" / ob.name
-            odir.mkdir(parents=True, exist_ok=True)
+            truss = load_truss(tr.truss_path) if tr.truss_path is not None else self.truss
             tr.t = tr.t + ob.t_offset
             tr.swings = [sw | {"t_start": sw["t_start"] + ob.t_offset, "t_end": sw["t_end"] + ob.t_offset}
                          for sw in tr.swings]
             tr.grips = [g | {"t": g["t"] + ob.t_offset} for g in tr.grips]
-            tr.robot_urdf_path = robot.write_urdf(odir / f"{robot.spec.name}.urdf")
-            if tr.robot_path is not None:
-                tr.robot_path = atomic_write_text(odir / Path(tr.robot_path).name,
-                                                  Path(tr.robot_path).read_text(encoding="utf-8"))
-            tr.truss_path = truss_path
-            tr.save(odir / "trajectory.json")
+            (out / "obstacles").mkdir(exist_ok=True)
+            save_plan(tr, out / "obstacles" / ob.name, truss, robot)
             rows.append({"name": ob.name, "trajectory": f"obstacles/{ob.name}/trajectory.json"})
         return rows

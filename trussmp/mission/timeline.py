@@ -9,13 +9,14 @@ B stowed). A *swing* ``(p, c, n)`` holds ``c``, releases ``p`` when it starts an
 by the node held.
 
 Step durations come from the motion model: the free gripper turns about the held node
-through the angle between ``p - c`` and ``n - c``, so a rest-to-rest joint motion lasts
-``V_PEAK * angle / v_max`` (the quintic's peak-to-mean ratio, trussmp.motion.timing),
-plus a fixed part for the retreat, the approach and the dwell. The fixed part and the
-first swing from the stowed pose are calibrated on refined swings (direct swings on the
-paper truss and a 6 x 6 prism: 12.6 s at 180 deg, 9.7 s at 135 deg, 5.4 s at 66 deg, first
-swings 4.7-8.9 s), on the long side; once a route is refined, the measured duration of
-each of its swings replaces the estimate (:meth:`DurationModel.learn`).
+through the angle between ``p - c`` and ``n - c``, and the swings are timed by TOPP-RA
+(trussmp.motion.timing, the default law) close to the joint speed limit, so a swing
+lasts about ``angle / v_max`` plus a fixed part for the retreat, the approach, the
+blends and the dwell. The fixed part and the first swing from the stowed pose are
+calibrated on refined swings (``plan_motion`` on the paper truss and a 6 x 6 prism,
+slot = motion + dwell: 8.0-8.5 s at 150-180 deg, median 6.6 s at 90-150 deg, first swings
+3.7-6.0 s), on the long side; once a route is refined, the measured slot of each of its
+swings replaces the estimate (:meth:`DurationModel.learn`).
 """
 
 from __future__ import annotations
@@ -29,15 +30,13 @@ from scipy.sparse.csgraph import dijkstra
 
 from ..steps import StepGraph
 
-#: quintic rest-to-rest peak speed / mean speed (trussmp.motion.timing.V_PEAK)
-V_PEAK = 15.0 / 8.0
 #: seconds added to every swing for retreat, approach and dwell (calibrated, see module docstring)
 FIXED_S = 2.5
-#: factor on the turning time: estimates err on the long side, so that the search prefers swings
+#: factor on the turning time; estimates err on the long side, so that the search prefers swings
 #: it has already refined (and measured) over ones it has not
-PESSIMISM = 1.15
-#: slot of the first swing, from the stowed pose (calibrated: the refined first swings take 4.7-8.9 s)
-FIRST_SWING_S = 10.0
+PESSIMISM = 1.0
+#: slot of the first swing, from the stowed pose (calibrated: refined first swings take 3.7-6.0 s)
+FIRST_SWING_S = 6.5
 INF = math.inf
 #: slot of a swing the robot cannot make (kept finite for scipy's Dijkstra)
 BANNED = 1e12
@@ -119,7 +118,7 @@ class DurationModel:
         with np.errstate(invalid="ignore", divide="ignore"):
             cos = np.einsum("ij,ij->i", u, v) / np.sqrt(np.einsum("ij,ij->i", u, u) * np.einsum("ij,ij->i", v, v))
         angle = np.arccos(np.clip(np.nan_to_num(cos), -1.0, 1.0))
-        self.estimates = np.where(first, first_s, fixed_s + PESSIMISM * V_PEAK * angle / self.vmax)
+        self.estimates = np.where(first, first_s, fixed_s + PESSIMISM * angle / self.vmax)
         self.slots = self.estimates.copy()
         self._slots_l = self.slots.tolist()
         self.overrides: dict[int, float] = {}
