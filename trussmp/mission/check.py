@@ -224,7 +224,7 @@ def check_mission(path: str | Path, resolution: float = 0.01, grip_tol: float = 
             for idx in range(len(ts)):
                 T = o.pose_at(float(ts[idx]))
                 c, rr = centre[x]
-                if np.linalg.norm(c[idx] - T[:3, 3]) > rr + float(np.linalg.norm(o.dims)):
+                if np.linalg.norm(c[idx] - T[:3, 3]) > rr[idx] + float(np.linalg.norm(o.dims)):
                     continue
                 P = poses_at(x, r, idx)
                 if any(collide(r.geoms[y], P[y], g, T) for y in range(len(P))):
