@@ -8,6 +8,9 @@ own optimum with no other robot), conflicts resolved, planning time split into r
 (SIPP) and motion level (refinement and FCL checks), and the baselines.
 
     python benchmarks/bench_mission.py [--sizes 10,20] [--robots 2,4,8,16] [--instances 20] [--out DIR]
+                                       [--rows 20:8,10:2]   (rows in this order instead)
+
+Rows already in results/mission_rows.jsonl are not run again (the script resumes).
 """
 
 from __future__ import annotations
@@ -82,6 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--robots", default="2,4,8,16")
     ap.add_argument("--instances", type=int, default=20)
     ap.add_argument("--budget", type=int, default=200)
+    ap.add_argument("--rows", default=None, help="bays:robots pairs to run in this order, e.g. 20:8,10:2")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
     args = ap.parse_args(argv)
     out = Path(args.out)
@@ -92,17 +96,19 @@ def main(argv: list[str] | None = None) -> int:
         for line in rows_path.read_text().splitlines():
             r = json.loads(line)
             done.add((r["bays"], r["robots"], r["seed"]))
+    pairs = [(b, k) for b in map(int, args.sizes.split(",")) for k in map(int, args.robots.split(","))]
+    if args.rows:
+        pairs = [tuple(map(int, x.split(":"))) for x in args.rows.split(",")]
     with rows_path.open("a") as fh:
-        for bays in map(int, args.sizes.split(",")):
-            for k in map(int, args.robots.split(",")):
-                for seed in range(args.instances):
-                    if (bays, k, seed) in done:
-                        continue
-                    row = run(bays, k, seed, args.budget)
-                    fh.write(json.dumps(row, default=float) + "\n")
-                    fh.flush()
-                    print(json.dumps({x: row.get(x) for x in ("bays", "robots", "seed", "status", "method", "time_s",
-                                                             "ratio", "conflicts")}, default=float), flush=True)
+        for bays, k in pairs:
+            for seed in range(args.instances):
+                if (bays, k, seed) in done:
+                    continue
+                row = run(bays, k, seed, args.budget)
+                fh.write(json.dumps(row, default=float) + "\n")
+                fh.flush()
+                print(json.dumps({x: row.get(x) for x in ("bays", "robots", "seed", "status", "method", "time_s",
+                                                         "ratio", "conflicts")}, default=float), flush=True)
     table(rows_path, out / "mission.md")
     return 0
 

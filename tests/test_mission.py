@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from trussmp.cli import main
-from trussmp.mission import MissionStatus, load_mission, plan_mission
+from trussmp.mission import MissionOptions, MissionStatus, load_mission, plan_mission
 from trussmp.mission.check import check_mission
 
 CROSS = """format: trussmp.mission/1
@@ -26,11 +26,14 @@ robots:
 """
 
 
+CCBS = MissionOptions(method="ccbs", baselines=False)
+
+
 @pytest.fixture(scope="module")
 def crossing(tmp_path_factory):
     d = tmp_path_factory.mktemp("cross")
     (d / "cross.yaml").write_text(CROSS)
-    plan = plan_mission(d / "cross.yaml")
+    plan = plan_mission(d / "cross.yaml", CCBS)  # the conflict search itself, not its prioritised first try
     if plan.found:
         plan.save(d / "out")
     return d, plan
@@ -38,7 +41,7 @@ def crossing(tmp_path_factory):
 
 def test_crossing_robots_plan_is_found_and_verified(crossing):
     d, plan = crossing
-    assert plan.status is MissionStatus.FOUND, plan.message
+    assert plan.status is MissionStatus.FOUND and plan.method == "ccbs", plan.message
     r1, r2 = plan.robots
     assert (r1.route[0], r1.route[-1], r2.route[0], r2.route[-1]) == (9, 21, 21, 9)
     # they cannot both follow their own optimum: one waits or detours
@@ -82,7 +85,7 @@ def test_check_finds_a_collision_when_one_robot_is_moved_in_time(crossing, tmp_p
 def test_listing_order_changes_nothing_but_names(crossing, tmp_path):
     _, plan = crossing
     (tmp_path / "swapped.yaml").write_text(SWAPPED)
-    other = plan_mission(tmp_path / "swapped.yaml")
+    other = plan_mission(tmp_path / "swapped.yaml", CCBS)
     assert other.found
     by_start = {r.start: r for r in other.robots}
     for r in plan.robots:
@@ -155,3 +158,32 @@ def test_same_mission_same_bytes(tmp_path):
         for sw in j["swings"]:
             sw.pop("plan_time_s")
     assert ja == jb
+
+
+def test_mission_html_animates_every_robot(crossing, tmp_path):
+    """Headless Chromium renders the mission preview; both robots are drawn and move between two times."""
+    from test_browser import _differs, find_chromium, screenshots
+
+    from trussmp.mission.view import save_mission_html
+
+    browser = find_chromium()
+    if browser is None:
+        import os
+
+        if os.environ.get("CI"):
+            pytest.fail("chromium is required under CI")
+        pytest.skip("chromium not installed")
+    d, plan = crossing
+    r2 = plan.robots[1].trajectory
+    t_mid = 0.5 * (r2.swings[1]["t_start"] + r2.swings[1]["t_end"])
+    pages = {"a": save_mission_html(tmp_path / "a.html", d / "out", paused_at=0.0),
+             "b": save_mission_html(tmp_path / "b.html", d / "out", paused_at=t_mid)}
+    shots = screenshots(browser, pages, tmp_path)
+    npx = shots["a"].shape[0] * shots["a"].shape[1]
+    # each robot in its own colour: orange (r1) and teal (r2) pixels are both on screen
+    for shot in shots.values():
+        px = shot.reshape(-1, 3)
+        orange = (px[:, 0] > 150) & (px[:, 1] > 60) & (px[:, 1] < 170) & (px[:, 2] < 90)
+        teal = (px[:, 0] < 90) & (px[:, 1] > 100) & (px[:, 2] > 90) & (px[:, 1] - px[:, 0] > 50)
+        assert orange.sum() > 0.001 * npx and teal.sum() > 0.001 * npx
+    assert _differs(shots["a"], shots["b"]).sum() > 0.003 * npx  # the robots moved

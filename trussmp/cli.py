@@ -297,6 +297,32 @@ def _cmd_mission(args: argparse.Namespace) -> int:
         if check is not None:
             print(check.summary())
         print(f"wrote {path} and one folder per robot")
+    if args.html:
+        from .mission.view import save_mission_html
+
+        page = save_mission_html(args.html, out_dir)
+        if not args.json:
+            print(f"wrote {page}")
+    if args.view:
+        import signal
+        import time
+
+        from .mission.view import show_mission
+
+        viewer = show_mission(out_dir)
+        def _terminate(_signum: int, _frame: Any) -> None:  # SIGTERM: stop like Ctrl-C, server included
+            raise KeyboardInterrupt
+
+        previous = signal.signal(signal.SIGTERM, _terminate)
+        try:
+            print(f"meshcat viewer at {viewer.url}  (Ctrl-C to stop)", flush=True)
+            while viewer.running:
+                time.sleep(0.2)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            viewer.close()
+            signal.signal(signal.SIGTERM, previous)
     if check is not None and not check.ok:
         sys.stderr.write(f"trussmp: the independent check failed: {check.summary()}\n")
         return 1
@@ -445,6 +471,8 @@ def build_parser() -> argparse.ArgumentParser:
     mi.add_argument("--budget", type=int, default=None, help="constraint-tree expansions CCBS may spend")
     mi.add_argument("--no-baselines", action="store_true", help="skip the prioritised baseline where not needed")
     mi.add_argument("--no-verify", dest="verify", action="store_false", help="skip the independent check")
+    mi.add_argument("--html", default=None, metavar="FILE", help="also write a static HTML preview of all robots")
+    mi.add_argument("--view", action="store_true", help="serve a live meshcat preview until Ctrl-C")
     mi.add_argument("--json", action="store_true", help="print one JSON object")
     mi.set_defaults(func=_cmd_mission)
 

@@ -1,0 +1,123 @@
+"""Preview of a saved mission: every robot animated on the common clock, each in its own colour,
+with the moving obstacles; a live meshcat server or one self-contained HTML file.
+
+The truss, its static obstacles and every robot's route come from :func:`trussmp.viz.scene.scene`;
+robots and moving obstacles are added under ``trussmp/robots`` and ``trussmp/moving`` and
+animated in one meshcat animation (frame k at t = k / fps).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+from typing import Any
+
+import meshcat.geometry as mg
+import numpy as np
+from meshcat.animation import Animation
+
+from ..files import atomic_write_text, read_json
+from ..motion import load_trajectory
+from ..robot import load_robot
+from ..truss import load_truss
+from .check import _keyframe_obstacle
+from .format import MissionFileError
+
+log = logging.getLogger(__name__)
+
+#: one colour per robot, in listing order (then repeating)
+PALETTE = (0xF08A24, 0x2A9D8F, 0x8E44AD, 0xE63946, 0x457B9D, 0x6A994E, 0xF4A261, 0x1D3557)
+OBSTACLE_COLOR = 0x555555
+MAX_FRAMES = 6000
+
+
+def _state(traj: Any, t: float) -> tuple[np.ndarray, str, np.ndarray]:
+    k = int(np.clip(np.searchsorted(traj.t, t, side="right") - 1, 0, len(traj.t) - 1))
+    if k + 1 < len(traj.t) and traj.t[k + 1] > traj.t[k]:
+        s = float(np.clip((t - traj.t[k]) / (traj.t[k + 1] - traj.t[k]), 0.0, 1.0))
+        return (1 - s) * traj.q[k] + s * traj.q[k + 1], traj.stance[k + 1], traj.base_pose[k + 1]
+    return traj.q[k], traj.stance[k], traj.base_pose[k]
+
+
+def mission_scene(folder: str | os.PathLike, vis: Any = None, *, fps: float = 10.0, play: bool = True) -> Any:
+    """Draw the mission plan in ``folder`` (its ``mission.json``) into ``vis`` (a new offline one if None)."""
+    from ..viz.scene import ROOT, offline_visualizer, scene, shape_mesh
+
+    p = Path(folder)
+    mj = p / "mission.json" if p.is_dir() else p
+    base = mj.resolve().parent
+    d = read_json(mj, MissionFileError, "mission plan")
+    if not isinstance(d, dict) or d.get("status") != "FOUND":
+        raise MissionFileError(f"{mj}: not a found mission plan")
+    truss = load_truss(base / d["truss"])
+    robots = []
+    for rd in d["robots"]:
+        tr = load_trajectory(base / rd["files"]["trajectory"])
+        robots.append((rd["name"], tr, load_robot(tr.robot_path) if tr.robot_path else load_robot("default")))
+    moving = [_keyframe_obstacle(o) for o in d.get("moving_obstacles", []) if "keyframes" in o]
+    for o in d.get("moving_obstacles", []):
+        if "trajectory" in o:
+            tr = load_trajectory(base / o["trajectory"])
+            robots.append((o["name"], tr, load_robot(tr.robot_path) if tr.robot_path else load_robot("default")))
+    if vis is None:
+        vis = offline_visualizer()
+    scene(truss, {name: list(tr.route) for name, tr, _ in robots if tr.route}, vis=vis, play=False)
+    root = vis[ROOT]
+    end = max(float(tr.t[-1]) for _, tr, _ in robots)
+    n = min(MAX_FRAMES, int(end * fps) + 2)
+    times = np.linspace(0.0, end, n)
+    anim = Animation(default_framerate=fps * (n - 1) / end if end > 0 else fps)
+    for k, (name, tr, robot) in enumerate(robots):
+        colour = PALETTE[k % len(PALETTE)]
+        node = root["robots"][name]
+        shapes = robot.collision_shapes()
+        for i, s in enumerate(shapes):
+            v, f = shape_mesh(s.kind, s.dims)
+            node[f"{i:02d}"].set_object(mg.TriangularMeshGeometry(v, f), mg.MeshLambertMaterial(color=colour))
+        for fno, t in enumerate(times):
+            q, st, b = _state(tr, float(t))
+            P = robot.shape_placements(q, st, b)
+            with anim.at_frame(node, fno) as frame:
+                for i in range(len(shapes)):
+                    frame[f"{i:02d}"].set_transform(P[i])
+            if fno == 0:
+                for i in range(len(shapes)):
+                    node[f"{i:02d}"].set_transform(P[i])
+    for ob in moving:
+        v, f = shape_mesh({"box": "box", "sphere": "sphere", "cylinder": "cylinder"}[ob.shape], ob.dims)
+        group = root["moving"]
+        group[ob.name].set_object(mg.TriangularMeshGeometry(v, f),
+                                  mg.MeshLambertMaterial(color=OBSTACLE_COLOR, opacity=0.7))
+        group[ob.name].set_transform(ob.pose_at(0.0))
+        for fno, t in enumerate(times):
+            with anim.at_frame(group, fno) as frame:
+                frame[ob.name].set_transform(ob.pose_at(float(t)))
+    vis.set_animation(anim, play=play, repetitions=1)
+    log.debug("mission scene: %d robots, %d moving obstacles, %d frames", len(robots), len(moving), n)
+    return vis
+
+
+def save_mission_html(path: str | os.PathLike, folder: str | os.PathLike, *, paused_at: float | None = None,
+                      fps: float = 10.0) -> Path:
+    """One self-contained HTML file animating the mission plan in ``folder``."""
+    from ..viz.scene import scene_html
+
+    vis = mission_scene(folder, fps=fps, play=paused_at is None)
+    html = scene_html(vis, paused_at, "trussmp: mission")
+    out = Path(path)
+    atomic_write_text(out, html)
+    return out
+
+
+def show_mission(folder: str | os.PathLike, *, fps: float = 10.0) -> Any:
+    """Serve the mission on a live meshcat server (127.0.0.1); returns the running LiveViewer."""
+    from ..viz.scene import LiveViewer
+
+    viewer = LiveViewer()
+    try:
+        mission_scene(folder, viewer.vis, fps=fps)
+    except BaseException:
+        viewer.close()
+        raise
+    return viewer
