@@ -160,6 +160,33 @@ def test_same_mission_same_bytes(tmp_path):
     assert ja == jb
 
 
+def test_mission_scene_animates_every_robot_and_the_moving_box(crossing, tmp_path):
+    """The scene's own messages: every robot's shapes and the box are animated on the mission clock."""
+    import umsgpack
+
+    from trussmp.mission.view import mission_scene
+
+    d, plan = crossing
+    anim = [umsgpack.unpackb(m) for m in mission_scene(d / "out").window.messages()]
+    anim = next(m for m in anim if m["type"] == "set_animation")["animations"]
+    paths = {a["path"] for a in anim}
+    for r in plan.robots:
+        n = len(r.robot.collision_shapes())
+        assert {f"/meshcat/trussmp/robots/{r.name}/{i:02d}" for i in range(n)} <= paths
+    clip = anim[0]["clip"]
+    last = clip["tracks"][0]["keys"][-1]["time"]
+    assert last / clip["fps"] == pytest.approx(plan.makespan, rel=1e-6)  # the clock is the mission's
+    (tmp_path / "box.yaml").write_text(BOX)
+    box = plan_mission(tmp_path / "box.yaml")
+    box.save(tmp_path / "box")
+    anim = [umsgpack.unpackb(m) for m in mission_scene(tmp_path / "box").window.messages()]
+    anim = next(m for m in anim if m["type"] == "set_animation")["animations"]
+    track = next(a for a in anim if a["path"] == "/meshcat/trussmp/moving/sweeper")["clip"]
+    keys = next(t for t in track["tracks"] if t["name"] == ".position")["keys"]
+    ys = [k["value"][1] for k in keys]
+    assert ys[0] == pytest.approx(-0.5) and ys[-1] == pytest.approx(4.5)  # it sweeps across
+
+
 def test_mission_html_animates_every_robot(crossing, tmp_path):
     """Headless Chromium renders the mission preview; both robots are drawn and move between two times."""
     from test_browser import _differs, find_chromium, screenshots

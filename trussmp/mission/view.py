@@ -67,7 +67,7 @@ def mission_scene(folder: str | os.PathLike, vis: Any = None, *, fps: float = 10
     end = max(float(tr.t[-1]) for _, tr, _ in robots)
     n = min(MAX_FRAMES, int(end * fps) + 2)
     times = np.linspace(0.0, end, n)
-    anim = Animation(default_framerate=fps * (n - 1) / end if end > 0 else fps)
+    anim = Animation(default_framerate=(n - 1) / end if end > 0 else fps)  # frame k at times[k]
     for k, (name, tr, robot) in enumerate(robots):
         colour = PALETTE[k % len(PALETTE)]
         node = root["robots"][name]
