@@ -111,7 +111,11 @@ class Search:
         self.sipp_budget = sipp_budget
         self.stats = Stats()
         self.last_reason = ""
-        self.banned: set[str] = set()
+        # a robot's placed trajectory and the pair checks of two of them are reused across the
+        # constraint tree (a child differs from its parent in one robot)
+        self.placed_cache: dict[tuple, Placed] = {}
+        self.pair_cache: dict[tuple, Conflict | None] = {}
+        self.obstacle_cache: dict[tuple, tuple[Conflict, Body] | None] = {}
 
     # ---- low level --------------------------------------------------------------------
     def plan_one(self, i: int, cons: Constraints) -> TimedRoute | None:
@@ -124,6 +128,10 @@ class Search:
         if res.route is None:
             self.last_reason = f"{a.name}: {res.reason}"
         return res.route
+
+    @staticmethod
+    def key(i: int, route: TimedRoute) -> tuple:
+        return (i, tuple(route.nodes), tuple((s.t0, s.t1) for s in route.swings))
 
     def ids(self, i: int, route: TimedRoute) -> tuple[int, ...]:
         ids = self.agents[i].ctx.truss.node_ids
@@ -150,7 +158,11 @@ class Search:
             if changed or slot_shortfalls(route, ref):
                 self.stats.replans_for_durations += 1
                 return "durations"
-            return place(a.name, route, ref)
+            key = self.key(i, route)
+            hit = self.placed_cache.get(key)
+            if hit is None:
+                hit = self.placed_cache[key] = place(a.name, route, ref)
+            return hit
         finally:
             self.stats.motion_time_s += time.perf_counter() - t0
 
@@ -175,22 +187,37 @@ class Search:
         return p.body(self.agents[i].ctx.robot, self.margin)
 
     def obstacle_conflict(self, i: int, p: Placed) -> tuple[Conflict, Body] | None:
+        key = self.key(i, p.timed)
+        if key in self.obstacle_cache:
+            return self.obstacle_cache[key]
+        t0 = time.perf_counter()
         best = None
         for ob in self.obstacles:
             hits = collisions(self.body(i, p), ob, resolution=self.resolution)
             if hits and (best is None or hits[0].t < best[0].t):
                 best = (Conflict("obstacle", hits[0].t, (i,), other=ob.name), ob)
+        self.obstacle_cache[key] = best
+        self.stats.motion_time_s += time.perf_counter() - t0
         return best
 
     def robot_conflict(self, placed: list[Placed], pairs: list[tuple[int, int]]) -> Conflict | None:
+        """The earliest collision of any of ``pairs`` (each pair's first collision is cached)."""
+        t0 = time.perf_counter()
         best: Conflict | None = None
         for i, j in pairs:
-            t1 = FOREVER if best is None else best.t
-            hits = collisions(self.body(i, placed[i]), self.body(j, placed[j]), 0.0, t1, self.resolution)
-            if hits and (best is None or hits[0].t < best.t - 1e-9):
-                si = self.agents[i].ctx.robot.collision_shapes()[hits[0].shape_a].link
-                sj = self.agents[j].ctx.robot.collision_shapes()[hits[0].shape_b].link
-                best = Conflict("robots", hits[0].t, (i, j), detail=f"{si} <-> {sj}")
+            key = (self.key(i, placed[i].timed), self.key(j, placed[j].timed))
+            if key not in self.pair_cache:
+                hits = collisions(self.body(i, placed[i]), self.body(j, placed[j]), 0.0, FOREVER, self.resolution)
+                c = None
+                if hits:
+                    si = self.agents[i].ctx.robot.collision_shapes()[hits[0].shape_a].link
+                    sj = self.agents[j].ctx.robot.collision_shapes()[hits[0].shape_b].link
+                    c = Conflict("robots", hits[0].t, (i, j), detail=f"{si} <-> {sj}")
+                self.pair_cache[key] = c
+            c = self.pair_cache[key]
+            if c is not None and (best is None or c.t < best.t - 1e-9):
+                best = c
+        self.stats.motion_time_s += time.perf_counter() - t0
         return best
 
     # ---- constraints ----------------------------------------------------------------------
@@ -229,6 +256,14 @@ class Search:
                        cons: Constraints) -> dict:
         """Add to ``cons`` (robot i's) the constraint that resolves robot i's side of a geometric
         conflict at time ``t`` with robot j (or an obstacle); returns a description."""
+        t_start = time.perf_counter()
+        try:
+            return self._constraint_for(i, pi, j, pj, t, cons)
+        finally:
+            self.stats.motion_time_s += time.perf_counter() - t_start
+
+    def _constraint_for(self, i: int, pi: Placed, j: int | None, pj: Placed | Body, t: float,
+                        cons: Constraints) -> dict:
         kind, k, w0, w1 = self._window(pi, t)
         other, o0, o1, o_moving = self._other(j, pj, t)
         res = self.resolution

@@ -204,6 +204,12 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
     search = Search(agents, shared, bodies, INF, mission.margin, options.resolution)
     plan = MissionPlan(MissionStatus.NO_MOTION, mission=mission, truss=truss)
 
+    # warm start: each robot's plan as `trussmp plan` makes it (shortest route, lazy replanning) teaches
+    # the duration model which swings exist and how long they take, and which steps to leave out
+    t0 = time.perf_counter()
+    for a in agents:
+        _warm_start(a, truss, graph, seed)
+    search.stats.motion_time_s += time.perf_counter() - t0
     # each robot alone: the lower bound, the root of CCBS and the independent baseline
     solo: list[tuple[Any, Placed]] = []
     for i in range(len(agents)):
@@ -257,17 +263,46 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
     assert best.routes is not None and best.placed is not None
     plan.status, plan.method, plan.conflicts = MissionStatus.FOUND, method, best.history
     makespan = max(r.finish for r in best.routes)
+    # the lower bound: each robot alone, under what the duration model knows by now (the model
+    # learns during the search, so the solo plan made at the start may no longer be the optimum)
+    lower = []
+    for i in range(len(agents)):
+        r0 = search.plan_one(i, Constraints())
+        lower.append(min(solo_t[i], r0.finish) if r0 is not None else solo_t[i])
     by_name = {}
     for i, (a, r, p) in enumerate(zip(agents, best.routes, best.placed)):
         ids = list(search.ids(i, r))
         first = r.swings[0].t0 if r.swings else 0.0
         wait = r.finish - sum(p.refined.slots)
         by_name[a.name] = RobotPlan(a.name, ids[0], ids[-1], ids, first, r.finish, max(0.0, wait),
-                                    list(search.ids(i, solo[i][0])), solo_t[i], p.trajectory(makespan),
+                                    list(search.ids(i, solo[i][0])), lower[i], p.trajectory(makespan),
                                     a.ctx.robot)
     plan.robots = [by_name[t.name] for t in mission.robots]  # listing order for output
     _finish(plan, search, t_start)
     return plan
+
+
+def _warm_start(a: Agent, truss: Truss, graph, seed: int) -> None:
+    from ..motion import plan_motion
+    from .motion import _segments
+
+    ctx = a.ctx
+    ids = truss.node_ids
+    mp = plan_motion(truss, int(ids[a.start]), int(ids[a.goal]), ctx.robot, graph=graph,
+                     options=ctx.refiner.options, rng=seed)
+    for f in mp.failures:
+        ctx.model.ban_step(truss.index(f.holding), truss.index(f.target))
+    if not mp.found or mp.trajectory is None:
+        return
+    route = tuple(int(v) for v in mp.trajectory.route)
+    ref = _segments(route, mp.trajectory, ctx.refiner.options.grip_time)
+    ctx.refiner.cache.setdefault(route, ref)
+    idx = [truss.index(v) for v in route]
+    s = ctx.space.state(None, idx[0])
+    for k in range(1, len(idx)):
+        tr = ctx.space.transition(s, idx[k])
+        ctx.model.learn(tr, ref.slots[k - 1])
+        s = ctx.space.state(idx[k - 1], idx[k])
 
 
 def _sum(r: SearchResult) -> float:

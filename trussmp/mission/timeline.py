@@ -37,6 +37,9 @@ FIXED_S = 2.5
 PESSIMISM = 1.0
 #: slot of the first swing, from the stowed pose (calibrated: refined first swings take 3.7-6.0 s)
 FIRST_SWING_S = 6.5
+#: added to the estimate of a swing whose class has not been refined yet: many swing geometries
+#: cannot be made at all (and finding out costs a refinement), so known ones are preferred
+UNKNOWN_S = 3.0
 INF = math.inf
 #: slot of a swing the robot cannot make (kept finite for scipy's Dijkstra)
 BANNED = 1e12
@@ -118,7 +121,7 @@ class DurationModel:
         with np.errstate(invalid="ignore", divide="ignore"):
             cos = np.einsum("ij,ij->i", u, v) / np.sqrt(np.einsum("ij,ij->i", u, u) * np.einsum("ij,ij->i", v, v))
         angle = np.arccos(np.clip(np.nan_to_num(cos), -1.0, 1.0))
-        self.estimates = np.where(first, first_s, fixed_s + PESSIMISM * angle / self.vmax)
+        self.estimates = np.where(first, first_s, fixed_s + PESSIMISM * angle / self.vmax) + UNKNOWN_S
         self.slots = self.estimates.copy()
         self._slots_l = self.slots.tolist()
         self.overrides: dict[int, float] = {}
@@ -165,6 +168,14 @@ class DurationModel:
     def _set(self, k: int, value: float) -> None:
         self.slots[k] = value
         self._slots_l[k] = value
+
+    def ban_step(self, c: int, n: int) -> None:
+        """Step c -> n removed (as ``plan_motion`` removes a step it cannot refine): every swing along it."""
+        sp = self.space
+        for m in np.flatnonzero((sp.c == c) & (sp.n == n)).tolist():
+            self.overrides[m] = BANNED
+            self._set(m, BANNED)
+        self.version += 1
 
     def ban(self, k: int) -> int:
         """The robot could not make swing ``k``: no swing of its class is tried again (returns how many)."""
