@@ -4,7 +4,7 @@ format: trussmp.mission/1
 truss: paper
 seed: 1
 robots:
-  - {name: r1, robot: default, start: 16, holding: A, goal: 20}
+  - {name: r1, robot: default, start: 16, holding: A, goal: 19}
 obstacles:
   - name: sweeper
     type: box

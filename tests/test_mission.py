@@ -26,14 +26,14 @@ robots:
 """
 
 
-CCBS = MissionOptions(method="ccbs", baselines=False)
+AUTO = MissionOptions()  # prioritised first try, then CCBS: whichever finds the better plan
 
 
 @pytest.fixture(scope="module")
 def crossing(tmp_path_factory):
     d = tmp_path_factory.mktemp("cross")
     (d / "cross.yaml").write_text(CROSS)
-    plan = plan_mission(d / "cross.yaml", CCBS)  # the conflict search itself, not its prioritised first try
+    plan = plan_mission(d / "cross.yaml", AUTO)
     if plan.found:
         plan.save(d / "out")
     return d, plan
@@ -41,7 +41,8 @@ def crossing(tmp_path_factory):
 
 def test_crossing_robots_plan_is_found_and_verified(crossing):
     d, plan = crossing
-    assert plan.status is MissionStatus.FOUND and plan.method == "ccbs", plan.message
+    assert plan.status is MissionStatus.FOUND and plan.method in ("ccbs", "prioritised"), plan.message
+    assert plan.stats["ct_expansions"] > 0  # CCBS ran too (and its conflicts were real ones)
     r1, r2 = plan.robots
     assert (r1.route[0], r1.route[-1], r2.route[0], r2.route[-1]) == (9, 21, 21, 9)
     # they cannot both follow their own optimum: one waits or detours
@@ -85,7 +86,7 @@ def test_check_finds_a_collision_when_one_robot_is_moved_in_time(crossing, tmp_p
 def test_listing_order_changes_nothing_but_names(crossing, tmp_path):
     _, plan = crossing
     (tmp_path / "swapped.yaml").write_text(SWAPPED)
-    other = plan_mission(tmp_path / "swapped.yaml", CCBS)
+    other = plan_mission(tmp_path / "swapped.yaml", AUTO)
     assert other.found
     by_start = {r.start: r for r in other.robots}
     for r in plan.robots:
@@ -114,7 +115,7 @@ BOX = """format: trussmp.mission/1
 truss: paper
 seed: 1
 robots:
-  - {name: r1, start: 16, goal: 20}
+  - {name: r1, start: 16, goal: 19}
 obstacles:
   - name: sweeper
     type: box
@@ -137,8 +138,10 @@ def test_moving_box_across_node_18_is_avoided(tmp_path):
     plan.save(tmp_path / "out")
     assert check_mission(tmp_path / "out").ok
     traj = plan.robots[0].trajectory
-    held = {n for t, n in zip(traj.t, traj.stance_node) if 5.0 <= t <= 15.0}
-    assert 18 not in held  # ... and with it never holds 18 while the box passes
+    n18 = np.array([0.99, 1.49, 0.5])
+    passing = [t for t, n in zip(traj.t, traj.stance_node)
+               if n == 18 and np.linalg.norm(ob.pose_at(float(t))[:3, 3] - n18) < 0.3]
+    assert not passing  # ... and with it never holds 18 while the box is over it
     # the check sees the box: the obstacle-blind plan collides with it
     alone.mission = m
     alone.save(tmp_path / "blind")

@@ -62,16 +62,10 @@ class _PinRobot:
         self.model = pin.buildModelFromXML(urdf)
         self.data = self.model.createData()
         gm = pin.buildGeomFromUrdfString(self.model, urdf, pin.GeometryType.COLLISION)
-        kinds = {s.link: s for s in robot.collision_shapes()}
         self.geoms, self.frames, self.place = [], [], []
         for go in gm.geometryObjects:
-            link = self.model.frames[go.parentFrame].name
             g = go.geometry
-            shape = kinds.get(link)
-            if isinstance(g, coal.Cylinder) and shape is not None and shape.kind == "capsule":
-                r, h = float(g.radius), 2.0 * float(g.halfLength)
-                geom = coal.Capsule(r + margin, h - 2 * r)  # the URDF cylinder's capsule, as the planner sees it
-            elif isinstance(g, coal.Capsule):
+            if isinstance(g, coal.Capsule):
                 geom = coal.Capsule(float(g.radius) + margin, 2.0 * float(g.halfLength))
             elif isinstance(g, coal.Cylinder):
                 geom = coal.Cylinder(float(g.radius) + margin, 2.0 * float(g.halfLength) + 2 * margin)
@@ -83,7 +77,7 @@ class _PinRobot:
                 raise TrajectoryFileError(f"robot {name!r}: unsupported URDF geometry {type(g).__name__}")
             geom.computeLocalAABB()
             self.geoms.append(geom)
-            self.frames.append(go.parentFrame)
+            self.frames.append(go.parentJoint)  # a geometry's placement is relative to its parent joint
             self.place.append(go.placement.homogeneous)
         self.radius = np.array([float(g.aabb_radius) for g in self.geoms])
         names = list(robot.joint_names)
@@ -103,7 +97,7 @@ class _PinRobot:
     def poses(self, q: np.ndarray, stance: str, base: np.ndarray) -> np.ndarray:
         self._fk(q)
         root = self._root(stance, base)
-        return np.array([root @ self.data.oMf[f].homogeneous @ P for f, P in zip(self.frames, self.place)])
+        return np.array([root @ self.data.oMi[j].homogeneous @ P for j, P in zip(self.frames, self.place)])
 
     def free_dock(self, q: np.ndarray, stance: str, base: np.ndarray) -> np.ndarray:
         self._fk(q)
