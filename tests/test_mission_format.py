@@ -50,6 +50,9 @@ def test_load_json_and_yaml(tmp_path):
                      "keyframes": [{"t": 5, "center": [0, 0, 0]}, {"t": 5, "center": [1, 0, 0]}]}]}, "keyframes[1].t"),
     ({"obstacles": [{"name": "b", "type": "cone", "keyframes": []}]}, "obstacles[0].type"),
     ({"colour": "red"}, "colour"),
+    ({"options": {"budget": "many"}}, "options.budget"),
+    ({"options": {"method": "fast"}}, "options.method"),
+    ({"options": {"horizon_s": -1}}, "options.horizon_s"),
 ])
 def test_bad_fields_name_the_field(tmp_path, patch, field):
     with pytest.raises(MissionFileError) as e:

@@ -286,6 +286,14 @@ def mission_from_dict(d: Any, where: str = "<mission>", base_dir: Path | None = 
     if not isinstance(options, dict):
         raise MissionFileError(f"{where}: options: expected an object")
     _no_unknown(options, _OPTION_KEYS, f"{where}: options")
+    if "method" in options and options["method"] not in ("auto", "ccbs", "prioritised"):
+        raise MissionFileError(f"{where}: options.method: expected auto, ccbs or prioritised, "
+                               f"got {_short(options['method'])}")
+    for key in ("budget", "swing_checks", "max_rounds"):
+        if key in options and (_int(options[key], f"{where}: options.{key}") < 1):
+            raise MissionFileError(f"{where}: options.{key}: expected an integer >= 1")
+    if options.get("horizon_s") is not None:
+        _num(options["horizon_s"], f"{where}: options.horizon_s", positive=True)
     name = d.get("name", Path(where).stem if where != "<mission>" else "mission")
     if not isinstance(name, str):
         raise MissionFileError(f"{where}: name: expected a string")
