@@ -10,7 +10,6 @@ Every problem raises :class:`MissionFileError` with one line naming the file and
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -303,29 +302,15 @@ def mission_from_dict(d: Any, where: str = "<mission>", base_dir: Path | None = 
 
 def load_mission(path: str | os.PathLike) -> Mission:
     """Read a mission file (``.json``, ``.yaml`` or ``.yml``); raises :class:`MissionFileError`."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise MissionFileError(f"{p}: no such mission file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MissionFileError(f"{p}: cannot read: {getattr(exc, 'strerror', None) or exc}") from None
-    if p.suffix.lower() in (".yaml", ".yml"):
-        import yaml
+    from ..safe_input import parse_json, parse_yaml, read_text
 
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            at = f" at line {mark.line + 1}" if mark is not None else ""
-            raise MissionFileError(f"{p}: malformed YAML{at}") from None
-    elif p.suffix.lower() == ".json":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise MissionFileError(f"{p}: malformed JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
-    else:
+    p = Path(path)
+    ext = p.suffix.lower()
+    if ext not in (".json", ".yaml", ".yml"):
         raise MissionFileError(f"{p}: unknown file extension {p.suffix[:10]!r} (expected .json, .yaml or .yml)")
+    text = read_text(p, MissionFileError, "mission")  # size-capped, one-line errors
+    data = parse_yaml(text, str(p), MissionFileError) if ext != ".json" else parse_json(text, str(p),
+                                                                                        MissionFileError)
     m = mission_from_dict(data, str(p), p.resolve().parent)
     return Mission(m.truss, m.robots, m.seed, m.static_obstacles, m.moving_obstacles, m.reach, m.margin,
                    m.options, p.resolve(), m.name)
