@@ -129,7 +129,8 @@ def table(rows_path: Path, md_path: Path) -> None:
         "",
         f"Machine: {platform.machine()}, {platform.processor() or 'cpu'}; Python {sys.version.split()[0]}; "
         "shared 2-core VM (other jobs ran at the same time: times are noisy).",
-        "Command: `nice python benchmarks/bench_mission.py` (seeds 0..19 per row; rows in mission_rows.jsonl).",
+        f"Command: `nice python benchmarks/bench_mission.py --rows ... --instances N`; seeds per row as counted "
+        f"below (0, 1, ...); rows in mission_rows.jsonl; trussmp {tm.__version__}, numpy {np.__version__}.",
         "Cells: median (min-max) over the solved instances; ratio = sum of durations / lower bound (each",
         "robot's own optimum alone). Independent = every robot planned alone: instances where some pair",
         "collides or shares a ball head. Prioritised = baseline, longest solo plan first.",
