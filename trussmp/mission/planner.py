@@ -44,7 +44,7 @@ class MissionOptions:
     ``prioritised``. budget: constraint-tree nodes CCBS may expand. horizon_s: latest finish
     SIPP considers (default: twice the longest solo plan plus the sum of all). swing_checks:
     validity checks per OMPL attempt (``SwingOptions.max_checks``, a work budget). refine_budget: grip choices
-    per swing the refinement may try while backtracking (``RefineOptions.budget_per_swing``).
+    the refinement may try per swing while backtracking (``RefineOptions.retry_budget``).
     max_rounds: motion-level rounds per robot in prioritised and solo planning. baselines: also
     run prioritised planning when CCBS alone is asked for."""
 
@@ -52,7 +52,7 @@ class MissionOptions:
     budget: int = 200
     horizon_s: float | None = None
     swing_checks: int = 2500
-    refine_budget: float = 1.5
+    refine_budget: int = 6
     max_rounds: int = 60
     baselines: bool = True
     resolution: float = 0.01
@@ -69,12 +69,12 @@ class RobotContext:
     state space, duration model, heuristic and SIPP (robots of one model share them)."""
 
     def __init__(self, truss: Truss, graph, robot: Robot, margin: float, seed: int, swing_checks: int,
-                 refine_budget: float = 1.5) -> None:
+                 refine_budget: int = 6) -> None:
         from ..collision import Scene
 
         self.truss, self.robot = truss, robot
         options = RefineOptions(swing=SwingOptions(max_checks=swing_checks), margin=margin,
-                                budget_per_swing=refine_budget)
+                                retry_budget=refine_budget)
         self.scene = Scene(truss, robot, margin)
         self.refiner = Refiner(truss, robot, self.scene, options, seed)
         self.space = StateSpace(graph)
