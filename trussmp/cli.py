@@ -11,6 +11,7 @@ import logging
 import sys
 from typing import Any
 
+from .cliargs import add_reach, seed_type
 from .errors import OptionError, TrussmpError
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_ROUTE = 0, 2, 3
@@ -30,17 +31,6 @@ class _Parser(argparse.ArgumentParser):
         message = message if len(message) <= 200 else message[:197] + "..."
         sys.stderr.write(f"trussmp: error: {message}\n")
         raise UsageError(message)
-
-
-def seed_type(text: str) -> int:
-    """argparse type of --seed: a non-negative integer."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
-    return value
 
 
 def _parse_options(planner: str, pairs: list[str], extra: dict[str, Any]) -> Any:
@@ -258,19 +248,6 @@ def _print_failures(failures: list[Any]) -> None:
     """Removed steps, one per line."""
     for f in failures:
         print(f"  {f}")
-
-
-def add_reach(p: argparse.ArgumentParser, from_robot: bool = True) -> None:
-    """--reach-min/--reach-max; with ``from_robot`` the default longest step is the robot's reach."""
-    from .steps import DEFAULT_REACH
-
-    p.add_argument("--reach-min", type=float, default=0.0, help="shortest step in metres (default 0)")
-    if from_robot:
-        p.add_argument("--reach-max", type=float, default=None,
-                       help="longest step in metres (default: the robot's reach, see 'trussmp robot info')")
-    else:
-        p.add_argument("--reach-max", type=float, default=DEFAULT_REACH[1],
-                       help=f"longest step in metres (default {DEFAULT_REACH[1]:g})")
 
 
 def _resolve_reach(args: argparse.Namespace) -> None:

@@ -16,9 +16,7 @@ import numpy as np
 from .errors import TrussFileError
 from .geometry import rot_z_to, rpy_matrix
 from .safe_input import real, short
-
-#: file units per metre (shared with the truss format)
-UNITS: dict[str, float] = {"m": 1.0, "mm": 1000.0}
+from .units import UNITS, to_file_units
 
 
 def _vec3(value: Any, where: str) -> np.ndarray:
@@ -40,8 +38,6 @@ def _positive(value: Any, where: str) -> float:
 
 def _num_out(values: np.ndarray, per_m: float) -> list[float]:
     """Metres -> file units, exact under the inverse of the loader's conversion."""
-    from .truss import to_file_units  # local: truss imports this module
-
     return [float(v) for v in to_file_units(np.atleast_1d(values), per_m)]
 
 

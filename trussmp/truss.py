@@ -19,41 +19,13 @@ import numpy as np
 
 from .errors import QueryError, TrussFileError
 from .files import atomic_write_text, read_json
-from .obstacles import UNITS, MeshObstacle, Obstacle, obstacle_from_json
+from .obstacles import MeshObstacle, Obstacle, obstacle_from_json
 from .safe_input import real, short, short_path
+from .units import UNITS, to_file_units
 
 FORMAT = "trussmp.truss/1"
 DEFAULT_NODE_RADIUS = 0.04
 DEFAULT_STRUT_RADIUS = 0.015
-
-
-def to_file_units(values_m: np.ndarray, per_m: float) -> np.ndarray:
-    """Metres -> file units such that ``result / per_m`` gives back ``values_m`` bit for bit.
-
-    The loader divides by ``per_m`` (correctly rounded); a plain multiplication can be
-    one ulp off, so nudge the few values that do not invert. Every value the loader
-    produced inverts exactly, so saving in the file's own units round-trips; a value
-    with no exact inverse (about 2 % of arbitrary metre values in mm) keeps the
-    nearest one, at most an ulp away.
-    """
-    m = np.asarray(values_m, dtype=float)
-    if per_m == 1.0:
-        return m.copy()
-    v = m * per_m
-    bad = v / per_m != m
-    for _ in range(4):
-        if not bad.any():
-            break
-        up = np.nextafter(v, np.inf)
-        down = np.nextafter(v, -np.inf)
-        ok_up = bad & (up / per_m == m)
-        ok_down = bad & ~ok_up & (down / per_m == m)
-        v = np.where(ok_up, up, np.where(ok_down, down, v))
-        bad = v / per_m != m
-        # widen the search for the rest
-        v = np.where(bad, np.where(v / per_m < m, up, down), v)
-        bad = v / per_m != m
-    return v
 
 
 def models_dir() -> Path:

@@ -27,7 +27,6 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +38,7 @@ from ..robot import Robot, load_robot
 from ..robot.ik import reach_ok, solve_grip_ik_detailed
 from ..routing import as_rng, plan_route
 from ..routing.base import Objective, RouteResult
+from ..status import Status
 from ..steps import StepGraph, build_step_graph
 from ..truss import Truss
 from .context import StepMemory
@@ -68,11 +68,8 @@ START_BLOCKED = "start grip blocked"
 TIME_LIMIT = "time limit"
 
 
-class MotionStatus(StrEnum):
-    FOUND = "FOUND"
-    NO_ROUTE = "NO_ROUTE"
-    NO_MOTION = "NO_MOTION"
-    TIME_LIMIT = "TIME_LIMIT"
+#: the one status enum of trussmp (a route never answers NO_MOTION)
+MotionStatus = Status
 
 
 @dataclass(frozen=True)

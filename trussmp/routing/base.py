@@ -5,22 +5,16 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
 from ..errors import OptionError
 from ..safe_input import short
+from ..status import Status
 from ..steps import StepGraph
 
 OBJECTIVES = ("length", "steps", "turns")
-
-
-class Status(StrEnum):
-    FOUND = "FOUND"
-    NO_ROUTE = "NO_ROUTE"
-    TIME_LIMIT = "TIME_LIMIT"
 
 
 def _number(value: object) -> bool:
