@@ -9,7 +9,16 @@ The public API; a user never needs deeper imports::
     plan = tm.plan_motion(truss, 9, 21)          # route + collision-checked trajectory
     tm.save_plan(plan, "plan_9_21", truss)       # self-contained folder, written whole
 
-Everything but the exceptions loads on first use.
+Everything but the exceptions loads on first use (``import trussmp`` imports neither
+numpy nor scipy). Besides the calls above it exports their options (``ExactOptions``,
+``ACOOptions``, ``GSAOptions``, ``FusionOptions``, ``RefineOptions``, ``SwingOptions``),
+results (``RouteResult``, ``MotionPlan``, ``StepFailure``, ``TrajectoryCheck``), the one
+``Status`` enum (``MotionStatus`` is the same class), the verifier and the figures.
+
+What a library caller must know: trussmp sets no process-wide state on import or in
+its calls. OMPL's random generator is global to the process; a motion plan seeds it
+for each swing and puts back a fresh random seed afterwards (see
+``trussmp.motion.swing.ompl_seeded``), so do not plan motions from two threads at once.
 """
 
 from __future__ import annotations
@@ -35,7 +44,7 @@ _LAZY = {
     "PLANNERS": "trussmp.routing", "get_planner": "trussmp.routing", "list_planners": "trussmp.routing",
     "plan_route": "trussmp.routing",
     "IndexWeights": "trussmp.routing.base", "Objective": "trussmp.routing.base",
-    "RouteResult": "trussmp.routing.base", "Status": "trussmp.routing.base", "route_metrics": "trussmp.routing.base",
+    "RouteResult": "trussmp.routing.base", "Status": "trussmp.status", "route_metrics": "trussmp.routing.base",
     "StepGraph": "trussmp.steps", "build_step_graph": "trussmp.steps",
     "Truss": "trussmp.truss", "load_truss": "trussmp.truss", "models_dir": "trussmp.truss",
     "save_truss": "trussmp.truss", "truss_from_dict": "trussmp.truss", "truss_to_dict": "trussmp.truss",
@@ -47,15 +56,32 @@ _LAZY = {
     "Trajectory": "trussmp.motion", "load_trajectory": "trussmp.motion", "check_trajectory": "trussmp.motion",
     "save_plan": "trussmp.planfolder", "PlanFolder": "trussmp.planfolder",
     "robot_reach": "trussmp.robot.reach", "RobotReach": "trussmp.robot.reach",
+    # options, results and checks of the calls above
+    "ExactOptions": "trussmp.routing.exact", "ACOOptions": "trussmp.routing.aco", "GSAOptions": "trussmp.routing.gsa",
+    "FusionOptions": "trussmp.routing.fusion", "PlannerInfo": "trussmp.routing", "RouteMetrics": "trussmp.routing.base",
+    "StepFailure": "trussmp.motion", "SwingResult": "trussmp.motion", "TrajectoryCheck": "trussmp.motion",
+    "Verifier": "trussmp.verify", "check_files": "trussmp.verify", "Failure": "trussmp.verify",
+    "load_robot_spec": "trussmp.robot", "LinkShape": "trussmp.robot",
+    # figures (the ``plot`` extra) and previews
+    "plot_routes": "trussmp.viz.figures", "plot_convergence": "trussmp.viz.figures",
+    "plot_sweep": "trussmp.viz.figures", "plot_joints": "trussmp.viz.figures", "read_sweep_csv": "trussmp.viz.figures",
+    "save_html": "trussmp.viz.scene", "show": "trussmp.viz.scene",
 }
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> object:
     if name in _LAZY:
         import importlib
 
-        return getattr(importlib.import_module(_LAZY[name]), name)
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value  # resolve once
+        return value
     raise AttributeError(f"module 'trussmp' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})
+
 
 __all__ = [
     "PLANNERS", "Box", "Cylinder", "IndexWeights", "MeshObstacle", "MissingExtraError", "Objective", "Obstacle",

@@ -6,8 +6,10 @@ Exit codes: 0 success, 2 bad input, 3 no route / no plan.
 from __future__ import annotations
 
 import argparse
+import atexit
 import dataclasses
 import logging
+import os
 import sys
 from typing import Any
 
@@ -386,6 +388,10 @@ def _register_viz(sub: Any) -> None:
 _EXTRA_COMMANDS: list = [_register_viz]
 
 
+#: exit handlers main() registered (once per process)
+_EXIT_HANDLERS: list[Any] = []
+
+
 def _bad_input(message: str, as_json: bool) -> int:
     """Report bad input: one line on stderr and, with --json, one JSON object on stdout."""
     if as_json:
@@ -393,9 +399,21 @@ def _bad_input(message: str, as_json: bool) -> int:
     return EXIT_BAD_INPUT
 
 
+def _quiet_exit() -> None:
+    """At exit, once OMPL was used, send stderr to /dev/null: OMPL's bindings (nanobind) print a
+    "leaked instances" report at interpreter shutdown (API notes, pitfall 10). The command only."""
+    if "ompl" in sys.modules:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.dup2(os.open(os.devnull, os.O_WRONLY), 2)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; exit codes 0, 1 (check failed), 2 (bad input), 3 (no route), 130 (Ctrl-C)."""
     argv = sys.argv[1:] if argv is None else list(argv)
+    if _quiet_exit not in _EXIT_HANDLERS:
+        atexit.register(_quiet_exit)
+        _EXIT_HANDLERS.append(_quiet_exit)
     as_json = "--json" in argv[: argv.index("--")] if "--" in argv else "--json" in argv
     try:
         parser = build_parser()

@@ -13,15 +13,12 @@ stop; when it fires the swing fails with :data:`TIME_LIMIT_MESSAGE` in its messa
 
 from __future__ import annotations
 
-import atexit
 import logging
-import os
-import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -42,8 +39,15 @@ class Checker(Protocol):
     def is_motion_valid(self, q1: np.ndarray, q2: np.ndarray, resolution: float | None = None) -> bool: ...
 
 
-def _ompl():
-    """Import OMPL once: quiet logs, and silence nanobind's leak report at exit (API notes, pitfall 10)."""
+def _ompl() -> tuple[Any, Any, Any]:
+    """Import OMPL once and quieten its log to errors.
+
+    OMPL's bindings (nanobind) print a "leaked instances" report on stderr when the
+    interpreter exits after a swing was planned (API notes, pitfall 10). The library
+    leaves stderr alone; the ``trussmp`` command silences that report at exit
+    (``trussmp.cli.main``), and a script can do the same with
+    ``atexit.register(lambda: os.dup2(os.open(os.devnull, os.O_WRONLY), 2))``.
+    """
     global _OMPL_READY
     from ompl import base as ob
     from ompl import geometric as og
@@ -51,13 +55,6 @@ def _ompl():
 
     if not _OMPL_READY:
         ou.setLogLevel(ou.LOG_ERROR)
-
-        def _quiet_exit() -> None:
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os.dup2(os.open(os.devnull, os.O_WRONLY), 2)
-
-        atexit.register(_quiet_exit)
         _OMPL_READY = True
     return ob, og, ou
 
