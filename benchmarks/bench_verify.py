@@ -132,7 +132,7 @@ def part_build(robot, sizes, repeats: int, old) -> list[dict]:
             t0 = time.perf_counter()
             v = Verifier(truss, robot)
             new_t.append(time.perf_counter() - t0)
-            n_new = len(v._sobjs) + len(v._objs)
+            n_new = len(v.statics.objs) + len(v.urdf.objs)
             if old is not None:
                 t0 = time.perf_counter()
                 ov = old[0].Verifier(truss, _OldRobot(old[1]))

@@ -138,14 +138,14 @@ def test_cost_follows_the_neighbourhood(robot):
     v = Verifier(big, robot)
     n0 = int(big.node_ids[0])
     st = Stance("A", n0, pose(big.xyz[0], [0.0, 0.0, 1.0]))
-    v._activate(st)
-    near = len(v._near["body"])
-    assert 0 < near < len(v._sobjs) / 3
+    v.activate(st)
+    near = len(v.near("body"))
+    assert 0 < near < len(v.statics.objs) / 3
     # nothing outside the reach bound can be touched: the bound covers the robot at any q
     rng = np.random.default_rng(1)
     for q in rng.uniform(robot.lower, robot.upper, (200, 5)):
         P = robot.shape_placements(q, "A", st.base_pose)[:, :3, 3]
-        assert np.linalg.norm(P - st.base_pose[:3, 3], axis=1).max() < v._reach["A"]
+        assert np.linalg.norm(P - st.base_pose[:3, 3], axis=1).max() < v.urdf.reach["A"]
 
 
 def test_check_files_paper_plan_at_margin_0(tmp_path, paper, robot):
