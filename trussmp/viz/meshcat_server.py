@@ -1,6 +1,6 @@
 """meshcat's web + ZMQ server bound to one address, ending with the process that started it.
 
-Run as a script by :func:`trussmp.viz.scene.start_server` (not imported, so starting it
+Run as a script by :func:`trussmp.viz.live.start_server` (not imported, so starting it
 loads only meshcat)::
 
     python -u meshcat_server.py --host 127.0.0.1 --parent PID [--pdeathsig]
