@@ -85,3 +85,32 @@ def _plans_hold_from_their_files(tmp_path_factory):
         if failures:
             bad.append(f"plan {i} ({' -> '.join(map(str, plan.trajectory.route))}): {failures[0]}")
     assert not bad, "plans not collision-free from their own files: " + "; ".join(bad)
+
+
+class FakeClock:
+    """A ``perf_counter`` that advances ``tick`` seconds per call: a time limit fires after a count of checks."""
+
+    def __init__(self, tick: float) -> None:
+        self.tick = tick
+        self.now = 0.0
+        self.calls = 0
+
+    def perf_counter(self) -> float:
+        self.calls += 1
+        self.now += self.tick
+        return self.now
+
+
+@pytest.fixture
+def fake_clock(monkeypatch):
+    """Route planners read this clock (1 ms per reading): their time limits fire the same way on any machine."""
+    import types
+
+    import trussmp.routing as routing
+    import trussmp.routing.base as base
+
+    clock = FakeClock(1e-3)
+    fake = types.SimpleNamespace(perf_counter=clock.perf_counter)
+    monkeypatch.setattr(base, "time", fake)
+    monkeypatch.setattr(routing, "time", fake)
+    return clock

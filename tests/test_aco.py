@@ -5,22 +5,11 @@ import pytest
 from conftest import assert_valid_route
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from route_cases import blocked_queries
 
 from trussmp import OptionError, Status, build_step_graph, plan_route, triangular_prism
 from trussmp.routing import make_query
 from trussmp.routing.aco import ACOOptions, aco
-
-
-@st.composite
-def blocked_queries(draw):
-    """A small generated truss with random blocked nodes and a free start/goal pair."""
-    t = triangular_prism(draw(st.integers(1, 4)), draw(st.integers(1, 5)), draw(st.integers(1, 3)))
-    ids = t.node_ids.tolist()
-    start, goal = draw(st.lists(st.sampled_from(ids), min_size=2, max_size=2, unique=True))
-    others = [i for i in ids if i not in (start, goal)]
-    blocked = draw(st.sets(st.sampled_from(others), max_size=len(others) // 2)) if others else set()
-    reach = draw(st.sampled_from([1.0, 1.41]))
-    return build_step_graph(t.with_blocked(blocked), 0.0, reach), start, goal
 
 
 def test_paper_route_and_history(paper_graph):
@@ -57,7 +46,8 @@ def test_option_errors_name_the_option(kw, name):
         ACOOptions(**kw)
 
 
-def test_time_limit(paper_graph):
+def test_time_limit(fake_clock):
+    """With 50 ants and a limit of 50 clock readings the run stops in its first iterations."""
     t = triangular_prism(12, 12, 4)
     g = build_step_graph(t, 0.0, 1.41)
     r = plan_route(g, 1, t.n_nodes, "aco", options=ACOOptions(ants=50, iterations=500), rng=0, time_limit=0.05)
@@ -69,6 +59,8 @@ def test_time_limit(paper_graph):
         assert r.history[-1]["best_so_far"] == pytest.approx(r.cost)
     else:  # no ant finished before the limit
         assert r.nodes == [] and all(math.isinf(h["best_so_far"]) for h in r.history)
+    again = plan_route(g, 1, t.n_nodes, "aco", options=ACOOptions(ants=50, iterations=500), rng=0, time_limit=0.05)
+    assert (again.status, again.nodes, again.iterations) == (r.status, r.nodes, r.iterations)
 
 
 def test_unreachable_when_called_directly():

@@ -101,7 +101,7 @@ def test_fusion_aco_route_repeats_in_process(paper, seed):
 
 
 @pytest.mark.parametrize("planner", ["aco", "gsa", "fusion-aco"])
-def test_colony_time_limit_is_a_safety_stop_that_says_it_fired(planner):
+def test_colony_time_limit_is_a_safety_stop_that_says_it_fired(planner, fake_clock):
     from trussmp import build_step_graph, plan_route, triangular_prism
 
     t = triangular_prism(12, 12, 4)

@@ -3,7 +3,7 @@ import pytest
 from conftest import assert_valid_route
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_aco import blocked_queries
+from route_cases import blocked_queries
 
 from trussmp import OptionError, Status, build_step_graph, load_truss, plan_route, triangular_prism
 from trussmp.routing import make_query
@@ -87,7 +87,7 @@ def test_option_errors_name_the_option(kw, name):
         FusionOptions(**kw)
 
 
-def test_time_limit():
+def test_time_limit(fake_clock):
     t = triangular_prism(12, 12, 4)
     g = build_step_graph(t, 0.0, 1.41)
     r = plan_route(g, 1, t.n_nodes, "fusion-aco", options=FusionOptions(ants=50, iterations=2000), rng=0,
@@ -134,7 +134,7 @@ def test_valid_and_complete(q, seed, objective):
         assert r.status is Status.NO_ROUTE and r.nodes == [] and r.iterations == 0
 
 
-def test_time_limit_during_gsa_returns_its_route():
+def test_time_limit_during_gsa_returns_its_route(fake_clock):
     t = triangular_prism(12, 12, 4)
     g = build_step_graph(t, 0.0, 1.41)
     r = plan_route(g, 1, t.n_nodes, "fusion-aco", options=FusionOptions(gsa_agents=20, gsa_iterations=100000),

@@ -3,7 +3,7 @@ import pytest
 from conftest import assert_valid_route
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_aco import blocked_queries
+from route_cases import blocked_queries
 
 from trussmp import OptionError, Status, build_step_graph, plan_route, triangular_prism
 from trussmp.routing import make_query
@@ -43,13 +43,17 @@ def test_option_errors_name_the_option(kw, name):
         GSAOptions(**kw)
 
 
-def test_time_limit():
+def test_time_limit(fake_clock):
+    """The limit (50 clock readings of 1 ms) stops the run early, the same way on any machine."""
     t = triangular_prism(12, 12, 4)
     g = build_step_graph(t, 0.0, 1.41)
-    r = plan_route(g, 1, t.n_nodes, "gsa", options=GSAOptions(agents=20, iterations=2000), rng=0, time_limit=0.05)
-    assert r.status is Status.FOUND and r.message.startswith("time limit")
-    assert r.iterations < 2000 and len(r.history) == r.iterations
+    runs = [plan_route(g, 1, t.n_nodes, "gsa", options=GSAOptions(agents=20, iterations=2000), rng=0,
+                       time_limit=0.05) for _ in range(2)]
+    r = runs[0]
+    assert r.status is Status.FOUND and r.message.startswith("time limit") and r.extra["time_limit_reached"]
+    assert 1 <= r.iterations < 2000 and len(r.history) == r.iterations
     assert_valid_route(g, r.nodes, 1, t.n_nodes)
+    assert runs[1].nodes == r.nodes and runs[1].iterations == r.iterations  # a count of checks, not seconds
 
 
 def test_unreachable_when_called_directly():

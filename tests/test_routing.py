@@ -178,7 +178,7 @@ def test_steps_objective_minimises_steps(paper_graph):
     assert r.steps == nx.shortest_path_length(G, t.index(9), t.index(21))
 
 
-def test_time_limit_status():
+def test_time_limit_status(fake_clock):
     big = build_step_graph(triangular_prism(60, 60, 3))
     r = plan_route(big, 1, big.n_nodes, "dijkstra", objective="turns", time_limit=1e-4)
     # the heap searches check the limit every 4096 expansions; this query needs more than 10,000
