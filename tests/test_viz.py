@@ -21,7 +21,7 @@ from trussmp.motion.trajectory import Trajectory, load_trajectory
 from trussmp.progress import progress
 from trussmp.robot import load_robot, solve_grip_ik
 from trussmp.viz import figures
-from trussmp.viz.cli import plan_routes, register
+from trussmp.viz.cli import plan_routes
 from trussmp.viz.scene import LiveViewer, OfflineWindow, save_html, scene, show, tubes_mesh
 
 REPO = Path(__file__).resolve().parents[1]
@@ -200,31 +200,33 @@ def test_live_servers_take_free_ports_and_stop(paper):
 
 # ---- commands ---------------------------------------------------------------------------
 def _cli(argv: list[str]) -> int:
-    """Run ``trussmp ARGV`` through the real main(), with view/plot registered."""
+    """Run ``trussmp ARGV`` through the real main() (view and plot are its own subcommands)."""
     import trussmp.cli as cli
 
-    parser = cli.build_parser()
-    choices = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
-    extra = [] if "view" in choices else [register]
-    old = list(cli._EXTRA_COMMANDS)
-    cli._EXTRA_COMMANDS.extend(extra)
     try:
         return cli.main(argv)
     except SystemExit as exc:
         return int(exc.code or 0)
-    finally:
-        cli._EXTRA_COMMANDS[:] = old
 
 
 CLI_SCRIPT = """
-import argparse, sys
+import sys
 import trussmp.cli as cli
-from trussmp.viz.cli import register
-choices = next(a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction)).choices
-if "view" not in choices:
-    cli._EXTRA_COMMANDS.append(register)
 sys.exit(cli.main(sys.argv[1:]))
 """
+
+
+def test_view_and_plot_are_commands_of_trussmp():
+    import trussmp.cli as cli
+
+    parser = cli.build_parser()
+    choices = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
+    assert {"view", "plot"} <= set(choices)
+
+
+def test_the_seed_planners_are_registered():
+    """The figures below draw the seed's planners: they must be there, not skipped."""
+    assert set(tm.PLANNERS) >= META
 
 
 @pytest.mark.parametrize("argv", [
@@ -391,17 +393,46 @@ def test_view_host_opens_the_web_server_with_a_warning(tmp_path):
 
 
 # ---- figures ----------------------------------------------------------------------------
-def _is_png(path: Path) -> bool:
-    return path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+def _is_png(path: Path, min_bytes: int = 10_000, min_ink: float = 0.005) -> bool:
+    """A PNG of at least ``min_bytes`` with at least ``min_ink`` of its pixels off the background colour.
+
+    The background is the most common colour; a blank (or single-colour) figure has no ink.
+    """
+    import matplotlib.image as mpimg
+
+    if path.read_bytes()[:8] != b"\x89PNG\r\n\x1a\n" or path.stat().st_size < min_bytes:
+        return False
+    px = mpimg.imread(path)[..., :3].reshape(-1, 3)
+    _, counts = np.unique(np.round(px * 255).astype(np.uint8), axis=0, return_counts=True)
+    ink = 1.0 - counts.max() / len(px)
+    return ink >= min_ink
+
+
+def test_png_check_fails_a_blank_figure(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(6, 4))
+    blank = tmp_path / "blank.png"
+    fig.savefig(blank, dpi=150)
+    ax = fig.add_subplot()
+    ax.plot(np.arange(50), np.sin(np.arange(50) / 5), lw=3)
+    drawn = tmp_path / "drawn.png"
+    fig.savefig(drawn, dpi=150)
+    plt.close(fig)
+    assert not _is_png(blank, min_bytes=0)
+    assert _is_png(drawn, min_bytes=0)
 
 
 def test_plot_routes_from_real_runs(paper, tmp_path):
-    planners = ["astar", *sorted(META & set(tm.PLANNERS))]
+    planners = ["astar", *sorted(META)]
     results = plan_routes(paper, 9, 21, planners, seed=3, show_progress=False)
     assert results["astar"].nodes == ROUTE
     out = figures.plot_routes(paper.with_blocked({3}), {n: r for n, r in results.items() if r.found},
                               tmp_path / "routes.png")
-    assert _is_png(out) and out.stat().st_size > 20_000
+    assert _is_png(out, min_bytes=20_000)
     svg = figures.plot_routes(paper, {"astar": ROUTE}, tmp_path / "routes.svg")
     assert svg.read_text(encoding="utf-8").lstrip().startswith("<?xml")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["routes.png", "routes.svg"]
@@ -410,13 +441,9 @@ def test_plot_routes_from_real_runs(paper, tmp_path):
 def test_plot_convergence(paper, tmp_path):
     histories = {}
     for name in ("aco", "fusion-aco"):
-        if name in tm.PLANNERS:
-            res = plan_routes(paper, 9, 21, [name], seed=1, show_progress=False)[name]
-            assert res.history, name
-            histories[name] = res.history
-    if not histories:  # no metaheuristic registered: a synthetic history still exercises the figure
-        histories["synthetic"] = [{"iteration": i, "best_cost": 5 - i / 10, "mean_cost": 6 - i / 20,
-                                   "best_so_far": 5 - i / 10} for i in range(1, 21)]
+        res = plan_routes(paper, 9, 21, [name], seed=1, show_progress=False)[name]
+        assert res.history, name
+        histories[name] = res.history
     out = figures.plot_convergence(histories, tmp_path / "conv.png")
     assert _is_png(out)
     with pytest.raises(TrussmpError):
@@ -439,8 +466,8 @@ def test_plot_sweep_long_and_wide_csv(tmp_path):
     assert _is_png(figures.plot_sweep(rows, tmp_path / "sweep.png"))
     assert _is_png(figures.plot_sweep(wide, tmp_path / "wide.png"))
     shipped = REPO / "benchmarks" / "results" / "seed_fig10.csv"
-    if shipped.is_file():
-        assert _cli(["plot", "sweep", "--csv", str(shipped), "-o", str(tmp_path / "fig10.svg")]) == 0
+    assert _cli(["plot", "sweep", "--csv", str(shipped), "-o", str(tmp_path / "fig10.png")]) == 0
+    assert _is_png(tmp_path / "fig10.png")
     bad = tmp_path / "bad.csv"
     bad.write_text("x,y\n1,2\n", encoding="utf-8")
     with pytest.raises(TrussmpError, match="alpha"):
@@ -452,17 +479,18 @@ def test_plot_joints(traj_file, tmp_path):
     out = figures.plot_joints(traj, tmp_path / "joints.png")
     assert _is_png(out)
     assert _cli(["plot", "joints", str(path), "-o", str(tmp_path / "j.svg")]) == 0
+    svg = (tmp_path / "j.svg").read_text(encoding="utf-8")
+    assert svg.lstrip().startswith("<?xml") and svg.count("<path") >= len(traj.joint_names)
 
 
 def test_plot_commands_route_and_convergence(tmp_path):
-    meta = sorted(META & set(tm.PLANNERS))
+    meta = sorted(META)
     assert _cli(["plot", "route", "--truss", "paper", "--start", "9", "--goal", "21",
                  "--planners", ",".join(["astar", *meta]), "--seed", "2", "-o", str(tmp_path / "r.png")]) == 0
-    if meta:
-        assert _cli(["plot", "convergence", "--truss", "paper", "--start", "9", "--goal", "21",
-                     "--planners", ",".join(meta), "--iterations", "8", "--seed", "2",
-                     "-o", str(tmp_path / "c.png")]) == 0
-    assert _is_png(tmp_path / "r.png")
+    assert _cli(["plot", "convergence", "--truss", "paper", "--start", "9", "--goal", "21",
+                 "--planners", ",".join(meta), "--iterations", "8", "--seed", "2",
+                 "-o", str(tmp_path / "c.png")]) == 0
+    assert _is_png(tmp_path / "r.png") and _is_png(tmp_path / "c.png")
 
 
 def test_missing_matplotlib(monkeypatch, paper, tmp_path):
