@@ -393,7 +393,7 @@ def test_view_host_opens_the_web_server_with_a_warning(tmp_path):
 
 
 # ---- figures ----------------------------------------------------------------------------
-def _is_png(path: Path, min_bytes: int = 10_000, min_ink: float = 0.005) -> bool:
+def _is_png(path: Path, min_bytes: int = 10_000, min_ink: float = 0.02) -> bool:
     """A PNG of at least ``min_bytes`` with at least ``min_ink`` of its pixels off the background colour.
 
     The background is the most common colour; a blank (or single-colour) figure has no ink.
