@@ -37,7 +37,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import RESULTS, atomic_write, machine, spread, versions, write_csv
 
 import trussmp as tm
-from trussmp.motion import refine as _refine
+from trussmp.motion import refine as _refine  # profiling only: wraps a private step to time it
 
 START, GOAL = 9, 21
 ROUTE = [9, 16, 18, 19, 21]  # the A* route 9 -> 21 (checked at run time)
@@ -412,7 +412,7 @@ def report(args, seeds, e2e, e2e_sw, ompl_rows, planners, route_rows, aco_seeds,
 def figures() -> None:
     """Figs. 19-22 (joint angle, velocity, acceleration) of the 9 -> 21 plan and of the crate scene."""
     try:
-        from trussmp.viz.figures import plot_joints, plot_routes
+        from trussmp import plot_joints, plot_routes
     except ImportError as exc:  # matplotlib missing
         print(f"no figures: {exc}")
         return

@@ -30,12 +30,19 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from trussmp import build_step_graph, load_truss, plan_route, triangular_prism
-from trussmp.files import atomic_write_text
-from trussmp.routing.aco import ACOOptions
-from trussmp.routing.fusion import FusionOptions
-from trussmp.routing.gsa import GSAOptions
-from trussmp.sweep import run_sweep, worker_cache
+from _common import atomic_write
+
+from trussmp import (
+    ACOOptions,
+    FusionOptions,
+    GSAOptions,
+    build_step_graph,
+    load_truss,
+    plan_route,
+    run_sweep,
+    triangular_prism,
+    worker_cache,
+)
 
 log = logging.getLogger("bench_seed")
 
@@ -366,7 +373,7 @@ def speed(graph, repeats: int) -> list[dict[str, Any]]:
 def figures(out: Path, graph, f12: list[dict[str, Any]]) -> None:
     """Figs. 10, 11 and 12 next to the tables (needs the ``plot`` extra)."""
     try:
-        from trussmp.viz.figures import plot_convergence, plot_routes, plot_sweep, read_sweep_csv
+        from trussmp import plot_convergence, plot_routes, plot_sweep, read_sweep_csv
     except ImportError as exc:  # matplotlib missing
         logging.warning("no figures: %s", exc)
         return
@@ -411,7 +418,7 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out
     for name, rows in (("table3", t3), ("table4", t4), ("fig10", f10), ("fig12", f12), ("large", lg),
                        ("ablation", ab), ("speed", sp)):
-        atomic_write_text(out / f"seed_{name}.csv", to_csv(rows))
+        atomic_write(out / f"seed_{name}.csv", to_csv(rows))
     figures(out, graph, f12)
     m = machine()
     best10 = {p: min((r for r in f10 if r["planner"] == p), key=lambda r: r["mean_index"])
@@ -473,7 +480,7 @@ def main(argv: list[str] | None = None) -> int:
         md_table(ab),
         "",
     ]
-    atomic_write_text(out / "seed_results.md", "\n".join(md))
+    atomic_write(out / "seed_results.md", "\n".join(md))
     log.info("done in %.0f s; results in %s", time.perf_counter() - t_start, out)
     return 0
 

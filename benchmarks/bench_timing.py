@@ -22,10 +22,8 @@ import time
 import numpy as np
 from _common import RESULTS, atomic_write, machine, spread, versions, write_csv
 
-from trussmp import Box, load_truss
-from trussmp.motion import RefineOptions, check_trajectory, plan_motion
-from trussmp.motion import refine as refine_mod
-from trussmp.robot import load_robot
+from trussmp import Box, RefineOptions, check_trajectory, load_robot, load_truss, plan_motion
+from trussmp.motion import refine as refine_mod  # profiling only: wraps a private step to time it
 
 LAWS = ("quintic", "step", "topp")
 

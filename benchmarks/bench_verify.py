@@ -35,11 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import RESULTS, atomic_write, machine, spread, versions, write_csv
 
 import trussmp as tm
-from trussmp.generators import triangular_prism
-from trussmp.motion import check_trajectory, plan_motion
-from trussmp.robot.shapes import LinkShape
-from trussmp.truss import save_truss
-from trussmp.verify import Verifier, check_files
+from trussmp import LinkShape, Verifier, check_files, check_trajectory, plan_motion, save_truss, triangular_prism
 
 ROOT = Path(__file__).resolve().parent.parent
 OLD_COMMIT = "394ef9e"  # last commit with the all-pairs checker and flat-cylinder URDF
