@@ -11,7 +11,7 @@ import dataclasses
 import logging
 import os
 import sys
-from typing import Any
+from typing import Any, NoReturn
 
 from .cliargs import add_reach, seed_type
 from .errors import OptionError, TrussmpError
@@ -28,7 +28,7 @@ class UsageError(SystemExit):
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2; argparse may quote a whole argument
+    def error(self, message: str) -> NoReturn:  # one line, exit 2; argparse may quote a whole argument
         message = " ".join(message.split())
         message = message if len(message) <= 200 else message[:197] + "..."
         sys.stderr.write(f"trussmp: error: {message}\n")
@@ -214,6 +214,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         _print_json(out)
     else:
         r = mp.route
+        assert r is not None  # a plan that was found has its route
         print(f"route ({r.planner})  " + " -> ".join(map(str, r.nodes)) + f"  {r.length * 1000:.2f} mm")
         if mp.failures:
             print(f"replanned around {len(mp.failures)} removed step(s):")

@@ -18,7 +18,7 @@ from typing import IO, Any
 from .errors import OutputError, TrussmpError
 
 
-def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], None]) -> Path:
+def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], object]) -> Path:
     """Call ``write(fh)`` on a temporary binary file, then move it onto ``path``."""
     path = Path(path)
     try:

@@ -36,7 +36,7 @@ def _positive(value: Any, where: str) -> float:
     return v
 
 
-def _num_out(values: np.ndarray, per_m: float) -> list[float]:
+def _num_out(values: np.ndarray | float, per_m: float) -> list[float]:
     """Metres -> file units, exact under the inverse of the loader's conversion."""
     return [float(v) for v in to_file_units(np.atleast_1d(values), per_m)]
 
@@ -264,6 +264,7 @@ def obstacle_from_json(d: Any, where: str, per_m: float, base_dir: Path | None) 
             raise TrussFileError(f"{where}.file: no such mesh file {short(str(path), 80)}")
         import trimesh
 
+        mesh: Any  # a trimesh.Trimesh with force="mesh"
         try:
             mesh = trimesh.load(path, force="mesh")
         except Exception as exc:  # trimesh raises many kinds

@@ -224,7 +224,7 @@ def save_plan(plan: Any, out_dir: str | os.PathLike, truss: Truss | None = None,
         raise TrussmpError(f"save_plan: trajectory joints do not match robot {robot.name!r}")
     module_name, urdf_name = _robot_names(robot)
     inside_html = html_path is not None and html_path.parent == target
-    if inside_html and html_path.name in {module_name, urdf_name}:
+    if html_path is not None and inside_html and html_path.name in {module_name, urdf_name}:
         raise OutputError(f"preview file {html}: {html_path.name!r} is a file of the plan itself")
     page = None
     if html_path is not None:  # render before anything touches the disk
@@ -239,9 +239,10 @@ def save_plan(plan: Any, out_dir: str | os.PathLike, truss: Truss | None = None,
             staged, meshes = _copy_meshes(truss, tmp)
             save_truss(staged, tmp / TRUSS_FILE)
             module_path = None
-            if module_name is not None:
+            source = robot.spec.source  # a module name (see _robot_names) means a source file
+            if module_name is not None and source is not None:
                 module_path = tmp / module_name
-                shutil.copyfile(robot.spec.source, module_path)
+                shutil.copyfile(source, module_path)
             urdf_path = tmp / urdf_name
             atomic_write_text(urdf_path, robot.urdf)
             out = dataclasses.replace(traj, truss_path=tmp / TRUSS_FILE, robot_path=module_path,
@@ -254,7 +255,7 @@ def save_plan(plan: Any, out_dir: str | os.PathLike, truss: Truss | None = None,
             if not same_truss(load_truss(tmp / TRUSS_FILE), truss):
                 raise OutputError(f"{target / TRUSS_FILE}: the written truss does not load back to the planned one")
             if module_path is not None and Robot(load_robot_spec(module_path)).urdf != robot.urdf:
-                raise OutputError(f"{target / module_name}: the copied module file is not the planned robot")
+                raise OutputError(f"{target / module_path.name}: the copied module file is not the planned robot")
             back = load_trajectory(tmp / TRAJECTORY_JSON)
             if not (np.array_equal(back.t, traj.t) and np.array_equal(back.q, traj.q)):
                 raise OutputError(f"{target / TRAJECTORY_JSON}: the written trajectory does not load back")

@@ -201,7 +201,7 @@ def _yaml_loader() -> type:
             self._depth = 0
             self._nodes = 0
 
-        def compose_node(self, parent, index):  # type: ignore[no-untyped-def]
+        def compose_node(self, parent, index):
             if self.check_event(yaml.AliasEvent):
                 mark = self.peek_event().start_mark
                 raise ComposerError(None, None, "aliases (*name) are not allowed", mark)

@@ -225,13 +225,14 @@ def time_swing(path: np.ndarray, vmax: np.ndarray, amax: np.ndarray, t0: float =
         raise OptionError("timing topp: needs a validity test of the swing's stance")
     cuts = sorted({0, len(path) - 1} | {int(i) for i in rest_at if 0 < int(i) < len(path) - 1})
     ts, qs = [np.array([t0])], [path[:1]]
-    t = t0
+    clock = float(t0)
     for i0, i1 in zip(cuts[:-1], cuts[1:]):
         sub = path[i0: i1 + 1]
         res = smooth_polyline(sub, valid, lower, upper, resolution)
         info.shrunk += res.shrunk
         info.rests += [i0 + r for r in res.rests]
         for piece in res.pieces:
+            out: tuple[np.ndarray, np.ndarray] | None
             if len(piece.corners) == 2:  # a straight piece: its time-optimal timing in closed form
                 out = trapezoid(piece.corners[0], piece.corners[1], vmax, amax, max_step, safety)
             else:
@@ -243,8 +244,8 @@ def time_swing(path: np.ndarray, vmax: np.ndarray, amax: np.ndarray, t0: float =
                 tt, qq = time_parameterise(piece.corners, vmax, amax, 0.0, max_step, "quintic")
             else:
                 tt, qq = out
-            ts.append(t + tt[1:])
+            ts.append(clock + tt[1:])
             qs.append(qq[1:])
-            t += float(tt[-1])
+            clock += float(tt[-1])
             info.pieces += 1
     return np.concatenate(ts), np.concatenate(qs), info

@@ -96,7 +96,8 @@ class Primitive:
         if self.kind == "sphere":
             return [(self.xyz, self.rpy, f'<sphere radius="{_f(self.dims[0])}"/>')]
         r, h = self.dims
-        out = [(self.xyz, self.rpy, f'<cylinder radius="{_f(r)}" length="{_f(h)}"/>')]
+        out: list[tuple[tuple[float, ...], tuple[float, ...], str]] = [
+            (self.xyz, self.rpy, f'<cylinder radius="{_f(r)}" length="{_f(h)}"/>')]
         if self.kind == "capsule":
             z = self.offset()[:3, 2]
             for s in (-1.0, 1.0):

@@ -20,7 +20,11 @@ from ..steps import StepGraph
 from .base import Objective, RouteQuery, RouteResult, Status, make_result, route_metrics
 from .exact import ExactOptions, astar, dijkstra
 
-PlannerFn = Callable[[RouteQuery, Any, "np.random.Generator | None"], RouteResult]
+#: a planner: (query, an instance of its options class, a random generator) -> result. Exact
+#: planners get a generator they never draw from (the caller's ``rng`` is not even checked).
+PlannerFn = Callable[[RouteQuery, Any, np.random.Generator], RouteResult]
+#: the generator handed to exact planners
+_UNUSED_RNG = np.random.default_rng(0)
 
 
 @dataclass(frozen=True)
@@ -99,7 +103,7 @@ def plan_route(graph: StepGraph, start: int, goal: int, planner: str = "astar", 
         options = info.options()
     elif not isinstance(options, info.options):
         raise OptionError(f"options: planner {planner!r} takes {info.options.__name__}, got {type(options).__name__}")
-    gen = None if info.exact else as_rng(rng)
+    gen = _UNUSED_RNG if info.exact else as_rng(rng)
     if not graph.connected(query.start, query.goal):
         return make_result(query, planner, None, Status.NO_ROUTE,
                            message=f"no chain of steps within reach joins node {start} to node {goal}")

@@ -177,7 +177,7 @@ class ColonyLog:
         if self.best_route is None:
             return None
         tol = abs(self.best_cost) * _COST_RTOL
-        return next((h["iteration"] for h in self.history if h["best_cost"] <= self.best_cost + tol), None)
+        return next((int(h["iteration"]) for h in self.history if h["best_cost"] <= self.best_cost + tol), None)
 
     def result(self, query: RouteQuery, name: str, timed_out: bool, **extra: object) -> RouteResult:
         # the time limit is a safety stop: a route found before it fired says so (flag + message)

@@ -145,7 +145,7 @@ class RouteResult:
         return self.status is Status.FOUND
 
     def to_dict(self) -> dict[str, Any]:
-        d = {
+        d: dict[str, Any] = {
             "planner": self.planner,
             "status": str(self.status),
             "nodes": list(self.nodes),

@@ -69,7 +69,7 @@ def main() -> None:
     web_host = args.host
 
     class Bridge(ZMQWebSocketBridge):
-        def make_app(self):  # type: ignore[no-untyped-def]
+        def make_app(self):
             app = super().make_app()
             listen = app.listen
             app.listen = lambda port, **kw: listen(port, address=web_host, **kw)

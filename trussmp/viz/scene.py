@@ -28,6 +28,7 @@ import umsgpack
 from ..errors import QueryError, TrussmpError
 from ..files import atomic_write_text
 from ..geometry import rot_z_to, rot_z_to_many
+from ..obstacles import Box, Cylinder, MeshObstacle, Sphere
 from ..truss import Truss
 from ._meshcat import VIEWER_ROOT, Animation, SceneTree, find_node, meshcat, mg, walk
 from .live import LOCALHOST, LiveViewer
@@ -276,17 +277,17 @@ def _draw_obstacles(vis: meshcat.Visualizer, truss: Truss) -> None:
     mat = mg.MeshLambertMaterial(color=OBSTACLE_COLOR, opacity=OBSTACLE_OPACITY)
     for k, ob in enumerate(truss.obstacles):
         node = vis[f"{k:03d}_{_safe(ob.name)}"]
-        if ob.kind == "box":
+        if isinstance(ob, Box):
             node.set_object(mg.Box([float(x) for x in ob.size]), mat)
             node.set_transform(_pose(ob.rotation, ob.center))
-        elif ob.kind == "sphere":
+        elif isinstance(ob, Sphere):
             node.set_object(mg.Sphere(float(ob.radius)), mat)
             node.set_transform(_pose(np.eye(3), ob.center))
-        elif ob.kind == "cylinder":
-            axis = np.asarray(ob.end, float) - np.asarray(ob.start, float)
+        elif isinstance(ob, Cylinder):
+            axis = ob.end - ob.start
             node.set_object(mg.Cylinder(float(np.linalg.norm(axis)), float(ob.radius)), mat)
-            node.set_transform(_pose(rot_z_to(axis), (np.asarray(ob.start) + np.asarray(ob.end)) / 2) @ _RX90)
-        elif ob.kind == "mesh":
+            node.set_transform(_pose(rot_z_to(axis), (ob.start + ob.end) / 2) @ _RX90)
+        elif isinstance(ob, MeshObstacle):
             node.set_object(mg.TriangularMeshGeometry(ob.vertices, ob.faces), mat)
         else:
             log.warning("obstacle %s: kind %r is not drawn", ob.name, ob.kind)
