@@ -143,3 +143,21 @@ def test_options_and_results_are_public():
     for info in PLANNERS.values():
         assert getattr(trussmp, info.options.__name__) is info.options
 
+
+
+def test_library_calls_register_no_exit_handler():
+    """A motion plan (OMPL swings) leaves the process's exit handlers and stderr alone; the command silences
+    OMPL's exit report itself."""
+    code = ("import atexit, logging, ompl.base, ompl.geometric, ompl.util, numpy, scipy, fcl, coal, pinocchio\n"
+            "import trimesh, toppra, yaml, trussmp as tm\n"
+            "n = atexit._ncallbacks()\n"
+            "p = tm.plan_motion(tm.load_truss('paper'), 9, 16)\n"
+            "assert p.found, p.message\n"
+            "print(atexit._ncallbacks() - n)\n"
+            "import trussmp.cli as cli\n"
+            "cli.main(['route', '--truss', 'paper', '--start', '9', '--goal', '16', '--json'])\n"
+            "print(cli._quiet_exit in cli._EXIT_HANDLERS)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    lines = out.stdout.strip().splitlines()
+    assert lines[0] == "0"  # the library registered nothing (the heavy imports above are done before counting)
+    assert lines[-1] == "True"  # the command did

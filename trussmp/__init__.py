@@ -15,10 +15,13 @@ numpy nor scipy). Besides the calls above it exports their options (``ExactOptio
 results (``RouteResult``, ``MotionPlan``, ``StepFailure``, ``TrajectoryCheck``), the one
 ``Status`` enum (``MotionStatus`` is the same class), the verifier and the figures.
 
-What a library caller must know: trussmp sets no process-wide state on import or in
-its calls. OMPL's random generator is global to the process; a motion plan seeds it
-for each swing and puts back a fresh random seed afterwards (see
-``trussmp.motion.swing.ompl_seeded``), so do not plan motions from two threads at once.
+What a library caller must know about process-wide state: importing trussmp changes
+none. OMPL's random generator is global to the process: a motion plan seeds it for its
+swings inside ``trussmp.motion.swing.ompl_seeded``, which afterwards re-seeds it with the
+seed it had before (a caller's OMPL sequence restarts from that seed), so do not plan
+motions from two threads at once. OMPL's bindings may print a "leaked instances" report
+on stderr when the interpreter exits; the ``trussmp`` command silences it, library calls
+leave stderr alone.
 """
 
 from __future__ import annotations
