@@ -59,17 +59,21 @@ _LAZY = {
     "Trajectory": "trussmp.motion", "load_trajectory": "trussmp.motion", "check_trajectory": "trussmp.motion",
     "save_plan": "trussmp.planfolder", "PlanFolder": "trussmp.planfolder",
     "robot_reach": "trussmp.robot.reach", "RobotReach": "trussmp.robot.reach",
-    # options, results and checks of the calls above
-    "ExactOptions": "trussmp.routing.exact", "ACOOptions": "trussmp.routing.aco", "GSAOptions": "trussmp.routing.gsa",
-    "FusionOptions": "trussmp.routing.fusion", "PlannerInfo": "trussmp.routing", "RouteMetrics": "trussmp.routing.base",
-    "StepFailure": "trussmp.motion", "SwingResult": "trussmp.motion", "TrajectoryCheck": "trussmp.motion",
-    "Verifier": "trussmp.verify", "check_files": "trussmp.verify", "Failure": "trussmp.verify",
-    "load_robot_spec": "trussmp.robot", "LinkShape": "trussmp.robot",
-    # figures (the ``plot`` extra) and previews
-    "plot_routes": "trussmp.viz.figures", "plot_convergence": "trussmp.viz.figures",
-    "plot_sweep": "trussmp.viz.figures", "plot_joints": "trussmp.viz.figures", "read_sweep_csv": "trussmp.viz.figures",
-    "save_html": "trussmp.viz.scene", "show": "trussmp.viz.scene",
 }
+#: the options, results and checks of the calls above, the figures (``plot`` extra) and previews
+_LAZY.update({name: module for module, names in {
+    "trussmp.routing": ("PlannerInfo",),
+    "trussmp.routing.base": ("RouteMetrics",),
+    "trussmp.routing.exact": ("ExactOptions",),
+    "trussmp.routing.aco": ("ACOOptions",),
+    "trussmp.routing.gsa": ("GSAOptions",),
+    "trussmp.routing.fusion": ("FusionOptions",),
+    "trussmp.motion": ("StepFailure", "SwingResult", "TrajectoryCheck"),
+    "trussmp.verify": ("Failure", "Verifier", "check_files"),
+    "trussmp.robot": ("LinkShape", "load_robot_spec"),
+    "trussmp.viz.figures": ("plot_convergence", "plot_joints", "plot_routes", "plot_sweep", "read_sweep_csv"),
+    "trussmp.viz.scene": ("save_html", "show"),
+}.items() for name in names})
 
 
 def __getattr__(name: str) -> object:
