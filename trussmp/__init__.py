@@ -73,6 +73,7 @@ _LAZY.update({name: module for module, names in {
     "trussmp.robot": ("LinkShape", "load_robot_spec"),
     "trussmp.viz.figures": ("plot_convergence", "plot_joints", "plot_routes", "plot_sweep", "read_sweep_csv"),
     "trussmp.viz.scene": ("save_html", "show"),
+    "trussmp.sweep": ("run_sweep", "worker_cache"),
 }.items() for name in names})
 
 

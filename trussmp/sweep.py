@@ -74,7 +74,7 @@ def _run_dask(fn: Callable[[T], R], items: list[T], dask: Any) -> list[R]:
     if not isinstance(client, Client):
         raise OptionError(f"dask: expected a scheduler address or a distributed.Client, got {type(dask).__name__}")
     try:
-        log.info("sweep: %d instances on Dask at %s", len(items), client.scheduler.address)
+        log.info("sweep: %d instances on Dask at %s", len(items), getattr(client.scheduler, "address", "?"))
         futures = client.map(fn, items, pure=False)
         return client.gather(futures)  # a list in the order of ``items``
     finally:

@@ -322,10 +322,14 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
 
     # branch and bound: an upper bound from a few greedy tied routes (each keeps to one height)
     upper = math.inf
+
+    def nearest_height(cands: list[int], z: float) -> int:
+        return min(cands, key=lambda v: (abs(zi[v] - z), v))
+
     for z_ref in {zi[s0], zi[query.goal]}:
         route = [s0]
         while succ[route[-1]]:
-            route.append(min(succ[route[-1]], key=lambda v, z=z_ref: (abs(zi[v] - z), v)))
+            route.append(nearest_height(succ[route[-1]], z_ref))
         zs = [zi[v] for v in route]
         turns = sum(turned(a, b, c) for a, b, c in zip(route, route[1:], route[2:]))
         sl = sum(li.get(e, 0) for e in zip(route, route[1:]))
@@ -367,12 +371,13 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
                     old = nxt.get(key)
                     if old is None or cand < old:
                         nxt[key] = cand
-    best_key = None
+    best: tuple[float, tuple[int, ...]] | None = None
     for (_, n, s1, s2, sl), (t, prefix) in states[query.goal].items():
-        key = (round(index_of(n, s1, s2, sl, t), _INDEX_DIGITS), prefix)
-        if best_key is None or key < best_key:
-            best_key = key
-    return g.truss.indices(np.array(best_key[1], dtype=np.int64)).tolist()
+        rank = (round(index_of(n, s1, s2, sl, t), _INDEX_DIGITS), prefix)
+        if best is None or rank < best:
+            best = rank
+    assert best is not None  # the goal lies on the DAG of shortest routes
+    return g.truss.indices(np.array(best[1], dtype=np.int64)).tolist()
 
 
 def _search_turns(query: RouteQuery, name: str, use_h: bool) -> RouteResult:
