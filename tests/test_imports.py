@@ -46,6 +46,8 @@ def import_graph() -> dict[str, set[str]]:
     Function-level (lazy) imports count too: an import deferred into a function is still
     a dependency, and a cycle through one is a cycle of ideas. None is exempt; the
     command line's lazy imports point down (cli -> viz.cli -> the library) and never back.
+    So do the ``if TYPE_CHECKING:`` imports of ``trussmp/__init__.py`` (nothing imports the
+    package root back).
     """
     mods = _modules()
     known = set(mods)
@@ -161,3 +163,12 @@ def test_library_calls_register_no_exit_handler():
     lines = out.stdout.strip().splitlines()
     assert lines[0] == "0"  # the library registered nothing (the heavy imports above are done before counting)
     assert lines[-1] == "True"  # the command did
+
+
+def test_type_checkers_see_every_lazy_name():
+    """The ``if TYPE_CHECKING:`` imports of the package name exactly the lazy names, from the same modules."""
+    tree = ast.parse((ROOT / "__init__.py").read_text())
+    block = next(n for n in tree.body if isinstance(n, ast.If) and getattr(n.test, "id", "") == "TYPE_CHECKING")
+    seen = {a.name: "trussmp" + "." * (n.level > 0) + (n.module or "")
+            for n in block.body if isinstance(n, ast.ImportFrom) for a in n.names}
+    assert seen == trussmp._LAZY

@@ -76,6 +76,42 @@ _LAZY.update({name: module for module, names in {
     "trussmp.sweep": ("run_sweep", "worker_cache"),
 }.items() for name in names})
 
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (mypy reads the name)
+if TYPE_CHECKING:  # what the lazy names resolve to, for type checkers (a test keeps it in step with _LAZY)
+    from .collision import Contact, Scene, Stance
+    from .generators import cubic_lattice, triangular_prism
+    from .motion import (
+        MotionPlan,
+        MotionStatus,
+        RefineOptions,
+        StepFailure,
+        SwingOptions,
+        SwingResult,
+        Trajectory,
+        TrajectoryCheck,
+        check_trajectory,
+        load_trajectory,
+        plan_motion,
+        refine_route,
+    )
+    from .obstacles import Box, Cylinder, MeshObstacle, Obstacle, Sphere
+    from .planfolder import PlanFolder, save_plan
+    from .robot import LinkShape, Robot, load_robot, load_robot_spec, solve_grip_ik
+    from .robot.reach import RobotReach, robot_reach
+    from .routing import PLANNERS, PlannerInfo, get_planner, list_planners, plan_route
+    from .routing.aco import ACOOptions
+    from .routing.base import IndexWeights, Objective, RouteMetrics, RouteResult, route_metrics
+    from .routing.exact import ExactOptions
+    from .routing.fusion import FusionOptions
+    from .routing.gsa import GSAOptions
+    from .status import Status
+    from .steps import StepGraph, build_step_graph
+    from .sweep import run_sweep, worker_cache
+    from .truss import Truss, load_truss, models_dir, save_truss, truss_from_dict, truss_to_dict
+    from .verify import Failure, Verifier, check_files, verify_configurations
+    from .viz.figures import plot_convergence, plot_joints, plot_routes, plot_sweep, read_sweep_csv
+    from .viz.scene import save_html, show
+
 
 def __getattr__(name: str) -> object:
     if name in _LAZY:
