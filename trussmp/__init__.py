@@ -79,7 +79,7 @@ _LAZY.update({name: module for module, names in {
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (mypy reads the name)
 if TYPE_CHECKING:  # what the lazy names resolve to, for type checkers (a test keeps it in step with _LAZY)
     from .collision import Contact, Scene, Stance
-    from .generators import cubic_lattice, triangular_prism
+    from .generators import cubic_lattice, mast, octet_lattice, ring_segment, triangular_prism
     from .motion import (
         MotionPlan,
         MotionStatus,

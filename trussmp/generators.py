@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import inspect
 import math
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
@@ -200,11 +201,12 @@ def ring_segment(bays: int, radius: float = 10.0, angle_deg: float = 30.0, width
 
 
 #: generator functions by family name (``trussmp truss generate FAMILY``)
-FAMILIES = {"triangular_prism": triangular_prism, "cubic_lattice": cubic_lattice, "octet_lattice": octet_lattice,
-            "mast": mast, "ring_segment": ring_segment}
+FAMILIES: dict[str, Callable[..., Truss]] = {
+    "triangular_prism": triangular_prism, "cubic_lattice": cubic_lattice, "octet_lattice": octet_lattice,
+    "mast": mast, "ring_segment": ring_segment}
 
 
-def generate(family: str, params: dict[str, str | int | float] | None = None) -> Truss:
+def generate(family: str, params: Mapping[str, str | int | float] | None = None) -> Truss:
     """Build a truss of ``family`` from ``params``; string values are converted by the parameter's type."""
     if family not in FAMILIES:
         raise TrussmpError(f"family: unknown {family[:40]!r} (known: {', '.join(FAMILIES)})")
@@ -217,11 +219,12 @@ def generate(family: str, params: dict[str, str | int | float] | None = None) ->
         default = sig.parameters[key].default
         ann = str(sig.parameters[key].annotation)
         if isinstance(value, str) and key != "name":
+            text = value
             try:
-                value = int(value) if ann == "int" or (default is not inspect.Parameter.empty
-                                                       and isinstance(default, int)) else float(value)
+                value = int(text) if ann == "int" or (default is not inspect.Parameter.empty
+                                                      and isinstance(default, int)) else float(text)
             except ValueError:
-                raise TrussmpError(f"{key}: expected a number, got {value[:40]!r}") from None
+                raise TrussmpError(f"{key}: expected a number, got {text[:40]!r}") from None
         kwargs[key] = value
     missing = [k for k, p in sig.parameters.items() if p.default is inspect.Parameter.empty and k not in kwargs]
     if missing:
