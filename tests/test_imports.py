@@ -46,20 +46,27 @@ def import_graph() -> dict[str, set[str]]:
     Function-level (lazy) imports count too: an import deferred into a function is still
     a dependency, and a cycle through one is a cycle of ideas. None is exempt; the
     command line's lazy imports point down (cli -> viz.cli -> the library) and never back.
-    So do the ``if TYPE_CHECKING:`` imports of ``trussmp/__init__.py`` (nothing imports the
-    package root back).
+    Imports under ``if TYPE_CHECKING:`` are left out: they never run, and an annotation may
+    name a class of a module that imports this one.
     """
     mods = _modules()
     known = set(mods)
     graph: dict[str, set[str]] = {}
     for name, (path, is_pkg) in mods.items():
         tree = ast.parse(path.read_text(), str(path))
+        typing_only = {id(n) for blk in ast.walk(tree) if isinstance(blk, ast.If) and _is_type_checking(blk.test)
+                       for stmt in blk.body for n in ast.walk(stmt)}
         edges: set[str] = set()
         for node in ast.walk(tree):
-            if isinstance(node, (ast.Import, ast.ImportFrom)):
+            if isinstance(node, (ast.Import, ast.ImportFrom)) and id(node) not in typing_only:
                 edges |= _targets(name, is_pkg, node, known)
         graph[name] = edges
     return graph
+
+
+def _is_type_checking(test: ast.expr) -> bool:
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
 
 
 def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
@@ -95,6 +102,7 @@ def test_graph_sees_relative_and_function_level_imports():
     assert "trussmp.units" in graph["trussmp.truss"]  # module level, relative
     assert "trussmp.viz.cli" in graph["trussmp.cli"]  # function level
     assert "trussmp.routing.base" in graph["trussmp.routing.aco"]
+    assert "trussmp.motion" not in graph["trussmp"]  # imported only under TYPE_CHECKING
 
 
 def test_import_graph_has_no_cycle():
