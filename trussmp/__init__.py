@@ -18,8 +18,9 @@ results (``RouteResult``, ``MotionPlan``, ``StepFailure``, ``TrajectoryCheck``),
 What a library caller must know about process-wide state: importing trussmp changes
 none. OMPL's random generator is global to the process: a motion plan seeds it for its
 swings inside ``trussmp.motion.swing.ompl_seeded``, which afterwards re-seeds it with the
-seed it had before (a caller's OMPL sequence restarts from that seed), so do not plan
-motions from two threads at once. OMPL's bindings may print a "leaked instances" report
+seed it had before (a caller's OMPL sequence restarts from that seed), and it raises the
+recursion limit for the call on long routes (restored after), so do not plan motions from
+two threads at once. OMPL's bindings may print a "leaked instances" report
 on stderr when the interpreter exits; the ``trussmp`` command silences it, library calls
 leave stderr alone.
 """
