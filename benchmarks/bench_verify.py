@@ -35,11 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import RESULTS, atomic_write, machine, spread, versions, write_csv
 
 import trussmp as tm
-from trussmp.generators import triangular_prism
-from trussmp.motion import check_trajectory, plan_motion
-from trussmp.robot.shapes import LinkShape
-from trussmp.truss import save_truss
-from trussmp.verify import Verifier, check_files
+from trussmp import LinkShape, Verifier, check_files, check_trajectory, plan_motion, save_truss, triangular_prism
 
 ROOT = Path(__file__).resolve().parent.parent
 OLD_COMMIT = "394ef9e"  # last commit with the all-pairs checker and flat-cylinder URDF
@@ -132,7 +128,7 @@ def part_build(robot, sizes, repeats: int, old) -> list[dict]:
             t0 = time.perf_counter()
             v = Verifier(truss, robot)
             new_t.append(time.perf_counter() - t0)
-            n_new = len(v._sobjs) + len(v._objs)
+            n_new = len(v.statics.objs) + len(v.urdf.objs)
             if old is not None:
                 t0 = time.perf_counter()
                 ov = old[0].Verifier(truss, _OldRobot(old[1]))

@@ -6,11 +6,14 @@ Exit codes: 0 success, 2 bad input, 3 no route / no plan.
 from __future__ import annotations
 
 import argparse
+import atexit
 import dataclasses
 import logging
+import os
 import sys
-from typing import Any
+from typing import Any, NoReturn
 
+from .cliargs import add_reach, seed_type
 from .errors import OptionError, TrussmpError
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_ROUTE = 0, 2, 3
@@ -25,22 +28,11 @@ class UsageError(SystemExit):
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2; argparse may quote a whole argument
+    def error(self, message: str) -> NoReturn:  # one line, exit 2; argparse may quote a whole argument
         message = " ".join(message.split())
         message = message if len(message) <= 200 else message[:197] + "..."
         sys.stderr.write(f"trussmp: error: {message}\n")
         raise UsageError(message)
-
-
-def seed_type(text: str) -> int:
-    """argparse type of --seed: a non-negative integer."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
-    return value
 
 
 def _parse_options(planner: str, pairs: list[str], extra: dict[str, Any]) -> Any:
@@ -222,6 +214,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         _print_json(out)
     else:
         r = mp.route
+        assert r is not None  # a plan that was found has its route
         print(f"route ({r.planner})  " + " -> ".join(map(str, r.nodes)) + f"  {r.length * 1000:.2f} mm")
         if mp.failures:
             print(f"replanned around {len(mp.failures)} removed step(s):")
@@ -327,19 +320,6 @@ def _cmd_mission(args: argparse.Namespace) -> int:
         sys.stderr.write(f"trussmp: the independent check failed: {check.summary()}\n")
         return 1
     return EXIT_OK
-
-
-def add_reach(p: argparse.ArgumentParser, from_robot: bool = True) -> None:
-    """--reach-min/--reach-max; with ``from_robot`` the default longest step is the robot's reach."""
-    from .steps import DEFAULT_REACH
-
-    p.add_argument("--reach-min", type=float, default=0.0, help="shortest step in metres (default 0)")
-    if from_robot:
-        p.add_argument("--reach-max", type=float, default=None,
-                       help="longest step in metres (default: the robot's reach, see 'trussmp robot info')")
-    else:
-        p.add_argument("--reach-max", type=float, default=DEFAULT_REACH[1],
-                       help=f"longest step in metres (default {DEFAULT_REACH[1]:g})")
 
 
 def _resolve_reach(args: argparse.Namespace) -> None:
@@ -491,6 +471,10 @@ def _register_viz(sub: Any) -> None:
 _EXTRA_COMMANDS: list = [_register_viz]
 
 
+#: exit handlers main() registered (once per process)
+_EXIT_HANDLERS: list[Any] = []
+
+
 def _bad_input(message: str, as_json: bool) -> int:
     """Report bad input: one line on stderr and, with --json, one JSON object on stdout."""
     if as_json:
@@ -498,9 +482,21 @@ def _bad_input(message: str, as_json: bool) -> int:
     return EXIT_BAD_INPUT
 
 
+def _quiet_exit() -> None:
+    """At exit, once OMPL was used, send stderr to /dev/null: OMPL's bindings (nanobind) print a
+    "leaked instances" report at interpreter shutdown (API notes, pitfall 10). The command only."""
+    if "ompl" in sys.modules:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.dup2(os.open(os.devnull, os.O_WRONLY), 2)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; exit codes 0, 1 (check failed), 2 (bad input), 3 (no route), 130 (Ctrl-C)."""
     argv = sys.argv[1:] if argv is None else list(argv)
+    if _quiet_exit not in _EXIT_HANDLERS:
+        atexit.register(_quiet_exit)
+        _EXIT_HANDLERS.append(_quiet_exit)
     as_json = "--json" in argv[: argv.index("--")] if "--" in argv else "--json" in argv
     try:
         parser = build_parser()

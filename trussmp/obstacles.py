@@ -16,9 +16,7 @@ import numpy as np
 from .errors import TrussFileError
 from .geometry import rot_z_to, rpy_matrix
 from .safe_input import real, short
-
-#: file units per metre (shared with the truss format)
-UNITS: dict[str, float] = {"m": 1.0, "mm": 1000.0}
+from .units import UNITS, to_file_units
 
 
 def _vec3(value: Any, where: str) -> np.ndarray:
@@ -38,10 +36,8 @@ def _positive(value: Any, where: str) -> float:
     return v
 
 
-def _num_out(values: np.ndarray, per_m: float) -> list[float]:
+def _num_out(values: np.ndarray | float, per_m: float) -> list[float]:
     """Metres -> file units, exact under the inverse of the loader's conversion."""
-    from .truss import to_file_units  # local: truss imports this module
-
     return [float(v) for v in to_file_units(np.atleast_1d(values), per_m)]
 
 
@@ -268,6 +264,7 @@ def obstacle_from_json(d: Any, where: str, per_m: float, base_dir: Path | None) 
             raise TrussFileError(f"{where}.file: no such mesh file {short(str(path), 80)}")
         import trimesh
 
+        mesh: Any  # a trimesh.Trimesh with force="mesh"
         try:
             mesh = trimesh.load(path, force="mesh")
         except Exception as exc:  # trimesh raises many kinds

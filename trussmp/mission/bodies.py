@@ -129,7 +129,7 @@ class TrajectoryBody(Body):
         starts = np.arange(0, max(n - 1, 1), _CHUNK)
         t0, t1, cs, rs = [], [], [], []
         rmax = float(self.radii.max())
-        for a in starts:
+        for a in (int(x) for x in starts):
             b = min(a + _CHUNK, n - 1)
             pts = P[a:b + 1].reshape(-1, 3)
             c = (pts.min(axis=0) + pts.max(axis=0)) / 2

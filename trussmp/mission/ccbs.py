@@ -269,6 +269,7 @@ class Search:
         res = self.resolution
         if kind == "swing":
             sw = pi.timed.swings[k - 1]
+            delta: float | None
             if not o_moving:
                 delta = (o1 - t) if o1 < INF else INF
             else:
@@ -284,9 +285,9 @@ class Search:
                         break
                 if delta is None:
                     delta = (o1 - w0) if o1 < INF else INF
-            delta = max(delta, SHIFT_STEP_S)
-            cons.forbid_start(sw.state_from, sw.n, w0, w0 + delta)
-            return {"type": "swing start", "swing": k, "from": w0, "until": w0 + delta}
+            shift = max(delta, SHIFT_STEP_S)
+            cons.forbid_start(sw.state_from, sw.n, w0, w0 + shift)
+            return {"type": "swing start", "swing": k, "from": w0, "until": w0 + shift}
         state = pi.timed.states()[k][0]
         if o_moving:
             b = self.body(i, pi)

@@ -193,6 +193,7 @@ def _moving(d: dict, where: str, base: Path, per_m: float) -> MovingObstacle:
     for key in _SHAPES[kind]:
         if key not in d:
             raise MissionFileError(f"{where}.{key}: missing field for a {kind}")
+    dims: tuple[float, ...]
     if kind == "box":
         dims = _vec3(d["size"], f"{where}.size", per_m)
         if min(dims) <= 0:
@@ -205,7 +206,7 @@ def _moving(d: dict, where: str, base: Path, per_m: float) -> MovingObstacle:
     kfs = d["keyframes"]
     if not isinstance(kfs, list) or not kfs:
         raise MissionFileError(f"{where}.keyframes: expected a non-empty list of {{t, center}}")
-    out = []
+    out: list[Any] = []
     for i, k in enumerate(kfs):
         w = f"{where}.keyframes[{i}]"
         if not isinstance(k, dict):
@@ -268,7 +269,7 @@ def mission_from_dict(d: Any, where: str = "<mission>", base_dir: Path | None = 
         nm = ob.get("name")
         if nm in names:
             raise MissionFileError(f"{w}.name: duplicate obstacle name {_short(nm)}")
-        names.add(nm)
+        names.add(str(nm))
         if "keyframes" in ob or "trajectory" in ob:
             moving.append(_moving(ob, w, base, per_m))
         else:

@@ -138,8 +138,8 @@ class Placed:
                                 "wait_before_s": float(self.timed.swings[k].t0
                                                        - (self.timed.swings[k - 1].t1 if k else 0.0))})
         for g in tr.grips:
-            k = next((i for i, sw in enumerate(tr.swings) if abs(sw["t_end"] - g["t"]) < 1e-9), None)
-            grips.append(g | {"t": g["t"] + (self.offsets[k] if k is not None else 0.0)})
+            kg = next((i for i, sw in enumerate(tr.swings) if abs(sw["t_end"] - g["t"]) < 1e-9), None)
+            grips.append(g | {"t": g["t"] + (self.offsets[kg] if kg is not None else 0.0)})
         out = Trajectory(list(tr.joint_names), t.copy(), tr.q[own].copy(), [tr.stance[i] for i in own],
                          [tr.stance_node[i] for i in own], tr.base_pose[own].copy(), swings, grips,
                          list(tr.route), dict(tr.meta), tr.truss_path, tr.robot_path, tr.robot_urdf_path)

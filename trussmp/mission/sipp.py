@@ -110,7 +110,7 @@ class Sipp:
             return SippResult(None, 0, "the start node is not free at t = 0")
         intervals: dict[int, list[tuple[float, float]]] = {s0: iv0}
         best: dict[tuple[int, int], float] = {(s0, 0): 0.0}
-        parent: dict[tuple[int, int], tuple[tuple[int, int], int, float, float]] = {}
+        parent: dict[tuple[int, int], tuple[tuple[int, int], int, float, float, int]] = {}
         heap = [(h[s0], 0.0, s0, 0)]
         expansions = 0
         while heap:

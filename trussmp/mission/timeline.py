@@ -241,9 +241,10 @@ class TimedRoute:
 
     def states(self) -> list[tuple[int, int | None, int, float, float]]:
         """(state, p, c, from, until) of every wait in a state, the last until infinity."""
-        out = []
+        out: list[tuple[int, int | None, int, float, float]] = []
         t = 0.0
-        s, p, c = self.start_state, None, self.nodes[0]
+        p: int | None = None
+        s, c = self.start_state, self.nodes[0]
         for sw in self.swings:
             out.append((s, p, c, t, sw.t0))
             s, p, c, t = sw.state_to, sw.c, sw.n, sw.t1

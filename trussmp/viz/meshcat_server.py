@@ -1,6 +1,6 @@
 """meshcat's web + ZMQ server bound to one address, ending with the process that started it.
 
-Run as a script by :func:`trussmp.viz.scene.start_server` (not imported, so starting it
+Run as a script by :func:`trussmp.viz.live.start_server` (not imported, so starting it
 loads only meshcat)::
 
     python -u meshcat_server.py --host 127.0.0.1 --parent PID [--pdeathsig]
@@ -69,7 +69,7 @@ def main() -> None:
     web_host = args.host
 
     class Bridge(ZMQWebSocketBridge):
-        def make_app(self):  # type: ignore[no-untyped-def]
+        def make_app(self):
             app = super().make_app()
             listen = app.listen
             app.listen = lambda port, **kw: listen(port, address=web_host, **kw)
