@@ -297,25 +297,10 @@ def _cmd_mission(args: argparse.Namespace) -> int:
         if not args.json:
             print(f"wrote {page}")
     if args.view:
-        import signal
-        import time
-
         from .mission.view import show_mission
+        from .viz.cli import serve_until_stopped
 
-        viewer = show_mission(out_dir)
-        def _terminate(_signum: int, _frame: Any) -> None:  # SIGTERM: stop like Ctrl-C, server included
-            raise KeyboardInterrupt
-
-        previous = signal.signal(signal.SIGTERM, _terminate)
-        try:
-            print(f"meshcat viewer at {viewer.url}  (Ctrl-C to stop)", flush=True)
-            while viewer.running:
-                time.sleep(0.2)
-        except KeyboardInterrupt:
-            pass
-        finally:
-            viewer.close()
-            signal.signal(signal.SIGTERM, previous)
+        serve_until_stopped(show_mission(out_dir))
     if check is not None and not check.ok:
         sys.stderr.write(f"trussmp: the independent check failed: {check.summary()}\n")
         return 1

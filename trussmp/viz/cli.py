@@ -137,7 +137,11 @@ def cmd_view(args: argparse.Namespace) -> int:
     if host != LOCALHOST:
         sys.stderr.write(f"trussmp: warning: the viewer's web server listens on {host}: anyone who can reach "
                          "this address can open it\n")
-    viewer = show(truss, routes or None, robot, trajectory, fps=args.fps, host=host)
+    return serve_until_stopped(show(truss, routes or None, robot, trajectory, fps=args.fps, host=host))
+
+
+def serve_until_stopped(viewer: Any) -> int:
+    """Keep a live viewer open until Ctrl-C or SIGTERM (its server stops too); 1 if the server died."""
 
     def _terminate(_signum: int, _frame: Any) -> None:  # SIGTERM: stop like Ctrl-C, server included
         raise KeyboardInterrupt
