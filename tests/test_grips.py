@@ -124,7 +124,7 @@ def test_out_of_reach_step_says_so(paper, robot):
 
 def test_nodes_whose_every_step_failed_are_named(paper):
     from trussmp import build_step_graph
-    from trussmp.motion.refine import IK_UNREACHABLE, SWING_NOT_FOUND, StepFailure, cut_off_nodes
+    from trussmp.motion.failures import IK_UNREACHABLE, SWING_NOT_FOUND, StepFailure, cut_off_nodes
 
     g = build_step_graph(paper)
     nbrs = [int(paper.node_ids[j]) for j in g.neighbors(paper.index(9))]

@@ -111,7 +111,7 @@ def test_import_graph_has_no_cycle():
 
 
 #: modules over MAX_LINES still to be split, each with the length it may not exceed meanwhile
-TO_SPLIT = {"motion/refine.py": 693}
+TO_SPLIT: dict[str, int] = {}
 
 
 def test_no_module_is_too_long():

@@ -33,7 +33,6 @@ from typing import Any
 import numpy as np
 
 from ..collision import Scene, Stance
-from ..errors import OptionError
 from ..robot import Robot, load_robot
 from ..robot.ik import reach_ok, solve_grip_ik_detailed
 from ..routing import as_rng, plan_route
@@ -42,104 +41,36 @@ from ..status import Status
 from ..steps import StepGraph, build_step_graph
 from ..truss import Truss
 from .context import StepMemory
+from .failures import (
+    GRIP_BLOCKED,
+    IK_UNREACHABLE,
+    NO_FREE_APPROACH,
+    START_BLOCKED,
+    SWING_NOT_FOUND,
+    TIME_LIMIT,
+    StepFailure,
+    boxed_in,
+    dead_ends,
+)
 from .grips import (
-    DEFAULT_TILTS,
-    MIN_STRUT_ANGLE,
     Grip,
     approaches_plane_bound,
     grip_pose,
     landing_candidates,
     start_candidates,
 )
-from .swing import TIME_LIMIT_MESSAGE, SwingOptions, ompl_seeded, plan_swing
-from .timing import DEFAULT_TIMING, check_timing, time_swing
+from .options import RefineOptions
+from .stow import stow_candidates
+from .swing import TIME_LIMIT_MESSAGE, ompl_seeded, plan_swing
+from .timing import time_swing
 from .trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 
-IK_UNREACHABLE = "IK unreachable"
-GRIP_BLOCKED = "grip blocked"
-SWING_NOT_FOUND = "swing not found"
-#: the target ball head has no approach clear of its struts and obstacles (a geometric dead end)
-NO_FREE_APPROACH = "no free approach"
-#: not a step's fault: no route from this start can be refined, so replanning stops
-START_BLOCKED = "start grip blocked"
-#: the wall-clock safety stop of a swing fired: the plan stops (no load-dependent replanning)
-TIME_LIMIT = "time limit"
 
 
 #: the one status enum of trussmp (a route never answers NO_MOTION)
 MotionStatus = Status
-
-
-@dataclass(frozen=True)
-class RefineOptions:
-    """Options of the refinement.
-
-    retreat: distance (m) the free gripper backs off along its approach before and
-    after a swing. tilts: landing-approach tilts (deg) tried, in order. ik_solutions:
-    IK branches tried per approach. margin: collision clearance (m). grip_time: dwell
-    (s) at each grip. max_replans: route replans before giving up. stow: joint vector
-    of the free gripper's stowed pose at the start (default: the first collision-free of
-    :func:`stow_candidates`). max_tries: grip choices tried per visit of a swing;
-    retry_budget: grip choices the search may try after it last reached a swing it had
-    not reached before (a constant per swing: the cost of a step that cannot be made
-    does not grow with the route); max_backtrack: swings the search may back up behind
-    the deepest swing reached before it reports that swing's failure. Both bound
-    backtracking, which is otherwise exponential. learn: learn by local context
-    (remove the twins of failed steps, replay swings on twins; see
-    :mod:`trussmp.motion.context`).
-    timing: time law of the swings (:data:`trussmp.motion.timing.TIMING_LAWS`): "topp"
-    (blended corners, TOPP-RA, rests at release, retreat/approach corners and grip),
-    "quintic" or "step" (rest-to-rest at every waypoint).
-    retreat_max_jump: largest joint change (rad) accepted for the retreat or the
-    pre-dock pose next to a grip (a larger one means IK jumped to another branch);
-    retreat_ik_restarts: IK restarts for those poses.
-    """
-
-    swing: SwingOptions = field(default_factory=SwingOptions)
-    retreat: float = 0.08
-    tilts: tuple[float, ...] = DEFAULT_TILTS
-    ik_solutions: int = 2
-    ik_restarts: int = 12
-    margin: float = 0.005
-    grip_time: float = 0.5
-    max_replans: int = 25
-    stow: tuple[float, ...] | None = None
-    max_tries: int = 4
-    retry_budget: int = 6
-    max_backtrack: int = 2
-    learn: bool = True
-    timing: str = DEFAULT_TIMING
-    retreat_max_jump: float = 0.6
-    retreat_ik_restarts: int = 3
-
-    def __post_init__(self) -> None:
-        check_timing(self.timing)
-        if not (self.retreat >= 0 and math.isfinite(self.retreat)):
-            raise OptionError(f"retreat: must be >= 0 m, got {self.retreat!r}")
-        if min(self.ik_solutions, self.ik_restarts, self.max_tries, self.retreat_ik_restarts, self.retry_budget) < 1:
-            raise OptionError("ik_solutions, ik_restarts, retreat_ik_restarts, max_tries and retry_budget "
-                              "must be >= 1")
-        if self.max_backtrack < 0:
-            raise OptionError(f"max_backtrack: must be >= 0, got {self.max_backtrack!r}")
-        if not self.retreat_max_jump > 0:
-            raise OptionError(f"retreat_max_jump: must be > 0 rad, got {self.retreat_max_jump!r}")
-        if self.margin < 0 or self.grip_time < 0 or self.max_replans < 0:
-            raise OptionError("margin, grip_time and max_replans must be >= 0")
-
-
-@dataclass(frozen=True)
-class StepFailure:
-    """Why the step ``holding -> target`` could not be refined."""
-
-    holding: int
-    target: int
-    reason: str
-    detail: str = ""
-
-    def __str__(self) -> str:
-        return f"step {self.holding} -> {self.target}: {self.reason}" + (f" ({self.detail})" if self.detail else "")
 
 
 @dataclass
@@ -167,75 +98,6 @@ class MotionPlan:
                 "duration_s": tr.duration if tr else None, "samples": len(tr) if tr else 0,
                 "swings": tr.swings if tr else [], "time_s": self.time_s, "message": self.message,
                 "reach": self.reach}
-
-
-def stow_candidates(robot: Robot) -> list[np.ndarray]:
-    """Folded poses tried for the free gripper at the start, derived from the chain.
-
-    The knee is the middle bending (non-twist) joint: straight; knee folded +-90 deg;
-    knee +-90 with the outer bending joints +-45; the first twist at 90 deg with the
-    knee +-90; then each other joint alone at +-90 deg, nearest the knee first. Poses are
-    clipped to the joint limits and duplicates dropped. On the 5-DOF biped the first seven
-    are (0,0,0,0,0), (0,0,+-90,0,0), (0,+-45,+-90,+-45,0) and (90,0,+-90,0,0).
-    """
-    d = math.radians
-    axes = [j.axis for j in robot.spec.joints]
-    bend = [i for i, a in enumerate(axes) if a != "twist"]
-    twist = [i for i, a in enumerate(axes) if a == "twist"]
-    out = [np.zeros(robot.nq)]
-    if not bend:
-        return out
-    knee = bend[len(bend) // 2]
-
-    def pose(values: dict[int, float]) -> np.ndarray:
-        q = np.zeros(robot.nq)
-        for i, v in values.items():
-            q[i] = v
-        return q
-
-    for s in (1, -1):
-        out.append(pose({knee: s * d(90)}))
-    if len(bend) >= 3:
-        for s in (1, -1):
-            out.append(pose({bend[0]: s * d(45), knee: s * d(90), bend[-1]: s * d(45)}))
-    if twist:
-        for s in (1, -1):
-            out.append(pose({twist[0]: d(90), knee: s * d(90)}))
-    # then every other joint folded alone, nearest the knee first
-    for j in sorted(range(robot.nq), key=lambda j: (abs(j - knee), j)):
-        if j != knee:
-            out += [pose({j: d(90)}), pose({j: -d(90)})]
-    unique: list[np.ndarray] = []
-    for q in (np.clip(q, robot.lower, robot.upper) for q in out):
-        if not any(np.array_equal(q, u) for u in unique):
-            unique.append(q)
-    return unique
-
-
-def _boxed_in(node: int) -> str:
-    return f"every direction is within {MIN_STRUT_ANGLE:g} deg of one of its struts or enters an obstacle"
-
-
-def cut_off_nodes(graph: StepGraph, failures: list[StepFailure]) -> dict[int, list[str]]:
-    """Nodes all of whose steps in ``graph`` failed, with the distinct reasons (geometric dead ends)."""
-    failed: dict[int, dict[int, str]] = {}
-    for f in failures:
-        why = f.reason if not f.detail.startswith("out of reach") else "out of reach"
-        failed.setdefault(f.holding, {})[f.target] = why
-        failed.setdefault(f.target, {}).setdefault(f.holding, why)
-    out: dict[int, list[str]] = {}
-    for node, bad in failed.items():
-        nbrs = {int(graph.truss.node_ids[j]) for j in graph.neighbors(graph.truss.index(node))}
-        if nbrs and nbrs <= set(bad):
-            out[node] = sorted(set(bad.values()))
-    return out
-
-
-def _dead_ends(graph: StepGraph, failures: list[StepFailure]) -> str:
-    cut = cut_off_nodes(graph, failures)
-    if not cut:
-        return ""
-    return "every step at " + "; ".join(f"node {n} fails ({', '.join(r)})" for n, r in sorted(cut.items())) + ". "
 
 
 def _other(g: str) -> str:
@@ -319,7 +181,7 @@ class _Refiner:
         starts = start_candidates(self.truss, n0)
         if not starts:
             self.failure = StepFailure(n0, self.route[1], START_BLOCKED, f"{NO_FREE_APPROACH} at node {n0}: "
-                                       f"{_boxed_in(n0)}")
+                                       f"{boxed_in(n0)}")
             return None
         for a0 in starts:
             base = grip_pose(self.truss, n0, a0)
@@ -449,7 +311,7 @@ class _Refiner:
         cands = landing_candidates(self.truss, holding_approach, h_node, t_node, self.opt.tilts, self.plane_bound,
                                    next_node=next_node)
         if not cands:
-            self._fail(k, NO_FREE_APPROACH, f"node {t_node}: {_boxed_in(t_node)}")
+            self._fail(k, NO_FREE_APPROACH, f"node {t_node}: {boxed_in(t_node)}")
             return None
         for a in cands:
             target = self.p(t_node)
@@ -665,7 +527,7 @@ def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path |
         assert res is not None
         if not res.found:
             if failures:
-                return done(MotionStatus.NO_MOTION, None, f"{_dead_ends(graph0, failures)}no route is left after "
+                return done(MotionStatus.NO_MOTION, None, f"{dead_ends(graph0, failures)}no route is left after "
                             f"removing steps the robot cannot make: {'; '.join(map(str, failures))}")
             return done(MotionStatus.NO_ROUTE, None, res.message or "no route")
         tried.append(res.nodes)
@@ -689,5 +551,5 @@ def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path |
         exact.append((fail.holding, fail.target))
         if memory is not None:
             memory.learn_failure(fail.holding, fail.target)
-    return done(MotionStatus.NO_MOTION, None, f"{_dead_ends(graph0, failures)}gave up after "
+    return done(MotionStatus.NO_MOTION, None, f"{dead_ends(graph0, failures)}gave up after "
                 f"{options.max_replans} replans: " + "; ".join(map(str, failures)))
