@@ -17,8 +17,10 @@ tested with coal. Checked:
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import coal
 import numpy as np
@@ -28,8 +30,9 @@ from ..errors import TrajectoryFileError
 from ..files import read_json
 from ..motion import check_trajectory, load_trajectory
 from ..robot import load_robot
-from ..truss import load_truss
+from ..truss import Truss, load_truss
 from .format import Keyframe, MissionFileError, MovingObstacle
+from .result import PLAN_FORMAT
 
 _SLACK = 0.1
 
@@ -132,15 +135,20 @@ def _obstacle_geom(ob: MovingObstacle):
     return coal.Cylinder(ob.dims[0], ob.dims[1])
 
 
-def check_mission(path: str | Path, resolution: float = 0.01, grip_tol: float = 1e-3) -> MissionCheck:
-    """Check the plan in folder ``path`` (or its ``mission.json``) independently; see the module docstring."""
+def read_plan_folder(path: str | os.PathLike) -> tuple[Path, Path, dict[str, Any], Truss]:
+    """``mission.json`` of a plan folder (or the file itself): its path, folder, content and truss."""
     p = Path(path)
     mj = p / "mission.json" if p.is_dir() else p
     base = mj.resolve().parent
     d = read_json(mj, MissionFileError, "mission plan")
-    if not isinstance(d, dict) or d.get("format") != "trussmp.mission-plan/1":
-        raise MissionFileError(f"{mj}: format: expected 'trussmp.mission-plan/1'")
-    truss = load_truss(base / d["truss"])
+    if not isinstance(d, dict) or d.get("format") != PLAN_FORMAT:
+        raise MissionFileError(f"{mj}: format: expected {PLAN_FORMAT!r}")
+    return mj, base, d, load_truss(base / d["truss"])
+
+
+def check_mission(path: str | Path, resolution: float = 0.01, grip_tol: float = 1e-3) -> MissionCheck:
+    """Check the plan in folder ``path`` (or its ``mission.json``) independently; see the module docstring."""
+    _mj, base, d, truss = read_plan_folder(path)
     margin = float(d.get("margin_m", 0.005))
     out = MissionCheck()
     robots: list[_PinRobot] = []

@@ -17,11 +17,10 @@ import meshcat.geometry as mg
 import numpy as np
 from meshcat.animation import Animation
 
-from ..files import atomic_write_text, read_json
+from ..files import atomic_write_text
 from ..motion import load_trajectory
 from ..robot import load_robot
-from ..truss import load_truss
-from .check import _keyframe_obstacle
+from .check import _keyframe_obstacle, read_plan_folder
 from .format import MissionFileError
 
 log = logging.getLogger(__name__)
@@ -44,13 +43,9 @@ def mission_scene(folder: str | os.PathLike, vis: Any = None, *, fps: float = 10
     """Draw the mission plan in ``folder`` (its ``mission.json``) into ``vis`` (a new offline one if None)."""
     from ..viz.scene import ROOT, offline_visualizer, scene, shape_mesh
 
-    p = Path(folder)
-    mj = p / "mission.json" if p.is_dir() else p
-    base = mj.resolve().parent
-    d = read_json(mj, MissionFileError, "mission plan")
-    if not isinstance(d, dict) or d.get("status") != "FOUND":
+    mj, base, d, truss = read_plan_folder(folder)
+    if d.get("status") != "FOUND":
         raise MissionFileError(f"{mj}: not a found mission plan")
-    truss = load_truss(base / d["truss"])
     robots = []
     for rd in d["robots"]:
         tr = load_trajectory(base / rd["files"]["trajectory"])

@@ -37,6 +37,14 @@ from ..geometry import rpy_matrix
 from .modules import AXES, ModuleSpec, RobotSpec, load_robot_spec
 
 
+def _placement(xyz: tuple[float, float, float], rpy: tuple[float, float, float]) -> np.ndarray:
+    """4x4 pose from a URDF origin (xyz, roll-pitch-yaw)."""
+    T = np.eye(4)
+    T[:3, :3] = rpy_matrix(np.array(rpy))
+    T[:3, 3] = xyz
+    return T
+
+
 @dataclass(frozen=True)
 class CellGeometry:
     """A cell's cylinder in its link frame: along local z of (xyz, rpy)."""
@@ -48,10 +56,7 @@ class CellGeometry:
 
     def offset(self) -> np.ndarray:
         """4x4 placement of the cylinder in the link frame."""
-        T = np.eye(4)
-        T[:3, :3] = rpy_matrix(np.array(self.rpy))
-        T[:3, 3] = self.xyz
-        return T
+        return _placement(self.xyz, self.rpy)
 
 
 def cell_geometry(m: ModuleSpec, index: int, n: int) -> CellGeometry:
@@ -83,10 +88,7 @@ class Primitive:
 
     def offset(self) -> np.ndarray:
         """4x4 placement of the body in the link frame."""
-        T = np.eye(4)
-        T[:3, :3] = rpy_matrix(np.array(self.rpy))
-        T[:3, 3] = self.xyz
-        return T
+        return _placement(self.xyz, self.rpy)
 
     def urdf_elements(self) -> list[tuple[tuple[float, ...], tuple[float, ...], str]]:
         """(xyz, rpy, URDF geometry) of the elements that make the body up, in the link frame.
