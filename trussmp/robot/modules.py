@@ -37,7 +37,7 @@ SHIPPED = {"default": "cellular_biped.yaml", "cellular_biped": "cellular_biped.y
 
 _COMMON = {"type", "name", "length", "radius", "mass"}
 _ALLOWED = {
-    "grab": _COMMON | {"max_ball_radius"},
+    "grab": _COMMON | {"max_ball_radius", "max_member_length"},
     "link": _COMMON,
     "rot180": _COMMON | {"axis", "max_speed_deg_s", "max_accel_deg_s2", "max_torque_nm", "limits_deg"},
     "rot360": _COMMON | {"axis", "max_speed_deg_s", "max_accel_deg_s2", "max_torque_nm", "limits_deg"},
@@ -85,6 +85,8 @@ class ModuleSpec:
     max_accel: float | None = None
     max_torque: float | None = None
     max_ball_radius: float | None = None
+    #: grab cells: longest truss member the jaws hold (None: trussmp.assembly's default)
+    max_member_length: float | None = None
 
     @property
     def is_joint(self) -> bool:
@@ -181,7 +183,11 @@ def _module_from_dict(d: Any, where: str, per_m: float) -> ModuleSpec:
                 f"must be at least max_ball_radius + 2*radius = {(ball + 2 * radius) * per_m:g}, "
                 f"got {short(d['length'])}",
             )
-        return ModuleSpec(kind, name, length, radius, mass, max_ball_radius=ball)
+        held = None
+        if "max_member_length" in d:
+            held = _number(d["max_member_length"], f"{where}.max_member_length", bounds=LENGTH_RANGE,
+                           per=per_m) / per_m
+        return ModuleSpec(kind, name, length, radius, mass, max_ball_radius=ball, max_member_length=held)
     if kind == "link":
         return ModuleSpec(kind, name, length, radius, mass)
     axis = d["axis"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from collections.abc import Sequence
@@ -130,7 +131,9 @@ def check_files(path: str | os.PathLike, margin: float = 0.0, resolution: float 
 
     Reads the trajectory, the truss file and the URDF it names (``truss``, ``robot_urdf``,
     relative to the trajectory file), and checks every sample and the segments between
-    samples at ``margin`` (default 0: true contact). Returns the failures, empty if none.
+    samples at ``margin`` (default 0: true contact). Samples inside a ``payloads`` interval
+    (a held member, :func:`payload_runs`) are checked with the URDF that record names.
+    Returns the failures, empty if none.
     """
     p = Path(path)
     if p.is_dir():
@@ -159,8 +162,59 @@ def check_files(path: str | os.PathLike, margin: float = 0.0, resolution: float 
         Q = np.array([s["q"] for s in doc["samples"]], dtype=float).reshape(-1, len(names))
     except (KeyError, TypeError, ValueError):
         raise TrajectoryFileError(f"{where}: samples: each needs a q of {len(names)} numbers") from None
-    v = Verifier(truss, files["robot_urdf"], margin, joint_names=names)
-    return verify_configurations(truss, None, Q, file_stances(doc, where), resolution=resolution, verifier=v)
+    stances = file_stances(doc, where)
+    runs = payload_runs(doc, p.parent, len(Q), where)
+    if len(runs) == 1 and runs[0][2] is None:
+        v = Verifier(truss, files["robot_urdf"], margin, joint_names=names)
+        return verify_configurations(truss, None, Q, stances, resolution=resolution, verifier=v)
+    out: list[Failure] = []
+    for i0, i1, urdf in runs:  # samples i0..i1-1 with this URDF, and the segment on to sample i1
+        j1 = min(i1 + 1, len(Q))
+        v = Verifier(truss, files["robot_urdf"] if urdf is None else urdf, margin, joint_names=names)
+        found = verify_configurations(truss, None, Q[i0:j1], stances[i0:j1], resolution=resolution, verifier=v)
+        out += [dataclasses.replace(f, index=f.index + i0) for f in found if f.index + i0 < i1 or j1 == i1]
+    return out
 
 
-__all__ = ["Failure", "FileStance", "check_files", "file_stances", "verify_configurations"]
+def payload_runs(doc: dict[str, Any], folder: Path, n: int, where: str = "trajectory.json"
+                 ) -> list[tuple[int, int, Path | None]]:
+    """Runs of samples (start, end exclusive, URDF or None for ``robot_urdf``) by what the robot holds.
+
+    ``payloads`` (optional) lists ``{"member": name, "gripper": "A"|"B", "t_start": s, "t_end": s,
+    "robot_urdf": file}``: from ``t_start`` to ``t_end`` (both inclusive) the robot holds that
+    member, and ``robot_urdf`` names the robot's URDF with the member as one more fixed link
+    (what any URDF tool reads). Intervals must not overlap.
+    """
+    recs = doc.get("payloads", [])
+    if not isinstance(recs, list):
+        raise TrajectoryFileError(f"{where}: payloads: expected a list")
+    spans: list[tuple[float, float, Path]] = []
+    for k, r in enumerate(recs):
+        try:
+            t0, t1, name = float(r["t_start"]), float(r["t_end"]), r["robot_urdf"]
+        except (KeyError, TypeError, ValueError):
+            raise TrajectoryFileError(f"{where}: payloads[{k}]: needs t_start, t_end and robot_urdf") from None
+        if not isinstance(name, str) or not name or not t1 >= t0:
+            raise TrajectoryFileError(f"{where}: payloads[{k}]: bad robot_urdf or t_end < t_start")
+        f = Path(name) if Path(name).is_absolute() else folder / name
+        if not f.is_file():
+            raise TrajectoryFileError(f"{where}: payloads[{k}].robot_urdf: no such file {str(f)[-60:]!r}")
+        spans.append((t0, t1, f))
+    spans.sort(key=lambda x: x[0])
+    for a, b in zip(spans[:-1], spans[1:], strict=False):
+        if b[0] <= a[1]:
+            raise TrajectoryFileError(f"{where}: payloads: intervals overlap at t = {b[0]:.3f} s")
+    times = [float(s["t"]) for s in doc["samples"]]
+    which: list[Path | None] = []
+    for t in times[:n]:
+        which.append(next((f for t0, t1, f in spans if t0 - 1e-9 <= t <= t1 + 1e-9), None))
+    runs: list[tuple[int, int, Path | None]] = []
+    start = 0
+    for i in range(1, len(which) + 1):
+        if i == len(which) or which[i] != which[start]:
+            runs.append((start, i, which[start]))
+            start = i
+    return runs
+
+
+__all__ = ["Failure", "FileStance", "check_files", "file_stances", "payload_runs", "verify_configurations"]
