@@ -16,7 +16,8 @@ Frames (metres, radians):
   Its docking frame (see docs/robot-format.md) then has its origin on the member axis at
   that point, ``x`` along the member's ``x`` and ``z`` (the approach, out of the member
   towards the robot) at angle ``roll`` about the member axis from the member's ``z``:
-  ``dock_in_member = Trans(s - L/2, 0, 0) @ Rot_x(roll)``.
+  ``dock_in_member = Trans(s - L/2, 0, 0) @ Rot_x(roll) @ Rot_z(spin)`` (``spin`` turns the
+  docking frame about the approach; 0 keeps its x along the member).
 
 A held member is a rigid body attached to the holding gripper's cell
 (:mod:`trussmp.assembly.payload`).
@@ -59,6 +60,14 @@ def rot_x(a: float) -> np.ndarray:
     c, s = math.cos(a), math.sin(a)
     T = np.eye(4)
     T[1:3, 1:3] = [[c, -s], [s, c]]
+    return T
+
+
+def rot_z(a: float) -> np.ndarray:
+    """4x4 rotation about z by ``a`` rad."""
+    c, s = math.cos(a), math.sin(a)
+    T = np.eye(4)
+    T[:2, :2] = [[c, -s], [s, c]]
     return T
 
 
@@ -156,18 +165,22 @@ def member_from_json(d: Any, where: str = "member") -> Member:
 
 @dataclass(frozen=True)
 class Grasp:
-    """Which gripper holds the member where: ``s`` m from end 0, approach at ``roll`` about its axis."""
+    """Which gripper holds the member where: ``s`` m from end 0, approach at ``roll`` about its axis.
+
+    ``spin`` turns the docking frame about the approach (0: its x along the member's x).
+    """
 
     gripper: str
     s: float
     roll: float = 0.0
     closed: bool = True
+    spin: float = 0.0
 
     def __post_init__(self) -> None:
         if self.gripper not in ("A", "B"):
             raise MemberError(f"grasp gripper: expected 'A' or 'B', got {short(self.gripper)}")
-        if not (math.isfinite(float(self.s)) and math.isfinite(float(self.roll))):
-            raise MemberError("grasp: s and roll must be finite")
+        if not all(math.isfinite(float(v)) for v in (self.s, self.roll, self.spin)):
+            raise MemberError("grasp: s, roll and spin must be finite")
 
     def check(self, member: Member, jaw_width: float | None = None) -> None:
         """The grasp point must lie on the tube, clear of the connectors by the jaw half-width."""
@@ -180,7 +193,31 @@ class Grasp:
 
     def dock_in_member(self, member: Member) -> np.ndarray:
         """Pose of the gripper's docking frame in the member frame."""
-        return translation(float(self.s) - member.length / 2.0) @ rot_x(float(self.roll))
+        return translation(float(self.s) - member.length / 2.0) @ rot_x(float(self.roll)) @ rot_z(float(self.spin))
+
+    @staticmethod
+    def from_poses(member: Member, gripper: str, dock_pose: np.ndarray, member_pose: np.ndarray,
+                   tol_m: float = POSE_TOL_M, tol_deg: float = POSE_TOL_DEG) -> Grasp:
+        """The grasp that puts ``gripper``'s docking frame at ``dock_pose`` on a member at ``member_pose``.
+
+        The docking point must lie on the member's axis (within ``tol_m``) and the approach
+        be normal to it (within ``tol_deg``), else :class:`MemberError`.
+        """
+        M = np.asarray(member_pose, float)
+        X = np.linalg.solve(M, np.asarray(dock_pose, float))
+        off = float(np.linalg.norm(X[1:3, 3]))
+        if off > tol_m:
+            raise MemberError(f"grasp on member {member.name}: the docking point is {1000 * off:.2f} mm off its axis")
+        z = X[:3, 2]
+        tilt = math.degrees(math.asin(min(1.0, abs(float(z[0])))))
+        if tilt > tol_deg:
+            raise MemberError(f"grasp on member {member.name}: the approach is {tilt:.2f} deg off the member's normal")
+        roll = math.atan2(-float(z[1]), float(z[2]))
+        R = rot_x(roll)[:3, :3].T @ X[:3, :3]
+        spin = math.atan2(float(R[1, 0]), float(R[0, 0]))
+        g = Grasp(gripper, float(X[0, 3]) + member.length / 2.0, roll, True, spin)
+        g.check(member)
+        return g
 
     def member_in_dock(self, member: Member) -> np.ndarray:
         """Pose of the member frame in the gripper's docking frame (the attachment)."""
@@ -191,10 +228,11 @@ class Grasp:
         return out
 
     def opened(self) -> Grasp:
-        return Grasp(self.gripper, self.s, self.roll, False)
+        return Grasp(self.gripper, self.s, self.roll, False, self.spin)
 
     def to_json(self) -> dict[str, Any]:
-        return {"gripper": self.gripper, "s": float(self.s), "roll": float(self.roll), "closed": bool(self.closed)}
+        return {"gripper": self.gripper, "s": float(self.s), "roll": float(self.roll), "closed": bool(self.closed),
+                "spin": float(self.spin)}
 
 
 @dataclass(frozen=True)

@@ -249,3 +249,19 @@ def time_swing(path: np.ndarray, vmax: np.ndarray, amax: np.ndarray, t0: float =
             clock += float(tt[-1])
             info.pieces += 1
     return np.concatenate(ts), np.concatenate(qs), info
+
+
+def step_rate(t: np.ndarray, t0: float, h0: float, t1: float, h1: float) -> np.ndarray:
+    """Time derivative of :func:`step`: 6 (h1 - h0) d (1 - d) / (t1 - t0) inside (t0, t1), else 0."""
+    T = t1 - t0
+    d = np.clip((np.asarray(t, float) - t0) / T, 0.0, 1.0)
+    return 6.0 * (h1 - h0) * d * (1.0 - d) / T
+
+
+def step_accel(t: np.ndarray, t0: float, h0: float, t1: float, h1: float) -> np.ndarray:
+    """Second time derivative of :func:`step`: 6 (h1 - h0) (1 - 2 d) / (t1 - t0)^2 inside [t0, t1], else 0."""
+    T = t1 - t0
+    tt = np.asarray(t, float)
+    d = (tt - t0) / T
+    inside = (d >= 0.0) & (d <= 1.0)
+    return np.where(inside, 6.0 * (h1 - h0) * (1.0 - 2.0 * d) / (T * T), 0.0)
