@@ -63,11 +63,13 @@ class HeldMember:
         return cell_to_dock(robot, self.grasp.gripper) @ self.grasp.member_in_dock(self.member)
 
     def shape(self, robot: Any) -> LinkShape:
-        """The member's tube as a shape on the holding gripper's link (a cylinder along member x)."""
+        """The member's tube as a shape placed with the holding gripper's link (a cylinder along member x).
+
+        Its ``link`` is the URDF link name of :func:`held_urdf`, so contacts read alike in both checks.
+        """
         T = self.cell_to_member(robot) @ np.array([[0.0, 0, 1, 0], [0, 1, 0, 0], [-1, 0, 0, 0], [0, 0, 0, 1]])
         n = len(robot.cell_names)
-        cell = robot.cell_names[0] if self.grasp.gripper == "A" else robot.cell_names[-1]
-        return LinkShape(name=f"member:{self.member.name}", link=cell, kind="cylinder",
+        return LinkShape(name=f"member:{self.member.name}", link=self.link_name(), kind="cylinder",
                          dims=(self.member.radius, 2.0 * self.member.body_half_length()), offset=T,
                          gripper=None, index=-1 if self.grasp.gripper == "A" else n)
 
