@@ -12,7 +12,7 @@ one-line :class:`DriveError`.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,7 +106,7 @@ def drive_joints(drives: Sequence[Drive], robots: Mapping[str, RobotJoints], t: 
     for name, rj in robots.items():
         q = np.zeros((len(t), len(rj.joint_names))) if derivative else np.tile(np.asarray(rj.q0, float), (len(t), 1))
         out[name] = q
-    f = (step, step_rate, step_accel)[derivative]
+    f: Callable[..., np.ndarray] = (step, step_rate, step_accel)[derivative]
     for d in drives:
         i = robots[d.robot].joint_names.index(d.joint)
         out[d.robot][:, i] += f(t, d.t0, 0.0, d.t1, d.angle)
