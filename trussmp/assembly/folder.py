@@ -60,7 +60,7 @@ def write_sec5_folder(scene: Any, out_dir: str | os.PathLike, dt: float = 0.01) 
         {"t": 0.0, "event": "handover", "member": m.name, "giver": "transfer", "taker": "assembly",
          "pose_difference_mm": 1000 * scene.handover[0], "pose_difference_deg": scene.handover[1]},
         {"t": 0.0, "event": "release", "robot": "transfer", "member": m.name},
-        {"t": float(t[-1]), "event": "install", "robot": "assembly", "member": m.name, "nodes": list(scene_strut())},
+        {"t": float(t[-1]), "event": "install", "robot": "assembly", "member": m.name, "nodes": list(scene.strut)},
         {"t": float(t[-1]), "event": "release", "robot": "assembly", "member": m.name},
     ]
     with AtomicDirectory(target) as tmp:
@@ -84,12 +84,6 @@ def write_sec5_folder(scene: Any, out_dir: str | os.PathLike, dt: float = 0.01) 
                "events": events, "duration_s": float(t[-1])}
         atomic_write_text(tmp / "mission.json", dumps_strict(doc, indent=1) + "\n")
     return target
-
-
-def scene_strut() -> tuple[int, int]:
-    from .sec5 import STRUT
-
-    return STRUT
 
 
 # ---- the check, from the files alone -----------------------------------------------------

@@ -74,6 +74,7 @@ class Sec5Scene:
     drives: list[Drive]
     handover: tuple[float, float]  # (m, deg) difference of the member pose from both grasps at t = 0
     base_error: float  # m: residual of the assembly base on node 12's centre (absorbed by the seat)
+    strut: tuple[int, int] = STRUT  # the strut position installed: (end 0's node, end 1's node)
 
     def joints(self) -> dict[str, RobotJoints]:
         return {n: RobotJoints(r.joint_names, self.q0[n], r.lower, r.upper) for n, r in self.robots.items()}
