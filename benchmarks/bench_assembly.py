@@ -214,6 +214,11 @@ def report(scene, c, qd, check, times) -> str:
         "* **Table 5's joint names** ('third', 'second', 'first rotation joint') do not match the text's motion1-3"
         " mapping; this run follows the text: motion1 = the transfer robot's 360 deg joint, motion2 = the assembly"
         " robot's second rotating joint, motion3 = its 180 deg joint.",
+        "* **What motion1 does.** The seed says both that motion1 'transfers the truss rod to the assembly robot'"
+        " and that in 0-3 s the transfer robot's gripper 'is turned 90 deg and separated from the truss rod'. This"
+        " run reads the second: the handover happens at 0 s (both grasps hold the member, poses agreeing), the"
+        " transfer robot opens at once and motion1 turns its empty gripper away, which is what lets the assembly"
+        " robot stand by until 3 s.",
         "* **Standby 0-3 s is exact** (the assembly robot's joints are held), and the transfer robot's gripper never"
         " touches the member tube at all: a gripper body starts `max_ball_radius` (45 mm) from its docking point,"
         " 30 mm clear of the 15 mm tube its (unmodelled) jaws close on.",
