@@ -148,7 +148,7 @@ def plan_rows(args) -> list[dict]:
             for key, cls in (("new", Scene), ("old", ReferenceScene)):
                 refine_mod.Scene = cls
                 t0 = time.perf_counter()
-                plan = refine_mod.plan_motion(paper, 9, 21)
+                plan = refine_mod.plan_motion(paper, 9, 21, rng=args.seed)
                 runs[key].append(time.perf_counter() - t0)
                 plans[key] = plan
     finally:
@@ -164,7 +164,7 @@ def plan_rows(args) -> list[dict]:
             _made.append(self)
         ch.__init__ = init
         try:
-            refine_mod.plan_motion(paper, 9, 21)
+            refine_mod.plan_motion(paper, 9, 21, rng=args.seed)
         finally:
             ch.__init__ = orig_init
             refine_mod.Scene = saved

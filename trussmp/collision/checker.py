@@ -20,6 +20,7 @@ import fcl
 import numpy as np
 
 from ..errors import TrussmpError
+from .kinematic import KinematicPass, robot_bodies
 from .prefilter import CoalPrefilter
 from .report import Contact, self_contact, static_contact
 from .rules import SKIP, Stance
@@ -28,6 +29,9 @@ from .table import BROAD_SLACK
 if TYPE_CHECKING:
     from .scene import Scene
 
+#: candidate static rows up to which the one-call Pinocchio + coal pass is used (its cost grows with them:
+#: about 10 us at 66 rows, 59 us at 419, where the numpy + FCL path takes 54 us)
+KINEMATIC_MAX_STATIC = 256
 #: states per batch of a segment check, growing (early exit on a blocked segment)
 CHUNKS = (8, 32, 128)
 _EMPTY3 = (np.zeros(0, np.intp),) * 3
@@ -64,6 +68,13 @@ class StanceChecker:
     def __init__(self, scene: Scene, stance: Stance, resolution: float = 0.01) -> None:
         if not resolution > 0:
             raise TrussmpError(f"resolution: expected a positive angle, got {resolution!r}")
+        proto = scene.prepared(stance)
+        if proto is not None:  # the same stance seen before: share what was built for it
+            self.__dict__.update(proto.__dict__)
+            self.stance = stance
+            self.resolution = float(resolution)
+            self.checks = 0
+            return
         self.scene = scene
         self.stance = stance
         self.resolution = float(resolution)
@@ -127,10 +138,33 @@ class StanceChecker:
         if W0 is not None:
             for n in self.fixed_shapes:
                 self._set(n, W0[n])
-        self._pre = CoalPrefilter(table, rt.shapes, scene.margin, self.rules, cand, moving, scene.end_zone)
+        self._pre_args = (table, rt.shapes, scene.margin, self.rules, cand, moving, scene.end_zone)
+        self._pre_made: CoalPrefilter | None = None
         fixed_pairs = pairs[both]
         self._fixed_contacts = self._fixed_static_contacts(cand) + [
             c for a, b in fixed_pairs.tolist() if (c := self._self_pair_contact(a, b, True)) is not None]
+        self._fast = self._kinematic_pass(scene, stance, cand, moving)
+        scene.remember(stance, self)
+
+    @property
+    def _pre(self) -> CoalPrefilter:
+        """The coal prefilter of the numpy + FCL path, built on first use."""
+        if self._pre_made is None:
+            self._pre_made = CoalPrefilter(*self._pre_args)
+        return self._pre_made
+
+    def _kinematic_pass(self, scene: Scene, stance: Stance, cand: np.ndarray,
+                        moving: np.ndarray) -> KinematicPass | None:
+        """The one-call C++ pass of this stance, or None when the robot has no serial Pinocchio model."""
+        if not scene.fast_pass or len(cand) > KINEMATIC_MAX_STATIC:
+            return None
+        bodies = robot_bodies(scene.robot, self._shapes, scene.placement.apply_offset)
+        model = getattr(scene.robot, "model", None)
+        chain = scene.chain(stance.gripper) if bodies is not None and model is not None else None
+        if chain is None or bodies is None:
+            return None
+        return KinematicPass(chain, bodies, self._shapes, scene.table, self.rules, stance, cand, moving,
+                             self._pair_list, scene.margin, scene.end_zone)
 
     # ---- placing -----------------------------------------------------------------------
     def _set(self, n: int, T: np.ndarray) -> None:
@@ -238,11 +272,45 @@ class StanceChecker:
         self.checks += 1
         if self._fixed_contacts:
             return False
-        W = self.scene.placement.poses(q, self.stance)
+        if self._fast is not None:
+            hit = self._fast.first_hit(q)
+            if hit is None:
+                return True
+            if hit[1]:
+                return False
+            W = self.scene.placement.poses(q, self.stance)
+            if self._confirmed(W, hit[0]):
+                return False
+        else:
+            W = self.scene.placement.poses(q, self.stance)
+        return self._exact_valid(W)
+
+    def _exact_valid(self, W: np.ndarray) -> bool:
+        """The FCL verdict for one state from its poses (self pairs, then statics)."""
         _, ps = self._self_candidates(W[None])
         if len(ps) and not self._state_valid(W, [], ps.tolist()):
             return False
         return self._pre.clear(W) or self._static_valid(W)
+
+    def _confirmed(self, W: np.ndarray, hit: tuple[str, int, int]) -> bool:
+        """True if FCL finds the pair the padded pass stopped at in collision."""
+        kind, a, b = hit
+        self._set(a, W[a])
+        if kind == "self":
+            self._set(b, W[b])
+            return bool(fcl.collide(self._objs[a], self._objs[b], self._plain, self._scratch))
+        return self._static_hit(a, b)
+
+    def _valid_fast(self, q: np.ndarray) -> bool:
+        """``is_valid`` through the one-call pass, without counting."""
+        assert self._fast is not None
+        hit = self._fast.first_hit(q)
+        if hit is None:
+            return True
+        if hit[1]:
+            return False
+        W = self.scene.placement.poses(q, self.stance)
+        return not self._confirmed(W, hit[0]) and self._exact_valid(W)
 
     def are_valid(self, Q: np.ndarray) -> np.ndarray:
         """Validity of every row of ``Q`` (one batched pass; counts ``len(Q)`` checks)."""
@@ -251,6 +319,8 @@ class StanceChecker:
         ok = np.zeros(len(Q), dtype=bool)
         if self._fixed_contacts or not len(Q):
             return ok
+        if self._fast is not None:
+            return np.array([self._valid_fast(q) for q in Q], dtype=bool)
         W = self.scene.placement.poses_batch(Q, self.stance)
         ok[:] = True
         start = 0
@@ -277,6 +347,13 @@ class StanceChecker:
             return False
         t = np.asarray(bisection_order(n), dtype=float) / n
         Q = q1 + t[:, None] * (q2 - q1)
+        if self._fast is not None:
+            for i, q in enumerate(Q):
+                if not self._valid_fast(q):
+                    self.checks += i + 1
+                    return False
+            self.checks += len(Q)
+            return True
         start, c = 0, 0
         while start < len(Q):
             size = CHUNKS[min(c, len(CHUNKS) - 1)]

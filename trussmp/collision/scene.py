@@ -5,11 +5,13 @@ from __future__ import annotations
 import logging
 
 import numpy as np
+import pinocchio as pin
 
 from ..errors import TrussmpError
 from ..robot.shapes import LinkShape
 from ..truss import Truss
 from .checker import StanceChecker
+from .kinematic import Chain, chain_from
 from .placement import RobotPlacement
 from .report import Contact
 from .rules import ContactRules, Stance, default_end_zone, self_pairs
@@ -59,8 +61,34 @@ class Scene:
         self.n_joints = self.placement.n_joints
         self.self_pairs = self_pairs(self.shapes, self.min_index_gap, self_collision)
         self._checkers: dict[int, StanceChecker] = {}
+        #: check each configuration with one Pinocchio + coal call first (False: numpy + FCL only)
+        self.fast_pass = True
+        self._chains: dict[str, Chain | None] = {}
+        self._prepared: dict[tuple, StanceChecker] = {}
         log.debug("scene: %d static objects, %d robot shapes, %d self pairs, end zone %.3f m",
                   len(self.table), len(self.shapes), len(self.self_pairs), self.end_zone)
+
+    def chain(self, gripper: str) -> Chain | None:
+        """The robot's Pinocchio chain rooted at ``gripper``'s dock (built once), None if it has none."""
+        if gripper not in self._chains:
+            model = getattr(self.robot, "model", None)
+            self._chains[gripper] = chain_from(model, gripper) if isinstance(model, pin.Model) else None
+        return self._chains[gripper]
+
+    @staticmethod
+    def _stance_key(stance: Stance) -> tuple:
+        allowed = tuple(sorted((g, tuple(sorted(v))) for g, v in stance.allowed.items()))
+        return stance.gripper, int(stance.node), stance.base_pose.tobytes(), allowed
+
+    def prepared(self, stance: Stance) -> StanceChecker | None:
+        """A checker built before for a stance equal to ``stance`` (same holder, node, pose, contacts), if any."""
+        return self._prepared.get(self._stance_key(stance))
+
+    def remember(self, stance: Stance, checker: StanceChecker) -> None:
+        """Keep what ``checker`` built for ``stance`` for later checkers of equal stances (last 64)."""
+        if len(self._prepared) >= 64:
+            self._prepared.pop(next(iter(self._prepared)))
+        self._prepared[self._stance_key(stance)] = checker
 
     @property
     def static_labels(self) -> list[str]:
