@@ -160,7 +160,7 @@ class KinematicPass:
             joint, pre = chain.frame_of[b.joint]
             go = pin.GeometryObject(f"shape{n}", joint, pin.SE3(pre @ b.placement), _robot_geometry(shapes[n], pad))
             gid[n] = gm.addGeometryObject(go)
-        root = chain.root_placement(stance.base_pose)
+        root = pin.SE3(chain.root_placement(stance.base_pose))
         geoms: dict[Any, Any] = table.derived.setdefault("coal_geometry", {})
         sid: dict[tuple[int, tuple[float, float] | None], int] = {}
         labels: list[tuple[str, int, int]] = []
@@ -176,8 +176,8 @@ class KinematicPass:
                     M = np.eye(4)
                     M[:3, :3] = np.asarray(obj.getRotation(), dtype=float)
                     M[:3, 3] = np.asarray(obj.getTranslation(), dtype=float)
-                    pair = geoms[key] = (obj.collisionGeometry(), M)
-                go = pin.GeometryObject(f"row{row}", 0, pin.SE3(root @ pair[1]), pair[0])
+                    pair = geoms[key] = (obj.collisionGeometry(), pin.SE3(M))
+                go = pin.GeometryObject(f"row{row}", 0, root * pair[1], pair[0])
                 got = sid[key] = gm.addGeometryObject(go)
             return got
 
@@ -188,16 +188,24 @@ class KinematicPass:
         pairs: list[tuple[int, int]] = []
         exact: list[bool] = []  # False: the static is an obstacle's enclosing sphere
         cand = candidates.tolist()
+        full = [static_id(r, None) for r in cand]
+        solid = [table.entries[r].kind != "obstacle" for r in cand]
         for n in moving.tolist():
-            own = ruled.get(n, {})
+            own = ruled.get(n)
             g = gid[n]
-            allowed = allowed_idx[shapes[n].gripper] if shapes[n].gripper in allowed_idx else set()
-            for r in cand:
+            if not own:  # no allowed contact: every candidate counts whole
+                pairs.extend((g, i) for i in full)
+                labels.extend(("static", n, r) for r in cand)
+                exact.extend(solid)
+                continue
+            allowed = allowed_idx.get(shapes[n].gripper or "", set())
+            for c, r in enumerate(cand):
                 rule = own.get(r)
                 if rule is SKIP:
                     continue
-                part = None
-                if rule is not None:
+                if rule is None:
+                    pairs.append((g, full[c]))
+                else:
                     k = table.entries[r].index
                     s0, s1 = table.span[k]
                     length = s1 + s0
@@ -205,18 +213,23 @@ class KinematicPass:
                         s0 = max(s0, end_zone)
                     if int(idx[k, 1]) in allowed:
                         s1 = min(s1, length - end_zone)
-                    part = (float(s0), float(s1))
-                pairs.append((g, static_id(r, part)))
+                    pairs.append((g, static_id(r, (float(s0), float(s1)))))
                 labels.append(("static", n, r))
-                exact.append(table.entries[r].kind != "obstacle")
+                exact.append(solid[c])
         for a, b in self_pairs:
             pairs.append((gid[a], gid[b]))
             labels.append(("self", a, b))
             exact.append(True)
-        for i, j in pairs:
-            gm.addCollisionPair(pin.CollisionPair(i, j))
-        self.labels = labels
-        self.exact = exact
+        # one call for all pairs (stored in (first, second) order; adding them one by one is 30x slower)
+        mask = np.zeros((len(gm.geometryObjects),) * 2, dtype=bool)
+        where = {}
+        for k, (i, j) in enumerate(pairs):
+            mask[i, j] = True
+            where[(i, j)] = k
+        gm.setCollisionPairs(mask, True)
+        order = [where[(cp.first, cp.second)] for cp in gm.collisionPairs]
+        self.labels = [labels[k] for k in order]
+        self.exact = [exact[k] for k in order]
         self.gmodel = gm
         self.gdata = pin.GeometryData(gm)
         self.manager = _manager(len(sid))(chain.model, gm, self.gdata)

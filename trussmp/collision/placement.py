@@ -31,6 +31,8 @@ class RobotPlacement:
         names = getattr(robot, "joint_names", None)
         self.n_joints: int | None = len(names) if names is not None else None
         self._batch = getattr(robot, "link_placements_batch", None)
+        self._fixed: dict[str, frozenset[int]] = {}
+        self._reach: dict[tuple[bytes, bytes, bytes], float | None] = {}
 
     def poses(self, q: np.ndarray, stance: Stance) -> np.ndarray:
         """(k, 4, 4) world poses of the shapes at ``q``."""
@@ -47,6 +49,14 @@ class RobotPlacement:
         return P @ self.offsets if self.apply_offset else P
 
     def fixed_shapes(self, stance: Stance) -> frozenset[int]:
+        """Shapes that fill the same space for every ``q`` in this stance (found once per holding gripper)."""
+        got = self._fixed.get(stance.gripper)
+        if got is None:
+            # rigid motions keep what is fixed: judge it at the identity pose (no rounding of far coordinates)
+            got = self._fixed[stance.gripper] = self._fixed_shapes(Stance(stance.gripper, stance.node))
+        return got
+
+    def _fixed_shapes(self, stance: Stance) -> frozenset[int]:
         """Shapes that fill the same space for every ``q`` in this stance.
 
         Found by comparing three configurations: a link rigid on the holding gripper, a
@@ -65,6 +75,13 @@ class RobotPlacement:
         return frozenset(out)
 
     def reach(self, sphere_shape: np.ndarray, sphere_z: np.ndarray, sphere_radius: np.ndarray) -> float | None:
+        """Upper bound on how far any bounding sphere reaches from the holding dock; None if unknown (cached)."""
+        key = (sphere_shape.tobytes(), sphere_z.tobytes(), sphere_radius.tobytes())
+        if key not in self._reach:
+            self._reach[key] = self._reach_bound(sphere_shape, sphere_z, sphere_radius)
+        return self._reach[key]
+
+    def _reach_bound(self, sphere_shape: np.ndarray, sphere_z: np.ndarray, sphere_radius: np.ndarray) -> float | None:
         """Upper bound on how far any bounding sphere reaches from the holding dock; None if unknown.
 
         Along the kinematic tree from either dock: the sum of all joint and dock offsets plus
