@@ -13,7 +13,7 @@ The verdicts are those of the per-configuration reference scene.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 import fcl
@@ -54,6 +54,33 @@ def bisection_order(n: int) -> Sequence[int]:
     if len(order) < n + 1:
         order.extend(i for i in range(n + 1) if i not in seen)
     return order
+
+
+#: checks a stance gets through the numpy + FCL path before its one-call pass is built
+#: (building costs about as much as 50-100 checks; many stances see only a few)
+KINEMATIC_AFTER = 32
+
+
+class _LazyPass:
+    """Builds a stance's :class:`KinematicPass` once it has been asked for ``KINEMATIC_AFTER`` checks.
+
+    Shared by the checkers of equal stances, so it is built once for all of them.
+    """
+
+    def __init__(self, build: Callable[[], KinematicPass] | None) -> None:
+        self.build = build
+        self.possible = build is not None
+        self.left = KINEMATIC_AFTER
+        self.made: KinematicPass | None = None
+
+    def get(self, n: int) -> KinematicPass | None:
+        """The pass, counting ``n`` more checks towards building it."""
+        if self.made is None and self.build is not None:
+            self.left -= n
+            if self.left <= 0:
+                self.made = self.build()
+                self.build = None
+        return self.made
 
 
 class StanceChecker:
@@ -143,7 +170,7 @@ class StanceChecker:
         fixed_pairs = pairs[both]
         self._fixed_contacts = self._fixed_static_contacts(cand) + [
             c for a, b in fixed_pairs.tolist() if (c := self._self_pair_contact(a, b, True)) is not None]
-        self._fast = self._kinematic_pass(scene, stance, cand, moving)
+        self._lazy = _LazyPass(self._kinematic_pass(scene, stance, cand, moving))
         scene.remember(stance, self)
 
     @property
@@ -154,8 +181,8 @@ class StanceChecker:
         return self._pre_made
 
     def _kinematic_pass(self, scene: Scene, stance: Stance, cand: np.ndarray,
-                        moving: np.ndarray) -> KinematicPass | None:
-        """The one-call C++ pass of this stance, or None when the robot has no serial Pinocchio model."""
+                        moving: np.ndarray) -> Callable[[], KinematicPass] | None:
+        """What builds the one-call C++ pass of this stance, or None (no serial Pinocchio model, or too many rows)."""
         if not scene.fast_pass or len(cand) > KINEMATIC_MAX_STATIC:
             return None
         bodies = robot_bodies(scene.robot, self._shapes, scene.placement.apply_offset)
@@ -163,8 +190,20 @@ class StanceChecker:
         chain = scene.chain(stance.gripper) if bodies is not None and model is not None else None
         if chain is None or bodies is None:
             return None
-        return KinematicPass(chain, bodies, self._shapes, scene.table, self.rules, stance, cand, moving,
-                             self._pair_list, scene.margin, scene.end_zone)
+        shapes, table, rules, pairs = self._shapes, scene.table, self.rules, self._pair_list
+        margin, end_zone = scene.margin, scene.end_zone
+        return lambda: KinematicPass(chain, bodies, shapes, table, rules, stance, cand, moving, pairs, margin, end_zone)
+
+    @property
+    def _fast(self) -> KinematicPass | None:
+        """The stance's one-call pass if it was built."""
+        return self._lazy.made
+
+    def _static_ok(self, W: np.ndarray) -> bool:
+        """Exact robot-vs-static verdict; the coal prefilter only serves stances without a one-call pass."""
+        if self._lazy.possible:
+            return self._static_valid(W)
+        return self._pre.clear(W) or self._static_valid(W)
 
     # ---- placing -----------------------------------------------------------------------
     def _set(self, n: int, T: np.ndarray) -> None:
@@ -272,8 +311,9 @@ class StanceChecker:
         self.checks += 1
         if self._fixed_contacts:
             return False
-        if self._fast is not None:
-            hit = self._fast.first_hit(q)
+        fast = self._lazy.get(1)
+        if fast is not None:
+            hit = fast.first_hit(q)
             if hit is None:
                 return True
             if hit[1]:
@@ -290,7 +330,7 @@ class StanceChecker:
         _, ps = self._self_candidates(W[None])
         if len(ps) and not self._state_valid(W, [], ps.tolist()):
             return False
-        return self._pre.clear(W) or self._static_valid(W)
+        return self._static_ok(W)
 
     def _confirmed(self, W: np.ndarray, hit: tuple[str, int, int]) -> bool:
         """True if FCL finds the pair the padded pass stopped at in collision."""
@@ -319,7 +359,7 @@ class StanceChecker:
         ok = np.zeros(len(Q), dtype=bool)
         if self._fixed_contacts or not len(Q):
             return ok
-        if self._fast is not None:
+        if self._lazy.get(len(Q)) is not None:
             return np.array([self._valid_fast(q) for q in Q], dtype=bool)
         W = self.scene.placement.poses_batch(Q, self.stance)
         ok[:] = True
@@ -347,7 +387,7 @@ class StanceChecker:
             return False
         t = np.asarray(bisection_order(n), dtype=float) / n
         Q = q1 + t[:, None] * (q2 - q1)
-        if self._fast is not None:
+        if self._lazy.get(len(Q)) is not None:
             for i, q in enumerate(Q):
                 if not self._valid_fast(q):
                     self.checks += i + 1
@@ -377,7 +417,7 @@ class StanceChecker:
             own = by_state.get(s)
             if own and not self._state_valid(W[s], [], own):
                 return s
-            if not self._pre.clear(W[s]) and not self._static_valid(W[s]):
+            if not self._static_ok(W[s]):
                 return s
         return -1
 
