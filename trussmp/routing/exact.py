@@ -26,6 +26,7 @@ from __future__ import annotations
 import heapq
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.sparse.csgraph import dijkstra as _scipy_dijkstra
@@ -338,15 +339,42 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
     # most nodes any completion from v can still add: the height spread of a prefix can shrink
     # by adding points at its mean, at most to n / (n + m) of its variance
     more = dict.fromkeys(nodes, 0)
+    # fewest nodes any completion adds, and the heights (scaled) every completion stays within
+    less = dict.fromkeys(nodes, 0)
+    zlo: dict[int, float] = {}
+    zhi: dict[int, float] = {}
     for u in reversed(order):
         if succ[u]:
             more[u] = 1 + max(more[v] for v in succ[u])
+            less[u] = 1 + min(less[v] for v in succ[u])
+            zlo[u] = min(min(zi[v], zlo.get(v, zi[v])) for v in succ[u])
+            zhi[u] = max(max(zi[v], zhi.get(v, zi[v])) for v in succ[u])
+
+    def sd_floor(n1: int, s1v: int, s2v: int, v: int) -> float:
+        """Lowest height spread (scaled) any completion of a prefix ending at v can reach.
+
+        The m nodes still to come lie within [zlo, zhi]; the spread is least with all of them
+        at the prefix mean clamped to that interval: var = var_p n/N + n m d^2 / N^2 (N = n + m,
+        d = how far the mean lies outside the interval), minimised over the possible m.
+        """
+        var_p = (n1 * s2v - s1v * s1v) / (n1 * n1)  # exact integers, one rounding
+        lo, hi = less[v], more[v]
+        if hi == 0:
+            return math.sqrt(max(0.0, var_p))
+        mean = s1v / n1
+        d = max(zlo[v] - mean, mean - zhi[v], 0.0)
+        if d == 0.0 or hi - lo > 8:
+            return math.sqrt(max(0.0, var_p * n1 / (n1 + hi)))
+        return math.sqrt(max(0.0, min(var_p * n1 / (n1 + m) + n1 * m * d * d / (n1 + m) ** 2
+                                      for m in range(lo, hi + 1))))
 
     # state (prev, n, S1, S2, SL) -> (T, id prefix): of two states that differ only in T the one
     # with fewer turns always ends with the lower index (k*T counts 0.1 per turn), so only the
     # fewest turns are kept, and of those the lexicographically smallest prefix
-    states: dict[int, dict[tuple, tuple[int, tuple[int, ...]]]] = {v: {} for v in nodes}
-    states[s0][(-1, 1, zi[s0], zi[s0] ** 2, 0)] = (0, (idmap[s0],))
+    # a prefix is kept as a chain (last id, chain of the rest): extending it costs O(1), and it is
+    # spelled out (ids from the start) only when two candidates for one state tie on turns
+    states: dict[int, dict[tuple, tuple[int, Any]]] = {v: {} for v in nodes}
+    states[s0][(-1, 1, zi[s0], zi[s0] ** 2, 0)] = (0, (idmap[s0], None))
     scale = wts.j * 1000 / dz
     for u in order:  # ascending distance from the start: a topological order of the DAG
         here = states[u] if u == query.goal else states.pop(u)
@@ -357,27 +385,34 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
             by_prev.setdefault(pu, []).append((sig, val))
         for v in succ[u]:
             nxt = states[v]
-            zv, lv, idv, mv = zi[v], li.get((u, v), 0), idmap[v], more[v]
+            zv, lv, idv = zi[v], li.get((u, v), 0), idmap[v]
             for pu, group in by_prev.items():
                 turn = pu >= 0 and turned(pu, u, v)
                 for (n, s1, s2, sl), (t, prefix) in group:
                     n1, s1v, s2v, slv, tv = n + 1, s1 + zv, s2 + zv * zv, sl + lv, t + turn
-                    lower = wts.k * tv + scale * math.sqrt(max(0.0, (n1 * s2v - s1v * s1v) / (n1 * (n1 + mv))))
+                    lower = wts.k * tv + scale * sd_floor(n1, s1v, s2v, v)
                     lower += wts.i * 1000 * (slv / dl if with_length else best_length)
                     if lower > bound:
                         continue
                     key = (u, n1, s1v, s2v, slv)
-                    cand = (tv, (*prefix, idv))
                     old = nxt.get(key)
-                    if old is None or cand < old:
-                        nxt[key] = cand
-    best: tuple[float, tuple[int, ...]] | None = None
-    for (_, n, s1, s2, sl), (t, prefix) in states[query.goal].items():
-        rank = (round(index_of(n, s1, s2, sl, t), _INDEX_DIGITS), prefix)
-        if best is None or rank < best:
-            best = rank
-    assert best is not None  # the goal lies on the DAG of shortest routes
-    return g.truss.indices(np.array(best[1], dtype=np.int64)).tolist()
+                    if old is None or tv < old[0] or (tv == old[0] and _spelled((idv, prefix)) < _spelled(old[1])):
+                        nxt[key] = (tv, (idv, prefix))
+    ranked = [(round(index_of(n, s1, s2, sl, t), _INDEX_DIGITS), prefix)
+              for (_, n, s1, s2, sl), (t, prefix) in states[query.goal].items()]
+    assert ranked  # the goal lies on the DAG of shortest routes
+    low = min(r[0] for r in ranked)
+    best = min(_spelled(prefix) for index, prefix in ranked if index == low)
+    return g.truss.indices(np.array(best, dtype=np.int64)).tolist()
+
+
+def _spelled(chain: Any) -> tuple[int, ...]:
+    """The ids of a prefix chain (last id, chain of the rest), from the start."""
+    out = []
+    while chain is not None:
+        out.append(chain[0])
+        chain = chain[1]
+    return tuple(reversed(out))
 
 
 def _search_turns(query: RouteQuery, name: str, use_h: bool) -> RouteResult:
