@@ -153,22 +153,40 @@ def plan_rows(args) -> list[dict]:
                 plans[key] = plan
     finally:
         refine_mod.Scene = saved
-    # checks per plan (one extra, counted run each)
-    for key, cls, ch in (("new", Scene, StanceChecker), ("old", ReferenceScene, ReferenceChecker)):
-        refine_mod.Scene = cls
-        orig_init = ch.__init__
-        made: list = []
+    # checks per plan and the time spent in the checkers (extra, counted runs; new and old alternated)
+    spent: dict[str, list[float]] = {"new": [], "old": []}
+    for _ in range(args.plans):
+        for key, cls, ch in (("new", Scene, StanceChecker), ("old", ReferenceScene, ReferenceChecker)):
+            made: list = []
+            clock = [0.0]
+            depth = [0]
+            saved_methods = {n: getattr(ch, n) for n in ("__init__", "is_valid", "is_motion_valid", "are_valid",
+                                                          "report") if hasattr(ch, n)}
 
-        def init(self, *a, _orig=orig_init, _made=made, **k):
-            _orig(self, *a, **k)
-            _made.append(self)
-        ch.__init__ = init
-        try:
-            refine_mod.plan_motion(paper, 9, 21, rng=args.seed)
-        finally:
-            ch.__init__ = orig_init
-            refine_mod.Scene = saved
-        counts[key] = sum(c.checks for c in made)
+            def timed_method(orig, name, _made=made, _clock=clock, _depth=depth):
+                def f(self, *a, **k):
+                    _depth[0] += 1
+                    t0 = time.perf_counter()
+                    try:
+                        return orig(self, *a, **k)
+                    finally:
+                        _depth[0] -= 1
+                        if not _depth[0]:
+                            _clock[0] += time.perf_counter() - t0
+                        if name == "__init__":
+                            _made.append(self)
+                return f
+            for n, m in saved_methods.items():
+                setattr(ch, n, timed_method(m, n))
+            refine_mod.Scene = cls
+            try:
+                refine_mod.plan_motion(paper, 9, 21, rng=args.seed)
+            finally:
+                for n, m in saved_methods.items():
+                    setattr(ch, n, m)
+                refine_mod.Scene = saved
+            counts[key] = sum(c.checks for c in made)
+            spent[key].append(clock[0])
     pn, po = plans["new"], plans["old"]
     same = (pn.trajectory is not None and po.trajectory is not None
             and np.array_equal(np.asarray(pn.trajectory.q), np.asarray(po.trajectory.q)))
@@ -179,6 +197,11 @@ def plan_rows(args) -> list[dict]:
         "new_s": round(float(np.median(runs["new"])), 3), "new_spread": _spread(runs["new"]),
         "old_s": round(float(np.median(runs["old"])), 3), "old_spread": _spread(runs["old"]),
         "ratio": round(ratio, 3), "checks_new": counts["new"], "checks_old": counts["old"],
+        "collision_new_s": round(float(np.median(spent["new"])), 3),
+        "collision_old_s": round(float(np.median(spent["old"])), 3),
+        "collision_ratio": round(float(np.median(np.array(spent["new"]) / np.array(spent["old"]))), 3),
+        "per_check_new_us": round(float(np.median(spent["new"])) / max(1, counts["new"]) * 1e6, 1),
+        "per_check_old_us": round(float(np.median(spent["old"])) / max(1, counts["old"]) * 1e6, 1),
     }]
 
 
@@ -204,8 +227,10 @@ def main(argv: list[str] | None = None) -> int:
              "inflated by the load; the ratios are measured pass by pass in the same run).  \n")
     md.write(f"Seed {args.seed}: {args.configs} joint vectors uniform in the limits of the default robot, gripper A "
              f"docked; {args.repeats} passes alternating new and reference; spread = min-max of the pass medians.  \n")
-    md.write("`new` = `trussmp.collision.Scene` (numpy FK and sphere broad phase, coal prefilter over padded shapes, "
-             "FCL `collide` on the pairs left, batched segments); `old` = `trussmp.collision.reference.ReferenceScene` "
+    md.write("`new` = `trussmp.collision.Scene` (one Pinocchio + coal call per configuration: kinematics, broad and "
+             "narrow phase over shapes padded by 10 um, a shallow hit confirmed by FCL; on trusses with over 256 "
+             "rows in reach, numpy FK and sphere broad phase, coal prefilter, FCL on the pairs left); "
+             "`old` = `trussmp.collision.reference.ReferenceScene` "
              "(FCL managers, Python narrow-phase callback).\n\n")
     md.write("## One configuration (`is_valid`) and one segment (`is_motion_valid`, 0.01 rad)\n\n")
     md.write("| truss | struts | stance | valid | same verdicts | candidates / static | new (us) | old (us) | ratio "
@@ -218,10 +243,15 @@ def main(argv: list[str] | None = None) -> int:
                  f"| {r['seg_state_new_us']} / {r['seg_state_old_us']} | {r['seg_ratio']} |\n")
     p = plan[0]
     md.write("\n## `plan_motion(paper, 9, 21)` end to end\n\n")
-    md.write("| route | same plan | new (s) | old (s) | ratio | collision checks new / old |\n")
-    md.write("|---|---|---|---|---|---|\n")
+    md.write("Plan time: median of the runs, scenes alternated (seeded: both plan the same). Collision time: "
+             "the time inside the checkers (construction and queries) in separate, timed runs alternated the "
+             "same way; per check = that time over the configurations judged.\n\n")
+    md.write("| route | same plan | new (s) | old (s) | ratio | collision checks new / old "
+             "| collision time new / old (s) | collision ratio | per check new / old (us) |\n")
+    md.write("|---|---|---|---|---|---|---|---|---|\n")
     md.write(f"| {p['route']} | {p['same_plan']} | {p['new_s']} ({p['new_spread']}) | {p['old_s']} ({p['old_spread']}) "
-             f"| {p['ratio']} | {p['checks_new']} / {p['checks_old']} |\n")
+             f"| {p['ratio']} | {p['checks_new']} / {p['checks_old']} | {p['collision_new_s']} / "
+             f"{p['collision_old_s']} | {p['collision_ratio']} | {p['per_check_new_us']} / {p['per_check_old_us']} |\n")
     text = md.getvalue()
     print(text)
     if not args.no_write:

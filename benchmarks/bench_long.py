@@ -10,8 +10,9 @@ Cases (``plan_motion(truss, 1, goal, robot, rng=seed)``, default options, A*):
 Each case runs in a fresh interpreter (so a case can be capped by a wall-clock stop that says
 it fired, and the old code can be imported instead): "new" is this worktree; "old" is the
 package at --old-rev (git archive), run only for X <= --old-cap and chords <= --old-chord-cap
-(it ran past 10 minutes at X = 25). Validity checks are counted by wrapping
-``StanceChecker.is_valid`` in the child. Writes benchmarks/results/long_routes.md and .csv.
+(it ran past 10 minutes at X = 25). Validity checks are counted as the
+configurations every ``StanceChecker`` judged (its ``checks``: single checks and the states of
+segments). Writes benchmarks/results/long_routes.md and .csv.
 
     nice python benchmarks/bench_long.py [--seeds 3] [--xs 10 25 50 100 300] [--chord 100 1000]
         [--one-seed-from 300] [--keep rows.jsonl]   (--keep: include the rows of an earlier run)
@@ -43,12 +44,16 @@ try:
 except ImportError:
     pass
 kind, n, seed = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
-checks = [0]
-orig = col.StanceChecker.is_valid
-def counted(self, q):
-    checks[0] += 1
-    return orig(self, q)
-col.StanceChecker.is_valid = counted
+made = []
+orig = col.StanceChecker.__init__
+def counted(self, *a, **k):
+    orig(self, *a, **k)
+    made.append(self)
+col.StanceChecker.__init__ = counted
+class _Total:
+    def __getitem__(self, i):
+        return sum(getattr(c, "checks", 0) for c in made)
+checks = _Total()
 truss = triangular_prism(n, 3, 2) if kind == "prism" else triangular_prism(n, 1, 2)
 goal = int(truss.node_ids[-1]) if kind == "prism" else n + 1
 robot = load_robot("default")

@@ -49,7 +49,8 @@ def run_sweep(fn: Callable[[T], R], instances: Sequence[T], workers: int = 1, da
 
     ``dask``: a scheduler address (str) or a ``distributed.Client``; it takes precedence
     over ``workers``. ``chunksize`` (process pool only): instances sent to a worker at a
-    time; by default about four chunks per worker.
+    time; by default about sixteen chunks per worker, so that instances of unequal cost (a
+    sweep ordered by problem size) still share out evenly at the end.
     """
     items = list(instances)
     check_workers(workers)
@@ -58,7 +59,7 @@ def run_sweep(fn: Callable[[T], R], instances: Sequence[T], workers: int = 1, da
     if workers == 1 or len(items) <= 1:
         return [fn(x) for x in items]
     if chunksize is None:
-        chunksize = max(1, len(items) // (4 * workers))
+        chunksize = max(1, len(items) // (16 * workers))
     log.info("sweep: %d instances on %d worker processes", len(items), workers)
     with ProcessPoolExecutor(max_workers=workers) as pool:
         return list(pool.map(fn, items, chunksize=chunksize))
