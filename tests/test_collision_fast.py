@@ -131,3 +131,46 @@ def test_candidates_do_not_grow_with_the_truss(robot):
         ch = Scene(tr, robot).checker(Stance("A", node, pose(tr.xyz[tr.index(node)], [0, 0, 1])))
         counts.append((len(ch.candidates), len(ch.scene.table)))
     assert counts[0][0] == counts[1][0] and counts[1][0] < counts[1][1] / 10
+
+
+def test_reversed_chain_places_every_body_as_the_robot_does(robot):
+    """The dock-B-rooted Pinocchio chain puts each shape where ``link_placements`` does (stance B)."""
+    import pinocchio as pin
+
+    from trussmp.collision.kinematic import chain_from, robot_bodies
+
+    scene = Scene(triangular_prism(2, 2, 2), robot)
+    bodies = robot_bodies(robot, scene.shapes, scene.placement.apply_offset)
+    assert bodies is not None
+    rng = np.random.default_rng(5)
+    B = pose([0.2, -0.7, 1.1], rng.normal(size=3))
+    for gripper in "AB":
+        chain = chain_from(robot.model, gripper)
+        assert chain is not None
+        root = np.linalg.inv(chain.root_placement(B))  # the model's root frame in the world
+        for q in rng.uniform(robot.lower, robot.upper, (20, robot.nq)):
+            pin.forwardKinematics(chain.model, chain.data, q if chain.perm is None else q[chain.perm])
+            want = scene.placement.poses(q, Stance(gripper, 1, B))
+            for b in bodies:
+                joint, pre = chain.frame_of[b.joint]
+                got = root @ chain.data.oMi[joint].homogeneous @ pre @ b.placement
+                assert np.abs(got - want[b.shape]).max() < 1e-12
+
+
+def test_one_call_pass_serves_the_paper_truss(paper, robot):
+    """Past its first checks a stance on the paper truss is judged by the one-call pass, with the same verdicts."""
+    from trussmp.collision.checker import KINEMATIC_AFTER
+
+    p = paper.xyz[paper.index(16)]
+    stance = Stance("B", 16, pose(p, [0.2, 0.1, 1.0]), allowed={"A": {9, 18}})
+    a = Scene(paper, robot).checker(stance)
+    slow = Scene(paper, robot)
+    slow.fast_pass = False
+    b = slow.checker(stance)
+    rng = np.random.default_rng(8)
+    Q = rng.uniform(robot.lower, robot.upper, (KINEMATIC_AFTER + 200, robot.nq))
+    assert [a.is_valid(q) for q in Q] == [b.is_valid(q) for q in Q]
+    assert a._fast is not None and b._fast is None
+    for q1, q2 in zip(Q[:40], Q[40:80], strict=True):
+        q2 = q1 + 0.1 * (q2 - q1)
+        assert a.is_motion_valid(q1, q2) == b.is_motion_valid(q1, q2)
