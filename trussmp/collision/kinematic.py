@@ -216,9 +216,9 @@ class KinematicPass:
                     pairs.append((g, static_id(r, (float(s0), float(s1)))))
                 labels.append(("static", n, r))
                 exact.append(solid[c])
-        for a, b in self_pairs:
-            pairs.append((gid[a], gid[b]))
-            labels.append(("self", a, b))
+        for sa, sb in self_pairs:
+            pairs.append((gid[sa], gid[sb]))
+            labels.append(("self", sa, sb))
             exact.append(True)
         # one call for all pairs (stored in (first, second) order; adding them one by one is 30x slower)
         mask = np.zeros((len(gm.geometryObjects),) * 2, dtype=bool)
