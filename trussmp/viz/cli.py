@@ -94,6 +94,8 @@ def cmd_view(args: argparse.Namespace) -> int:
     from ..truss import load_truss
     from .scene import LOCALHOST, save_html, show
 
+    if args.trajectory is not None and (Path(args.trajectory).is_dir() or Path(args.trajectory).name == "mission.json"):
+        return _view_folder(args)
     trajectory = robot = None
     if args.trajectory is not None:
         # files named in the trajectory are relative to its folder; --truss/--robot override them
@@ -138,6 +140,33 @@ def cmd_view(args: argparse.Namespace) -> int:
         sys.stderr.write(f"trussmp: warning: the viewer's web server listens on {host}: anyone who can reach "
                          "this address can open it\n")
     return serve_until_stopped(show(truss, routes or None, robot, trajectory, fps=args.fps, host=host))
+
+
+def _view_folder(args: argparse.Namespace) -> int:
+    """``trussmp view FOLDER``: a mission or assembly plan folder, told apart by its mission.json's format."""
+    import json
+
+    from ..assembly.folder import FORMAT as ASSEMBLY_FORMAT
+    from ..errors import TrajectoryFileError
+
+    folder = Path(args.trajectory)
+    mj = folder / "mission.json" if folder.is_dir() else folder
+    try:
+        fmt = json.loads(mj.read_text(encoding="utf-8")).get("format")
+    except (OSError, ValueError, AttributeError):
+        raise TrajectoryFileError(f"{str(mj)[-80:]}: not a readable mission.json") from None
+    for flag in ("truss", "robot", "route", "routes_from_planners"):
+        if getattr(args, flag, None):
+            raise OptionError(f"view: --{flag.replace('_', '-')} does not apply to a plan folder")
+    fps = args.fps
+    if fmt == ASSEMBLY_FORMAT:
+        from ..assembly.view import save_assembly_html as save, show_assembly as show_folder
+    else:
+        from ..mission.view import save_mission_html as save, show_mission as show_folder
+    if args.html:
+        print(f"wrote {save(args.html, mj.parent, paused_at=args.paused_at, fps=fps)}")
+        return EXIT_OK
+    return serve_until_stopped(show_folder(mj.parent, fps=fps))
 
 
 def serve_until_stopped(viewer: Any) -> int:
@@ -242,7 +271,8 @@ def register(sub: Any) -> None:
     v = sub.add_parser("view", help="3-D preview of a trajectory or a truss (live viewer or static HTML)",
                        description="Without --html: serve a live meshcat viewer on 127.0.0.1 until Ctrl-C. "
                                    "With --html FILE: write one self-contained HTML file and exit.")
-    v.add_argument("trajectory", nargs="?", default=None, help="trajectory.json written by 'trussmp plan'")
+    v.add_argument("trajectory", nargs="?", default=None,
+                   help="trajectory.json written by 'trussmp plan', or a mission or assembly plan folder")
     v.add_argument("--truss", default=None, help="truss JSON file or 'paper' (default: the trajectory's truss)")
     v.add_argument("--robot", default=None, help="robot module file (default: the trajectory's robot)")
     v.add_argument("--route", default=None, metavar="IDS", help="route to highlight, e.g. 9,16,18,19,21")
