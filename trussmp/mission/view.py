@@ -9,6 +9,7 @@ animated in one meshcat animation (frame k at t = k / fps).
 from __future__ import annotations
 
 import logging
+import math
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -50,7 +51,7 @@ def frame_times(end: float, fps: float) -> np.ndarray:
     """Animation frame times on the common clock, 0 .. ``end`` (frame k at ``times[k]``)."""
     if fps <= 0:
         raise MissionFileError(f"fps: must be positive, got {fps!r}")
-    n = min(MAX_FRAMES, int(end * fps) + 2)
+    n = min(MAX_FRAMES, math.ceil(end * fps - 1e-9) + 1)  # frames k / fps apart when end * fps is whole
     return np.linspace(0.0, end, n)
 
 

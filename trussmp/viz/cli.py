@@ -160,9 +160,11 @@ def _view_folder(args: argparse.Namespace) -> int:
             raise OptionError(f"view: --{flag.replace('_', '-')} does not apply to a plan folder")
     fps = args.fps
     if fmt == ASSEMBLY_FORMAT:
-        from ..assembly.view import save_assembly_html as save, show_assembly as show_folder
+        from ..assembly.view import save_assembly_html as save
+        from ..assembly.view import show_assembly as show_folder
     else:
-        from ..mission.view import save_mission_html as save, show_mission as show_folder
+        from ..mission.view import save_mission_html as save
+        from ..mission.view import show_mission as show_folder
     if args.html:
         print(f"wrote {save(args.html, mj.parent, paused_at=args.paused_at, fps=fps)}")
         return EXIT_OK
