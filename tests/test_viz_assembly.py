@@ -96,3 +96,20 @@ def test_view_folder_bad_input(tmp_path, capsys):
     assert not (tmp_path / "x.html").exists()
     (tmp_path / "mission.json").write_text("not json")
     assert main(["view", str(tmp_path), "--html", str(tmp_path / "x.html")]) == 2
+
+
+def test_live_assembly_viewer_serves_the_member_and_stops(sec5_folder):
+    """The live viewer (127.0.0.1) holds the same member animation as the HTML file; its server ends."""
+    import base64
+    import re
+
+    from trussmp.assembly.view import show_assembly
+
+    with show_assembly(sec5_folder) as viewer:
+        assert viewer.url.startswith("http://127.0.0.1:")
+        html = viewer.vis.static_html()
+    assert viewer.process.poll() is not None
+    msgs = [umsgpack.unpackb(base64.b64decode(b))
+            for b in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)]
+    anim = next(m for m in msgs if m["type"] == "set_animation")["animations"]
+    assert "/meshcat/trussmp/members/m20_13" in {a["path"] for a in anim}
