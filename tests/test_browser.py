@@ -169,7 +169,7 @@ def test_mission_html_every_robot_in_its_colour_and_the_box_moves(chromium, miss
     for k in range(2):  # each robot: drawn in its own colour at both times, and elsewhere at the second
         ma, mb = (_hue_mask(shots[n], robot_colour(k)) for n in ("a", "b"))
         assert ma.sum() > 0.001 * npx and mb.sum() > 0.001 * npx, f"robot {k} not drawn in its colour"
-        assert (ma ^ mb).sum() > 0.5 * max(ma.sum(), mb.sum()) * 0.5, f"robot {k} barely moved"
+        assert (ma ^ mb).sum() > 0.5 * max(ma.sum(), mb.sum()), f"robot {k} barely moved"
     ba, bb = (_hue_mask(shots[n], OBSTACLE_COLOR) for n in ("a", "b"))
     assert ba.sum() > 0.001 * npx and bb.sum() > 0.001 * npx, "moving box not drawn"
     assert np.linalg.norm(_centroid(ba) - _centroid(bb)) > 20, "moving box did not move"

@@ -1,9 +1,11 @@
 """Preview of a saved mission: every robot animated on the common clock, each in its own colour,
 with the moving obstacles; a live meshcat server or one self-contained HTML file.
 
-The truss, its static obstacles and every robot's route come from :func:`trussmp.viz.scene.scene`;
-robots and moving obstacles are added under ``trussmp/robots`` and ``trussmp/moving`` and
-animated in one meshcat animation (frame k at t = k / fps).
+The truss and its static obstacles come from :func:`trussmp.viz.scene.scene`; every robot's
+route (translucent) and body are drawn in the robot's colour, the moving obstacles in one
+colour no robot has, under ``trussmp/routes``, ``trussmp/robots`` and ``trussmp/moving``, all
+animated in one meshcat animation (frame k at t = k / fps). :func:`draw_mission` is the
+drawing routine the assembly preview (:mod:`trussmp.assembly.view`) adds its members to.
 """
 
 from __future__ import annotations
