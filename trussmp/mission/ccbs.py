@@ -28,7 +28,6 @@ by their listing order or names, so listing order changes nothing but names.
 
 from __future__ import annotations
 
-import heapq
 import logging
 import time
 from dataclasses import dataclass, field
@@ -151,6 +150,7 @@ class Search:
                 if k is not None and a.ctx.model.slot(k) < BANNED:
                     n = a.ctx.model.ban(k)
                     self.stats.banned_steps.append(f"{ref.reason} (and {n - 1} swings like it)")
+                ban_twins(a.ctx)
                 return ref
             changed = False
             for sw, actual in zip(route.swings, ref.slots):
@@ -272,6 +272,11 @@ class Search:
             delta: float | None
             if not o_moving:
                 delta = (o1 - t) if o1 < INF else INF
+            elif j is not None:
+                # two swings that meet: this one waits until the other's swing is over. A smallest
+                # clearing shift would be met by the other robot shifting too, and the two would chase
+                # each other in small steps through the constraint tree
+                delta = o1 - w0
             else:
                 delta = None
                 for m in range(MAX_SHIFTS):
@@ -289,7 +294,12 @@ class Search:
             cons.forbid_start(sw.state_from, sw.n, w0, w0 + shift)
             return {"type": "swing start", "swing": k, "from": w0, "until": w0 + shift}
         state = pi.timed.states()[k][0]
-        if o_moving:
+        if o_moving and j is not None:
+            # the other robot's whole swing: a robot docked where a swing sweeps through is in the way
+            # of all of it (only the hit span would be resolved again and again in small steps, each
+            # arrival a little later colliding once more)
+            lo, hi = o0, o1
+        elif o_moving:
             b = self.body(i, pi)
             idx = b.sample_poses.shape[0] - 1 if k == len(pi.timed.states()) - 1 else \
                 max(int(np.searchsorted(b.times, w0, side="right")) - 1, 0)
@@ -303,6 +313,13 @@ class Search:
         lo, hi = max(0.0, min(lo, t)), max(hi, t + _PAD)
         cons.forbid_state(state, lo, hi)
         return {"type": "state", "state_index": k, "from": lo, "until": hi}
+
+
+def ban_twins(ctx: Any) -> int:
+    """Remove from the duration model every step whose local context failed (twins included)."""
+    pairs = ctx.refiner.new_twin_failures()
+    ctx.model.ban_steps(pairs)
+    return len(pairs)
 
 
 # ---- CCBS -------------------------------------------------------------------------------------
@@ -358,8 +375,23 @@ def _evaluate(search: Search, node: Node, check_robots: bool = True) -> tuple[st
     return "solution", placed
 
 
-def ccbs(search: Search, budget: int, root_routes: list[TimedRoute] | None = None) -> SearchResult:
-    """Best-first conflict-based search; ``budget`` = constraint-tree nodes expanded."""
+def _pop(open_list: list, w: float) -> Node:
+    """Focal search (as in ECBS): among open nodes of cost <= w x the least open cost, the one with
+    the most constraints (closest to a plan: depth first), then the cheapest, then the oldest.
+    w = 1 is plain best-first."""
+    fmin = min(e[0] for e in open_list)
+    bound = w * fmin + 1e-9
+    k = min(range(len(open_list)), key=lambda i: (open_list[i][0] > bound, -open_list[i][1] if w > 1 else 0,
+                                                   open_list[i][0], open_list[i][2]))
+    return open_list.pop(k)[3]
+
+
+def ccbs(search: Search, budget: int, root_routes: list[TimedRoute] | None = None,
+         suboptimality: float = 1.0) -> SearchResult:
+    """Conflict-based search; ``budget`` = constraint-tree nodes expanded. ``suboptimality`` w >= 1:
+    focal search, the plan's sum of durations is within w x the least cost still open (under the
+    duration model); w = 1 is best-first (optimal under the model, often far more expansions: every
+    node cheaper than the plan is expanded, and delays grow in small steps)."""
     n = len(search.agents)
     cons = [Constraints() for _ in range(n)]
     routes = root_routes
@@ -376,11 +408,11 @@ def ccbs(search: Search, budget: int, root_routes: list[TimedRoute] | None = Non
     heap: list = [(root.cost, 0, counter, root)]
     last: Conflict | None = None
     while heap:
-        _, _, _, node = heapq.heappop(heap)
+        node = _pop(heap, suboptimality)
         verdict, info = _evaluate(search, node)
         if verdict == "replanned":
             counter += 1
-            heapq.heappush(heap, (node.cost, len(node.history), counter, node))
+            heap.append((node.cost, len(node.history), counter, node))
             continue
         if verdict == "infeasible":
             continue
@@ -414,7 +446,7 @@ def ccbs(search: Search, budget: int, root_routes: list[TimedRoute] | None = Non
             child.recost()
             counter += 1
             search.stats.generated += 1
-            heapq.heappush(heap, (child.cost, len(child.history), counter, child))
+            heap.append((child.cost, len(child.history), counter, child))
     msg = "every branch of the conflict search is infeasible: no conflict-free plan exists " \
           f"within the horizon of {search.horizon:.0f} s under these constraints"
     if last is not None:
@@ -494,4 +526,5 @@ def refine_solo(search: Search, i: int, max_rounds: int = 60) -> tuple[TimedRout
     return f"{search.agents[i].name}: no consistent solo plan after {max_rounds} rounds"
 
 
-__all__ = ["Agent", "Conflict", "Refined", "Search", "SearchResult", "Stats", "ccbs", "prioritised", "refine_solo"]
+__all__ = ["Agent", "Conflict", "Refined", "Search", "SearchResult", "Stats", "ban_twins", "ccbs", "prioritised",
+           "refine_solo"]

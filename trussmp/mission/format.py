@@ -25,7 +25,7 @@ UNITS = {"m": 1.0, "mm": 1000.0}
 _TOP_KEYS = {"format", "truss", "seed", "robots", "obstacles", "units", "reach", "margin", "options", "name"}
 _ROBOT_KEYS = {"name", "robot", "start", "holding", "goal"}
 _SHAPES = {"box": {"size"}, "sphere": {"radius"}, "cylinder": {"radius", "length"}}
-_OPTION_KEYS = {"method", "budget", "horizon_s", "swing_checks", "max_rounds"}
+_OPTION_KEYS = {"method", "budget", "horizon_s", "swing_checks", "max_rounds", "suboptimality"}
 
 
 class MissionFileError(TrussmpError):
@@ -292,6 +292,8 @@ def mission_from_dict(d: Any, where: str = "<mission>", base_dir: Path | None = 
     for key in ("budget", "swing_checks", "max_rounds"):
         if key in options and (_int(options[key], f"{where}: options.{key}") < 1):
             raise MissionFileError(f"{where}: options.{key}: expected an integer >= 1")
+    if "suboptimality" in options and _num(options["suboptimality"], f"{where}: options.suboptimality") < 1:
+        raise MissionFileError(f"{where}: options.suboptimality: expected a number >= 1")
     if options.get("horizon_s") is not None:
         _num(options["horizon_s"], f"{where}: options.horizon_s", positive=True)
     name = d.get("name", Path(where).stem if where != "<mission>" else "mission")

@@ -18,10 +18,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..motion import RefineOptions, Trajectory, refine_route
+from ..motion.context import StepMemory
+from ..motion.failures import GRIP_BLOCKED, IK_UNREACHABLE, SWING_NOT_FOUND
 from .bodies import TrajectoryBody
 from .timeline import INF, TimedRoute
 
 log = logging.getLogger(__name__)
+
+#: failures that hold for every twin of the step (same local context), as ``plan_motion`` learns them
+_TWIN_FAILURES = (IK_UNREACHABLE, GRIP_BLOCKED, SWING_NOT_FOUND)
 
 
 @dataclass
@@ -45,16 +50,36 @@ class Failed:
     holding: int
     target: int
     reason: str
+    kind: str = ""  # the failure reason's category (trussmp.motion.failures), "" if unknown
 
 
 class Refiner:
     """Refines routes of one robot model (cached per route), with a fixed seed for every route so
     that the result does not depend on which robot asks or in which order."""
 
-    def __init__(self, truss, robot, scene, options: RefineOptions, seed: int) -> None:
+    def __init__(self, truss, robot, scene, options: RefineOptions, seed: int, graph=None) -> None:
         self.truss, self.robot, self.scene, self.options, self.seed = truss, robot, scene, options, seed
         self.cache: dict[tuple[int, ...], Refined | Failed] = {}
         self.calls = 0
+        # swings learnt on one route are replayed on every later route that makes the same swing
+        # (exactly, without re-checking, when the state is the same; re-validated on a twin step):
+        # a wait or a time shift never changes a swing, and most new routes share most swings
+        self.memory = StepMemory(graph, scene=scene) if graph is not None and options.learn else None
+        self._banned_keys: set[int] = set()
+
+    def new_twin_failures(self) -> list[tuple[int, int]]:
+        """Directed steps (node indices) whose local context failed since the last call: every twin
+        of a step the robot could not make, as ``plan_motion`` removes them (trussmp.motion.context)."""
+        m = self.memory
+        if m is None or not (m.failed - self._banned_keys):
+            return []
+        new = np.array(sorted(m.failed - self._banned_keys), dtype=np.int64)
+        self._banned_keys |= m.failed
+        fw, bw = m.edge_keys
+        e = m.graph.edges
+        out = [(int(a), int(b)) for a, b in e[np.isin(fw, new)]]
+        out += [(int(b), int(a)) for a, b in e[np.isin(bw, new)]]
+        return sorted(out)
 
     def refine(self, route_ids: tuple[int, ...]) -> Refined | Failed:
         hit = self.cache.get(route_ids)
@@ -62,12 +87,15 @@ class Refiner:
             return hit
         self.calls += 1
         t0 = time.perf_counter()
-        traj, fail = refine_route(self.truss, list(route_ids), self.robot, self.scene, self.options, rng=self.seed)
+        traj, fail = refine_route(self.truss, list(route_ids), self.robot, self.scene, self.options, rng=self.seed,
+                                  memory=self.memory)
         log.info("refined a route of %d steps in %.2f s: %s", len(route_ids) - 1, time.perf_counter() - t0,
                  "ok" if traj is not None else fail)
         if traj is None:
-            out: Refined | Failed = Failed(route_ids, fail.holding, fail.target, str(fail)) if fail else \
-                Failed(route_ids, route_ids[0], route_ids[1], "refinement failed")
+            out: Refined | Failed = Failed(route_ids, fail.holding, fail.target, str(fail), fail.reason) if fail \
+                else Failed(route_ids, route_ids[0], route_ids[1], "refinement failed")
+            if self.memory is not None and out.kind in _TWIN_FAILURES:
+                self.memory.learn_failure(out.holding, out.target)
         else:
             out = _segments(route_ids, traj, self.options.grip_time)
         self.cache[route_ids] = out

@@ -22,13 +22,14 @@ import numpy as np
 
 from ..errors import QueryError
 from ..motion import RefineOptions, SwingOptions, load_trajectory
+from ..motion.failures import NO_FREE_APPROACH, START_BLOCKED, TIME_LIMIT
 from ..robot import Robot, load_robot
 from ..steps import build_step_graph
 from ..truss import Truss, load_truss
 from .bodies import Body, KeyframeBody, TrajectoryBody, bounding_radius
-from .ccbs import Agent, Search, SearchResult, ccbs, prioritised, refine_solo
+from .ccbs import Agent, Search, SearchResult, ban_twins, ccbs, prioritised, refine_solo
 from .format import Mission, MissionFileError, load_mission
-from .motion import Placed, Refiner
+from .motion import Failed, Placed, Refiner
 from .result import MissionPlan, MissionStatus, RobotPlan
 from .sipp import Constraints, Sipp
 from .timeline import INF, DurationModel, Heuristic, StateSpace
@@ -46,7 +47,8 @@ class MissionOptions:
     validity checks per OMPL attempt (``SwingOptions.max_checks``, a work budget). refine_budget: grip choices
     the refinement may try per swing while backtracking (``RefineOptions.retry_budget``).
     max_rounds: motion-level rounds per robot in prioritised and solo planning. baselines: also
-    run prioritised planning when CCBS alone is asked for."""
+    run prioritised planning when CCBS alone is asked for. suboptimality: CCBS's focal bound w >= 1
+    (its plan's sum of durations is within w x the least cost it still had open; 1: best-first)."""
 
     method: str = "auto"
     budget: int = 200
@@ -56,12 +58,15 @@ class MissionOptions:
     max_rounds: int = 60
     baselines: bool = True
     resolution: float = 0.01
+    suboptimality: float = 1.05
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise QueryError(f"method: expected one of {', '.join(METHODS)}, got {self.method!r}")
         if self.budget < 1 or self.max_rounds < 1:
             raise QueryError("budget and max_rounds must be >= 1")
+        if not (self.suboptimality >= 1.0 and math.isfinite(self.suboptimality)):
+            raise QueryError(f"suboptimality: expected a number >= 1, got {self.suboptimality!r}")
 
 
 class RobotContext:
@@ -76,7 +81,7 @@ class RobotContext:
         options = RefineOptions(swing=SwingOptions(max_checks=swing_checks), margin=margin,
                                 retry_budget=refine_budget)
         self.scene = Scene(truss, robot, margin)
-        self.refiner = Refiner(truss, robot, self.scene, options, seed)
+        self.refiner = Refiner(truss, robot, self.scene, options, seed, graph)
         self.space = StateSpace(graph)
         self.model = DurationModel(self.space, float(np.min(robot.max_velocity)), options.grip_time)
         self.heuristic = Heuristic(self.space, self.model)
@@ -171,7 +176,8 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
         o = mission.options
         options = MissionOptions(method=o.get("method", "auto"), budget=o.get("budget", 200),
                                  horizon_s=o.get("horizon_s"), swing_checks=int(o.get("swing_checks", 2500)),
-                                 max_rounds=int(o.get("max_rounds", 60)))
+                                 max_rounds=int(o.get("max_rounds", 60)),
+                                 suboptimality=float(o.get("suboptimality", 1.05)))
     seed = mission.seed if seed is None else seed
     truss = load_truss(mission.truss)
     if mission.static_obstacles:
@@ -208,7 +214,7 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
     # the duration model which swings exist and how long they take, and which steps to leave out
     t0 = time.perf_counter()
     for a in agents:
-        _warm_start(a, truss, graph, seed)
+        _warm_start(a, truss, graph)
     search.stats.motion_time_s += time.perf_counter() - t0
     # each robot alone: the lower bound, the root of CCBS and the independent baseline
     solo: list[tuple[Any, Placed]] = []
@@ -245,7 +251,7 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
     if options.method == "ccbs" or (options.method == "auto" and
                                     (best is None or _sum(best) > lb + 1e-6)):
         t0 = time.perf_counter()
-        cb = ccbs(search, options.budget, [r for r, _ in solo])
+        cb = ccbs(search, options.budget, [r for r, _ in solo], options.suboptimality)
         plan.timings["ccbs"] = time.perf_counter() - t0
         plan.stats["ccbs_status"] = cb.status
         if cb.status == "FOUND" and (best is None or _sum(cb) <= _sum(best) + 1e-9):
@@ -282,27 +288,45 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
     return plan
 
 
-def _warm_start(a: Agent, truss: Truss, graph, seed: int) -> None:
-    from ..motion import plan_motion
-    from .motion import _segments
+def _warm_start(a: Agent, truss: Truss, graph, max_replans: int = 25) -> None:
+    """The robot's plan as ``trussmp plan`` makes it (shortest route, lazy replanning: a step it cannot
+    make leaves the graph with its twins), refined by the mission's refiner so that its swings are
+    replayed later and the duration model learns their slots."""
+    from ..routing import plan_route
 
     ctx = a.ctx
     ids = truss.node_ids
-    mp = plan_motion(truss, int(ids[a.start]), int(ids[a.goal]), ctx.robot, graph=graph,
-                     options=ctx.refiner.options, rng=seed)
-    for f in mp.failures:
-        ctx.model.ban_step(truss.index(f.holding), truss.index(f.target))
-    if not mp.found or mp.trajectory is None:
+    start, goal = int(ids[a.start]), int(ids[a.goal])
+    exact: list[tuple[int, int]] = []
+    twins = ctx.refiner.memory is not None
+    for _ in range(max_replans + 1):
+        res = None
+        if twins:
+            res = plan_route(graph.without_steps(exact + ctx.refiner.memory.failed_pairs()), start, goal, "astar")
+            if not res.found:
+                twins = False
+        if not twins:
+            res = plan_route(graph.without_steps(exact), start, goal, "astar")
+        if res is None or not res.found:
+            return
+        route = tuple(int(v) for v in res.nodes)
+        ref = ctx.refiner.refine(route)
+        if isinstance(ref, Failed):
+            exact.append((ref.holding, ref.target))
+            ctx.model.ban_step(truss.index(ref.holding), truss.index(ref.target))
+            ban_twins(ctx)
+            if ref.kind == NO_FREE_APPROACH:
+                exact.extend((int(ids[j]), ref.target) for j in graph.neighbors(truss.index(ref.target)))
+            elif ref.kind in (START_BLOCKED, TIME_LIMIT):
+                return
+            continue
+        idx = [truss.index(v) for v in route]
+        s = ctx.space.state(None, idx[0])
+        for k in range(1, len(idx)):
+            tr = ctx.space.transition(s, idx[k])
+            ctx.model.learn(tr, ref.slots[k - 1])
+            s = ctx.space.state(idx[k - 1], idx[k])
         return
-    route = tuple(int(v) for v in mp.trajectory.route)
-    ref = _segments(route, mp.trajectory, ctx.refiner.options.grip_time)
-    ctx.refiner.cache.setdefault(route, ref)
-    idx = [truss.index(v) for v in route]
-    s = ctx.space.state(None, idx[0])
-    for k in range(1, len(idx)):
-        tr = ctx.space.transition(s, idx[k])
-        ctx.model.learn(tr, ref.slots[k - 1])
-        s = ctx.space.state(idx[k - 1], idx[k])
 
 
 def _sum(r: SearchResult) -> float:

@@ -177,6 +177,20 @@ class DurationModel:
             self._set(m, BANNED)
         self.version += 1
 
+    def ban_steps(self, pairs: list[tuple[int, int]]) -> int:
+        """:meth:`ban_step` for many steps ``(c, n)`` at once; returns how many swings were banned."""
+        if not pairs:
+            return 0
+        sp = self.space
+        nn = sp.graph.n_nodes
+        codes = np.array([c * nn + n for c, n in pairs], dtype=np.int64)
+        hit = np.flatnonzero(np.isin(sp.c.astype(np.int64) * nn + sp.n, codes))
+        for m in hit.tolist():
+            self.overrides[m] = BANNED
+            self._set(m, BANNED)
+        self.version += 1
+        return len(hit)
+
     def ban(self, k: int) -> int:
         """The robot could not make swing ``k``: no swing of its class is tried again (returns how many)."""
         c = int(self.cls[k])
