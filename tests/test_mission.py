@@ -217,3 +217,44 @@ def test_mission_html_animates_every_robot(crossing, tmp_path):
         teal = (px[:, 0] < 90) & (px[:, 1] > 100) & (px[:, 2] > 90) & (px[:, 1] - px[:, 0] > 50)
         assert orange.sum() > 0.001 * npx and teal.sum() > 0.001 * npx
     assert _differs(shots["a"], shots["b"]).sum() > 0.003 * npx  # the robots moved
+
+
+def test_ccbs_alone_solves_the_crossing_within_its_budget(tmp_path):
+    (tmp_path / "cross.yaml").write_text(CROSS)
+    plan = plan_mission(tmp_path / "cross.yaml", MissionOptions(method="ccbs", baselines=False, budget=200))
+    assert plan.status is MissionStatus.FOUND and plan.method == "ccbs", plan.message
+    assert 0 < plan.stats["ct_expansions"] <= 200 and plan.conflicts
+    assert plan.sum_of_durations > plan.lower_bound  # one of them waits or detours
+    plan.save(tmp_path / "out")
+    assert check_mission(tmp_path / "out").ok
+
+
+SOLO = """format: trussmp.mission/1
+truss: paper
+seed: 1
+robots:
+  - {{name: r1, robot: default, start: 9, holding: {g}, goal: 21}}
+"""
+
+
+def test_holding_b_starts_on_gripper_b_with_the_same_motion(tmp_path):
+    from trussmp.mission.motion import mirror_signs
+    from trussmp.robot import load_robot
+
+    assert mirror_signs(load_robot("default")) is not None  # the default robot's two ends are alike
+    plans = {}
+    for g in "AB":
+        (tmp_path / f"{g}.yaml").write_text(SOLO.format(g=g))
+        plans[g] = plan_mission(tmp_path / f"{g}.yaml")
+        assert plans[g].found, plans[g].message
+        plans[g].save(tmp_path / g)
+        assert check_mission(tmp_path / g).ok
+    a, b = plans["A"].robots[0].trajectory, plans["B"].robots[0].trajectory
+    assert b.stance[0] == "B" and b.grips[0]["gripper"] == "B" and b.grips[0]["node"] == 9
+    assert [s == "A" for s in a.stance] == [s == "B" for s in b.stance]
+    assert not np.array_equal(a.q, b.q)
+    robot = load_robot("default")
+    for k in range(0, len(a.t), 25):  # every shape in the same place, only the grippers' names swapped
+        pa = robot.shape_placements(a.q[k], a.stance[k], a.base_pose[k])[:, :3, 3]
+        pb = robot.shape_placements(b.q[k], b.stance[k], b.base_pose[k])[:, :3, 3]
+        assert np.allclose(np.sort(pa, axis=0), np.sort(pb, axis=0), atol=1e-9)

@@ -172,9 +172,6 @@ def _robot(d: Any, where: str, base: Path) -> RobotTask:
     holding = d.get("holding", "A")
     if holding not in ("A", "B"):
         raise MissionFileError(f"{where}.holding: expected 'A' or 'B', got {_short(holding)}")
-    if holding == "B":
-        raise MissionFileError(f"{where}.holding: 'B' is not supported yet (the refinement starts with "
-                               "gripper A on the start node; the default robot is symmetric, so use 'A')")
     return RobotTask(name, robot, _int(d["start"], f"{where}.start"), _int(d["goal"], f"{where}.goal"), holding)
 
 

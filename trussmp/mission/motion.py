@@ -206,3 +206,45 @@ def slot_shortfalls(timed: TimedRoute, refined: Refined) -> list[tuple[int, floa
 
 
 __all__ = ["INF", "Failed", "Placed", "Refined", "Refiner", "place", "slot_shortfalls"]
+
+
+def mirror_signs(robot, samples: int = 4) -> np.ndarray | None:
+    """Signs ``s`` such that ``q' = s * q[::-1]`` held on gripper B places every shape where ``q`` held
+    on gripper A does (the robot's end-to-end symmetry), or None if the robot has none.
+
+    The refinement always starts on gripper A; a robot that starts on gripper B is planned as
+    its mirror image (the same motion in the world) and its trajectory is mapped back."""
+    import itertools
+
+    rng = np.random.default_rng(0)
+    qs = [robot.random_q(rng) for _ in range(samples)]
+    base = np.eye(4)
+    for signs in itertools.product((1.0, -1.0), repeat=robot.nq):
+        s = np.array(signs)
+        ok = True
+        for q in qs:
+            q2 = s * q[::-1]
+            if not (robot.within_limits(q2) and np.allclose(robot.dock_pose(q, "A", base),
+                                                            robot.dock_pose(q2, "B", base), atol=1e-7)):
+                ok = False
+                break
+            a = robot.shape_placements(q, "A", base)[:, :3, 3]
+            b = robot.shape_placements(q2, "B", base)[:, :3, 3]
+            if not np.allclose(np.sort(a.round(7), axis=0), np.sort(b.round(7), axis=0), atol=1e-6):
+                ok = False
+                break
+        if ok and robot.within_limits(s * robot.lower[::-1]) and robot.within_limits(s * robot.upper[::-1]):
+            return s
+    return None
+
+
+def mirrored(traj: Trajectory, signs: np.ndarray) -> Trajectory:
+    """The trajectory of the mirror robot (:func:`mirror_signs`): joints reversed (with ``signs``),
+    grippers A and B swapped everywhere; every shape follows the same motion in the world."""
+    swap = {"A": "B", "B": "A"}
+    q = traj.q[:, ::-1] * signs
+    swings = [sw | {"stance": swap.get(sw.get("stance"), sw.get("stance"))} for sw in traj.swings]
+    grips = [g | {"gripper": swap.get(g.get("gripper"), g.get("gripper"))} for g in traj.grips]
+    return Trajectory(list(traj.joint_names), traj.t.copy(), np.ascontiguousarray(q),
+                      [swap[s] for s in traj.stance], list(traj.stance_node), traj.base_pose.copy(), swings, grips,
+                      list(traj.route), dict(traj.meta), traj.truss_path, traj.robot_path, traj.robot_urdf_path)

@@ -29,7 +29,7 @@ from ..truss import Truss, load_truss
 from .bodies import Body, KeyframeBody, TrajectoryBody, bounding_radius
 from .ccbs import Agent, Search, SearchResult, ban_twins, ccbs, prioritised, refine_solo
 from .format import Mission, MissionFileError, load_mission
-from .motion import Failed, Placed, Refiner
+from .motion import Failed, Placed, Refiner, mirror_signs, mirrored
 from .result import MissionPlan, MissionStatus, RobotPlan
 from .sipp import Constraints, Sipp
 from .timeline import INF, DurationModel, Heuristic, StateSpace
@@ -188,6 +188,15 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
         if task.robot not in robots:
             robots[task.robot] = load_robot(task.robot)
         _check_task(truss, graph, task.name, task.start, task.goal)
+    # a robot that starts on gripper B is planned as its mirror image on gripper A (same motion)
+    mirror: dict[str, np.ndarray] = {}
+    for task in mission.robots:
+        if task.holding == "B" and task.robot not in mirror:
+            signs = mirror_signs(robots[task.robot])
+            if signs is None:
+                raise QueryError(f"robot {task.name!r}: holding B needs a robot whose two ends are alike "
+                                 "(the refinement starts on gripper A); use holding A")
+            mirror[task.robot] = signs
     contexts = {k: RobotContext(truss, graph, r, mission.margin, seed, options.swing_checks, options.refine_budget)
                 for k, r in robots.items()}
     # moving obstacles: bodies for the motion level, forbidden ball heads for the route level
@@ -280,9 +289,12 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
         ids = list(search.ids(i, r))
         first = r.swings[0].t0 if r.swings else 0.0
         wait = r.finish - sum(p.refined.slots)
+        task = next(t for t in mission.robots if t.name == a.name)
+        traj = p.trajectory(makespan)
+        if task.holding == "B":
+            traj = mirrored(traj, mirror[task.robot])
         by_name[a.name] = RobotPlan(a.name, ids[0], ids[-1], ids, first, r.finish, max(0.0, wait),
-                                    list(search.ids(i, solo[i][0])), lower[i], p.trajectory(makespan),
-                                    a.ctx.robot)
+                                    list(search.ids(i, solo[i][0])), lower[i], traj, a.ctx.robot)
     plan.robots = [by_name[t.name] for t in mission.robots]  # listing order for output
     _finish(plan, search, t_start)
     return plan
