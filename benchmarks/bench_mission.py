@@ -17,10 +17,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -64,6 +66,7 @@ def run(bays: int, k: int, seed: int, budget: int) -> dict:
     m = instance(bays, k, seed)
     if m is None:
         return {"bays": bays, "robots": k, "seed": seed, "status": "NO_INSTANCE"}
+    load = os.getloadavg()[0]
     t0 = time.perf_counter()
     plan = plan_mission(m, MissionOptions(budget=budget))
     wall = time.perf_counter() - t0
@@ -72,11 +75,16 @@ def run(bays: int, k: int, seed: int, budget: int) -> dict:
            "method": plan.method, "time_s": wall, "route_s": plan.timings.get("route_level"),
            "motion_s": plan.timings.get("motion_level"), "ct_expansions": d["stats"].get("ct_expansions"),
            "refinements": d["stats"].get("refinements"), "independent": d["baselines"].get("independent"),
-           "prioritised": d["baselines"].get("prioritised"), "message": plan.message}
+           "prioritised": d["baselines"].get("prioritised"), "message": plan.message,
+           "load_1min_at_start": load}
     if plan.found:
         row |= {"makespan_s": plan.makespan, "sum_s": plan.sum_of_durations, "lower_bound_s": plan.lower_bound,
                 "ratio": plan.sum_of_durations / plan.lower_bound, "conflicts": len(plan.conflicts)}
     return row
+
+
+def _run(job: tuple[int, int, int, int]) -> dict:
+    return run(*job)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -87,6 +95,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--budget", type=int, default=200)
     ap.add_argument("--rows", default=None, help="bays:robots pairs to run in this order, e.g. 20:8,10:2")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
+    ap.add_argument("--workers", type=int, default=1,
+                    help="instances planned at once in worker processes (each instance is planned alone and "
+                         "deterministically, so the rows are the same as a serial run's, bar the times)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -99,16 +110,14 @@ def main(argv: list[str] | None = None) -> int:
     pairs = [(b, k) for b in map(int, args.sizes.split(",")) for k in map(int, args.robots.split(","))]
     if args.rows:
         pairs = [tuple(map(int, x.split(":"))) for x in args.rows.split(",")]
-    with rows_path.open("a") as fh:
-        for bays, k in pairs:
-            for seed in range(args.instances):
-                if (bays, k, seed) in done:
-                    continue
-                row = run(bays, k, seed, args.budget)
-                fh.write(json.dumps(row, default=float) + "\n")
-                fh.flush()
-                print(json.dumps({x: row.get(x) for x in ("bays", "robots", "seed", "status", "method", "time_s",
-                                                         "ratio", "conflicts")}, default=float), flush=True)
+    todo = [(bays, k, seed, args.budget) for bays, k in pairs for seed in range(args.instances)
+            if (bays, k, seed) not in done]
+    with rows_path.open("a") as fh, ProcessPoolExecutor(max(1, args.workers)) as pool:
+        for row in pool.map(_run, todo) if args.workers > 1 else map(_run, todo):
+            fh.write(json.dumps(row, default=float) + "\n")
+            fh.flush()
+            print(json.dumps({x: row.get(x) for x in ("bays", "robots", "seed", "status", "method", "time_s",
+                                                     "ratio", "conflicts")}, default=float), flush=True)
     table(rows_path, out / "mission.md")
     return 0
 
@@ -128,7 +137,8 @@ def table(rows_path: Path, md_path: Path) -> None:
         "# Multi-robot missions on generated prism trusses",
         "",
         f"Machine: {platform.machine()}, {platform.processor() or 'cpu'}; Python {sys.version.split()[0]}; "
-        "shared 2-core VM (other jobs ran at the same time: times are noisy).",
+        "shared 2-core VM (other jobs ran at the same time: times are noisy; the 1-minute load average at "
+        "each instance's start is in the last column, 2 = both cores busy).",
         f"Command: `nice python benchmarks/bench_mission.py --rows ... --instances N`; seeds per row as counted "
         f"below (0, 1, ...); rows in mission_rows.jsonl; trussmp {tm.__version__}, numpy {np.__version__}.",
         "Cells: median (min-max) over the solved instances; ratio = sum of durations / lower bound (each",
@@ -136,8 +146,8 @@ def table(rows_path: Path, md_path: Path) -> None:
         "collides or shares a ball head. Prioritised = baseline, longest solo plan first.",
         "",
         "| nodes | robots | solved | ratio | makespan s | conflicts | plan s | route s | motion s "
-        "| independent collides | prioritised solved | prioritised ratio |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| independent collides | prioritised solved | prioritised ratio | load |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for (bays, k), rs in sorted(groups.items()):
         ok = [r for r in rs if r["status"] == "FOUND"]
@@ -150,7 +160,8 @@ def table(rows_path: Path, md_path: Path) -> None:
             f"| {_med([r['time_s'] for r in rs])} | {_med([r['route_s'] for r in rs if r.get('route_s') is not None])} "
             f"| {_med([r['motion_s'] for r in rs if r.get('motion_s') is not None])} "
             f"| {sum(1 for r in ind if not r['independent']['collision_free'])}/{len(ind)} "
-            f"| {len(pok)}/{len(pp)} | {_med([r['prioritised']['sum_over_lower_bound'] for r in pok])} |")
+            f"| {len(pok)}/{len(pp)} | {_med([r['prioritised']['sum_over_lower_bound'] for r in pok])} "
+            f"| {_med([r['load_1min_at_start'] for r in rs if r.get('load_1min_at_start') is not None])} |")
     md_path.write_text("\n".join(lines) + "\n")
 
 

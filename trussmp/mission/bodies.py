@@ -47,6 +47,22 @@ def bounding_radius(kind: str, dims: tuple[float, ...], margin: float) -> float:
     return float(np.linalg.norm(np.asarray(dims) / 2 + margin))
 
 
+def shape_poses(robot, q: np.ndarray, stance, base: np.ndarray) -> np.ndarray:
+    """``robot.shape_placements`` of many samples at once: q (n, nq), stance letters (n,), base poses
+    (n, 4, 4) -> (n, k, 4, 4), by the batched forward kinematics (one numpy pass per stance letter)."""
+    q = np.asarray(q, float).reshape(-1, robot.nq)
+    base = np.asarray(base, float).reshape(-1, 4, 4)
+    st = np.array(list(stance))
+    offsets = np.array([sh.offset for sh in robot.collision_shapes()])
+    out = np.empty((len(q), len(offsets), 4, 4))
+    for letter in ("A", "B"):
+        rows = np.flatnonzero(st == letter)
+        if len(rows):
+            X = robot.link_placements_batch(q[rows], letter, None)
+            out[rows] = base[rows][:, None] @ X @ offsets
+    return out
+
+
 class Body:
     """Shapes with poses over time. Subclasses give ``times``, ``poses_at(ts)`` and ``steps(ts)``."""
 
@@ -87,8 +103,7 @@ class TrajectoryBody(Body):
     @property
     def sample_poses(self) -> np.ndarray:
         if self._sample_poses is None:
-            self._sample_poses = np.array([self.robot.shape_placements(q, s, b)
-                                           for q, s, b in zip(self.q, self.stance, self.base)])
+            self._sample_poses = shape_poses(self.robot, self.q, self.stance, self.base)
         return self._sample_poses
 
     def _locate(self, ts: np.ndarray):
@@ -108,15 +123,11 @@ class TrajectoryBody(Body):
     def poses_at(self, ts):
         ts = np.asarray(ts, float)
         i, j, f = self._locate(ts)
-        out = np.empty((len(ts), len(self.geoms), 4, 4))
-        for r in range(len(ts)):
-            if f[r] <= 0.0:
-                out[r] = self.sample_poses[i[r]]
-            elif f[r] >= 1.0:
-                out[r] = self.sample_poses[j[r]]
-            else:
-                q = self.q[i[r]] + f[r] * (self.q[j[r]] - self.q[i[r]])
-                out[r] = self.robot.shape_placements(q, self.stance[j[r]], self.base[j[r]])
+        out = np.where((f <= 0.0)[:, None, None, None], self.sample_poses[i], self.sample_poses[j])
+        mid = np.flatnonzero((f > 0.0) & (f < 1.0))
+        if len(mid):
+            q = self.q[i[mid]] + f[mid, None] * (self.q[j[mid]] - self.q[i[mid]])
+            out[mid] = shape_poses(self.robot, q, [self.stance[x] for x in j[mid]], self.base[j[mid]])
         return out
 
     def steps(self, ts):

@@ -20,7 +20,7 @@ import numpy as np
 from ..motion import RefineOptions, Trajectory, refine_route
 from ..motion.context import StepMemory
 from ..motion.failures import GRIP_BLOCKED, IK_UNREACHABLE, SWING_NOT_FOUND
-from .bodies import TrajectoryBody
+from .bodies import TrajectoryBody, shape_poses
 from .timeline import INF, TimedRoute
 
 log = logging.getLogger(__name__)
@@ -135,8 +135,7 @@ class Placed:
         if self._body is None:
             tr = self.refined.traj
             if self.refined.sample_poses is None:
-                self.refined.sample_poses = np.array([robot.shape_placements(q, s, b)
-                                                      for q, s, b in zip(tr.q, tr.stance, tr.base_pose)])
+                self.refined.sample_poses = shape_poses(robot, tr.q, tr.stance, tr.base_pose)
             self._body = TrajectoryBody(self.name, robot, self.t, tr.q[self.own], [tr.stance[i] for i in self.own],
                                         tr.base_pose[self.own], margin, self.refined.sample_poses[self.own])
         return self._body

@@ -45,7 +45,9 @@ class MissionOptions:
     ``prioritised``. budget: constraint-tree nodes CCBS may expand. horizon_s: latest finish
     SIPP considers (default: twice the longest solo plan plus the sum of all). swing_checks:
     validity checks per OMPL attempt (``SwingOptions.max_checks``, a work budget). refine_budget: grip choices
-    the refinement may try per swing while backtracking (``RefineOptions.retry_budget``).
+    the refinement may try per swing while backtracking (``RefineOptions.retry_budget``). refine_backtrack:
+    swings the refinement may back up (``RefineOptions.max_backtrack``); 0 by default: in a mission a
+    route whose step fails costs a new route at route level, far less than backing up through it.
     max_rounds: motion-level rounds per robot in prioritised and solo planning. baselines: also
     run prioritised planning when CCBS alone is asked for. suboptimality: CCBS's focal bound w >= 1
     (its plan's sum of durations is within w x the least cost it still had open; 1: best-first)."""
@@ -55,6 +57,7 @@ class MissionOptions:
     horizon_s: float | None = None
     swing_checks: int = 2500
     refine_budget: int = 6
+    refine_backtrack: int = 0
     max_rounds: int = 60
     baselines: bool = True
     resolution: float = 0.01
@@ -74,12 +77,12 @@ class RobotContext:
     state space, duration model, heuristic and SIPP (robots of one model share them)."""
 
     def __init__(self, truss: Truss, graph, robot: Robot, margin: float, seed: int, swing_checks: int,
-                 refine_budget: int = 6) -> None:
+                 refine_budget: int = 6, refine_backtrack: int = 0) -> None:
         from ..collision import Scene
 
         self.truss, self.robot = truss, robot
         options = RefineOptions(swing=SwingOptions(max_checks=swing_checks), margin=margin,
-                                retry_budget=refine_budget)
+                                retry_budget=refine_budget, max_backtrack=refine_backtrack)
         self.scene = Scene(truss, robot, margin)
         self.refiner = Refiner(truss, robot, self.scene, options, seed, graph)
         self.space = StateSpace(graph)
@@ -197,7 +200,8 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
                 raise QueryError(f"robot {task.name!r}: holding B needs a robot whose two ends are alike "
                                  "(the refinement starts on gripper A); use holding A")
             mirror[task.robot] = signs
-    contexts = {k: RobotContext(truss, graph, r, mission.margin, seed, options.swing_checks, options.refine_budget)
+    contexts = {k: RobotContext(truss, graph, r, mission.margin, seed, options.swing_checks, options.refine_budget,
+                                 options.refine_backtrack)
                 for k, r in robots.items()}
     # moving obstacles: bodies for the motion level, forbidden ball heads for the route level
     shared = Constraints()
