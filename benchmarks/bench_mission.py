@@ -67,12 +67,12 @@ def run(bays: int, k: int, seed: int, budget: int) -> dict:
     if m is None:
         return {"bays": bays, "robots": k, "seed": seed, "status": "NO_INSTANCE"}
     load = os.getloadavg()[0]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     plan = plan_mission(m, MissionOptions(budget=budget))
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     d = plan.to_dict()
     row = {"bays": bays, "nodes": 2 * (bays + 1) ** 2, "robots": k, "seed": seed, "status": str(plan.status),
-           "method": plan.method, "time_s": wall, "route_s": plan.timings.get("route_level"),
+           "method": plan.method, "time_s": wall, "cpu_s": cpu, "route_s": plan.timings.get("route_level"),
            "motion_s": plan.timings.get("motion_level"), "ct_expansions": d["stats"].get("ct_expansions"),
            "refinements": d["stats"].get("refinements"), "independent": d["baselines"].get("independent"),
            "prioritised": d["baselines"].get("prioritised"), "message": plan.message,
@@ -137,17 +137,18 @@ def table(rows_path: Path, md_path: Path) -> None:
         "# Multi-robot missions on generated prism trusses",
         "",
         f"Machine: {platform.machine()}, {platform.processor() or 'cpu'}; Python {sys.version.split()[0]}; "
-        "shared 2-core VM (other jobs ran at the same time: times are noisy; the 1-minute load average at "
-        "each instance's start is in the last column, 2 = both cores busy).",
+        "shared 2-core VM (other jobs ran at the same time: wall times are inflated; plan CPU s is the CPU "
+        "time the planning process itself used, closer to an idle machine's wall time; the 1-minute load "
+        "average at each instance's start is in the last column, 2 = both cores busy).",
         f"Command: `nice python benchmarks/bench_mission.py --rows ... --instances N`; seeds per row as counted "
         f"below (0, 1, ...); rows in mission_rows.jsonl; trussmp {tm.__version__}, numpy {np.__version__}.",
         "Cells: median (min-max) over the solved instances; ratio = sum of durations / lower bound (each",
         "robot's own optimum alone). Independent = every robot planned alone: instances where some pair",
         "collides or shares a ball head. Prioritised = baseline, longest solo plan first.",
         "",
-        "| nodes | robots | solved | ratio | makespan s | conflicts | plan s | route s | motion s "
+        "| nodes | robots | solved | ratio | makespan s | conflicts | plan s | plan CPU s | route s | motion s "
         "| independent collides | prioritised solved | prioritised ratio | load |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for (bays, k), rs in sorted(groups.items()):
         ok = [r for r in rs if r["status"] == "FOUND"]
@@ -157,7 +158,8 @@ def table(rows_path: Path, md_path: Path) -> None:
         lines.append(
             f"| {2 * (bays + 1) ** 2} | {k} | {len(ok)}/{len(rs)} | {_med([r['ratio'] for r in ok])} "
             f"| {_med([r['makespan_s'] for r in ok])} | {_med([r['conflicts'] for r in ok])} "
-            f"| {_med([r['time_s'] for r in rs])} | {_med([r['route_s'] for r in rs if r.get('route_s') is not None])} "
+            f"| {_med([r['time_s'] for r in rs])} | {_med([r['cpu_s'] for r in rs if r.get('cpu_s') is not None])} "
+            f"| {_med([r['route_s'] for r in rs if r.get('route_s') is not None])} "
             f"| {_med([r['motion_s'] for r in rs if r.get('motion_s') is not None])} "
             f"| {sum(1 for r in ind if not r['independent']['collision_free'])}/{len(ind)} "
             f"| {len(pok)}/{len(pp)} | {_med([r['prioritised']['sum_over_lower_bound'] for r in pok])} "

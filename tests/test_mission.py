@@ -17,23 +17,28 @@ robots:
   - {name: r1, robot: default, start: 9, holding: A, goal: 21}
   - {name: r2, robot: default, start: 21, holding: A, goal: 9}
 """
+# the crossing with a third robot standing in the way: r3 climbs 7 -> 18, across the routes
+# that r1 and r2 take when alone, so the robots' own plans conflict and the search must resolve it
+CROSS3 = CROSS + "  - {name: r3, robot: default, start: 7, holding: A, goal: 18}\n"
 SWAPPED = """format: trussmp.mission/1
 truss: paper
 seed: 1
 robots:
+  - {name: third, robot: default, start: 7, holding: A, goal: 18}
   - {name: first, robot: default, start: 21, holding: A, goal: 9}
   - {name: second, robot: default, start: 9, holding: A, goal: 21}
 """
 
 
 AUTO = MissionOptions()  # prioritised first try, then CCBS: whichever finds the better plan
+CCBS = MissionOptions(method="ccbs", baselines=False)
 
 
 @pytest.fixture(scope="module")
 def crossing(tmp_path_factory):
     d = tmp_path_factory.mktemp("cross")
-    (d / "cross.yaml").write_text(CROSS)
-    plan = plan_mission(d / "cross.yaml", AUTO)
+    (d / "cross.yaml").write_text(CROSS3)
+    plan = plan_mission(d / "cross.yaml", CCBS)
     if plan.found:
         plan.save(d / "out")
     return d, plan
@@ -41,19 +46,31 @@ def crossing(tmp_path_factory):
 
 def test_crossing_robots_plan_is_found_and_verified(crossing):
     d, plan = crossing
-    assert plan.status is MissionStatus.FOUND and plan.method in ("ccbs", "prioritised"), plan.message
-    assert plan.stats["ct_expansions"] > 0  # CCBS ran too (and its conflicts were real ones)
-    r1, r2 = plan.robots
+    assert plan.status is MissionStatus.FOUND and plan.method == "ccbs", plan.message
+    assert 0 < plan.stats["ct_expansions"] <= CCBS.budget and plan.conflicts  # CCBS resolved real conflicts
+    r1, r2, _ = plan.robots
     assert (r1.route[0], r1.route[-1], r2.route[0], r2.route[-1]) == (9, 21, 21, 9)
-    # they cannot both follow their own optimum: one waits or detours
-    assert {r1.resolved_by, r2.resolved_by} - {"none"}
+    # they cannot all follow their own optimum: one waits or detours
+    assert {r.resolved_by for r in plan.robots} - {"none"}
     assert plan.sum_of_durations > plan.lower_bound
-    assert plan.baselines["independent"]["colliding_pairs"] == 1
+    assert plan.baselines["independent"]["colliding_pairs"] >= 1
     check = check_mission(d / "out")
     assert check.ok, check.summary()
     # one clock: every trajectory starts at 0 and runs to the makespan
     for r in plan.robots:
         assert r.trajectory.t[0] == 0.0 and r.trajectory.t[-1] == pytest.approx(plan.makespan)
+
+
+def test_two_robots_crossing_alone_are_planned_and_verified(tmp_path):
+    """r1 9 -> 21 and r2 21 -> 9 alone: their fastest routes under the learnt durations go round each
+    other (r1 along the bottom chord, r2 over the top), so the plan is conflict-free as it is."""
+    (tmp_path / "cross.yaml").write_text(CROSS)
+    plan = plan_mission(tmp_path / "cross.yaml", AUTO)
+    assert plan.found, plan.message
+    assert [(r.route[0], r.route[-1]) for r in plan.robots] == [(9, 21), (21, 9)]
+    assert plan.sum_of_durations >= plan.lower_bound - 1e-9
+    plan.save(tmp_path / "out")
+    assert check_mission(tmp_path / "out").ok
 
 
 def test_saved_folder_is_self_contained_and_names_the_conflicts(crossing, tmp_path):
@@ -63,7 +80,7 @@ def test_saved_folder_is_self_contained_and_names_the_conflicts(crossing, tmp_pa
     m = json.loads((moved / "mission.json").read_text())
     assert m["status"] == "FOUND" and m["conflicts"] and "timings_s" not in m
     for c in m["conflicts"]:
-        assert c["kind"] in ("ball head", "robots") and c["constrained"] in ("r1", "r2")
+        assert c["kind"] in ("ball head", "robots") and c["constrained"] in ("r1", "r2", "r3")
     for r in m["robots"]:
         tj = json.loads((moved / r["files"]["trajectory"]).read_text())
         assert not tj["truss"].startswith("/") and not tj["robot_urdf"].startswith("/")
@@ -86,13 +103,14 @@ def test_check_finds_a_collision_when_one_robot_is_moved_in_time(crossing, tmp_p
 def test_listing_order_changes_nothing_but_names(crossing, tmp_path):
     _, plan = crossing
     (tmp_path / "swapped.yaml").write_text(SWAPPED)
-    other = plan_mission(tmp_path / "swapped.yaml", AUTO)
+    other = plan_mission(tmp_path / "swapped.yaml", CCBS)
     assert other.found
     by_start = {r.start: r for r in other.robots}
     for r in plan.robots:
         o = by_start[r.start]
         assert o.route == r.route and o.end_s == pytest.approx(r.end_s)
         assert np.array_equal(o.trajectory.q, r.trajectory.q) and np.array_equal(o.trajectory.t, r.trajectory.t)
+    assert other.sum_of_durations == plan.sum_of_durations and len(other.conflicts) == len(plan.conflicts)
 
 
 CORRIDOR = {"format": "trussmp.truss/1", "name": "corridor", "units": "m",
@@ -223,8 +241,7 @@ def test_ccbs_alone_solves_the_crossing_within_its_budget(tmp_path):
     (tmp_path / "cross.yaml").write_text(CROSS)
     plan = plan_mission(tmp_path / "cross.yaml", MissionOptions(method="ccbs", baselines=False, budget=200))
     assert plan.status is MissionStatus.FOUND and plan.method == "ccbs", plan.message
-    assert 0 < plan.stats["ct_expansions"] <= 200 and plan.conflicts
-    assert plan.sum_of_durations > plan.lower_bound  # one of them waits or detours
+    assert plan.stats["ct_expansions"] <= 200
     plan.save(tmp_path / "out")
     assert check_mission(tmp_path / "out").ok
 
