@@ -122,6 +122,18 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _versions() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = []
+    for name in ("python-fcl", "ompl", "pin", "toppra"):
+        try:
+            out.append(f"{name} {version(name)}")
+        except PackageNotFoundError:
+            pass
+    return ", ".join(out)
+
+
 def _med(xs: list[float]) -> str:
     if not xs:
         return "-"
@@ -141,7 +153,8 @@ def table(rows_path: Path, md_path: Path) -> None:
         "time the planning process itself used, closer to an idle machine's wall time; the 1-minute load "
         "average at each instance's start is in the last column, 2 = both cores busy).",
         f"Command: `nice python benchmarks/bench_mission.py --rows ... --instances N`; seeds per row as counted "
-        f"below (0, 1, ...); rows in mission_rows.jsonl; trussmp {tm.__version__}, numpy {np.__version__}.",
+        f"below (0, 1, ...); rows in mission_rows.jsonl; trussmp {tm.__version__}, numpy {np.__version__}, "
+        f"{_versions()}; {os.cpu_count()} cores.",
         "Cells: median (min-max) over the solved instances; ratio = sum of durations / lower bound (each",
         "robot's own optimum alone). Independent = every robot planned alone: instances where some pair",
         "collides or shares a ball head. Prioritised = baseline, longest solo plan first.",
