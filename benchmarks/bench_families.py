@@ -39,6 +39,7 @@ SIZES = {
     "mast": (lambda: tm.mast(25, sides=4), lambda: tm.mast(250, sides=4)),
     "ring": (lambda: tm.ring_segment(33, radius=20.0, angle_deg=95.0),
              lambda: tm.ring_segment(333, radius=100.0, angle_deg=191.0)),
+    "prism": (lambda: tm.triangular_prism(9, 4, 2), lambda: tm.triangular_prism(24, 19, 2)),
 }
 ROBOTS = {"biped": "default", "7dof": str(tm.models_dir() / "cellular_7dof.yaml")}
 
@@ -60,7 +61,7 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=20)
     ap.add_argument("--sizes", default="small,large")
     ap.add_argument("--robots", default="biped,7dof")
-    ap.add_argument("--families", default="cubic,octet,mast,ring")
+    ap.add_argument("--families", default="cubic,octet,mast,ring,prism")
     ap.add_argument("--tag", default="all")
     ap.add_argument("--max-replans", type=int, default=RefineOptions().max_replans,
                     help="route replans per query before giving up (default: the planner's)")
@@ -86,11 +87,21 @@ def main() -> None:
                            "swings": len(mp.route.nodes) - 1 if mp.found else "",
                            "plan_time_s": round(wall, 2),
                            "duration_s": round(mp.trajectory.duration, 1) if mp.found else "",
+                           "step_failures": "; ".join(f"{k} {v}" for k, v in sorted(reason_counts(mp).items())),
                            "reason": "" if mp.found else mp.message[:160].replace("\n", " ")}
                     rows.append(row)
                     print(", ".join(f"{k}={v}" for k, v in row.items()), flush=True)
                     write_csv(csv_path, rows)  # after every query, so a stopped run keeps what it did
                     atomic_write(md_path, report(rows, args))
+
+
+def reason_counts(mp) -> dict[str, int]:
+    """How many steps failed for each reason (out of reach split from the other IK failures)."""
+    out: dict[str, int] = {}
+    for f in mp.failures:
+        why = "out of reach" if f.detail.startswith("out of reach") else f.reason
+        out[why] = out.get(why, 0) + 1
+    return out
 
 
 def report(rows: list[dict], args: argparse.Namespace) -> str:
@@ -120,8 +131,8 @@ def report(rows: list[dict], args: argparse.Namespace) -> str:
     fails = [r for r in rows if r["status"] != "FOUND"]
     if fails:
         lines += ["", "Failures (status and the planner's reason, cut):", ""]
-        lines += [f"- {r['truss']} {r['robot']} {r['start']} -> {r['goal']}: {r['status']}: {r['reason']}"
-                  for r in fails]
+        lines += [f"- {r['truss']} {r['robot']} {r['start']} -> {r['goal']}: {r['status']} (failed steps by reason: "
+                  f"{r['step_failures'] or 'none'}): {r['reason']}" for r in fails]
     return "\n".join(lines) + "\n"
 
 

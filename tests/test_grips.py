@@ -101,11 +101,10 @@ def test_corner_to_corner_plan_on_each_family(family, robot):
     truss = {"cubic": lambda: cubic_lattice(4, 4, 4), "octet": lambda: octet_lattice(1, 1, 1),
              "mast": lambda: mast(4, sides=3), "ring": lambda: ring_segment(4, radius=5.0, angle_deg=45.0)}[family]()
     goal = int(truss.node_ids[-1])
-    # cubic: edges only (1 m). At the biped's own reach (1.545 m) the 1.414 m face diagonals
-    # enter the step graph; most cannot be refined and learning does not yet generalise their
-    # failures across the lattice's boundary nodes, so 25 replans run out (an open problem).
-    reach = (0.0, 1.41) if family == "cubic" else None
-    mp = plan_motion(truss, 1, goal, robot, reach=reach, rng=1)
+    # every family at the robot's own reach (cubic: the 1.414 m face diagonals are steps too;
+    # most cannot be refined, and learning their failures by step class routes around them)
+    mp = plan_motion(truss, 1, goal, robot, rng=1)
+    assert mp.reach["source"] == "robot"
     assert mp.found, mp.message
     assert mp.route.nodes[0] == 1 and mp.route.nodes[-1] == goal
     check = check_trajectory(mp.trajectory, truss, robot)

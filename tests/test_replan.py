@@ -44,7 +44,7 @@ def test_an_obstacle_makes_its_neighbourhood_unique(chord_truss):
 
 def test_a_failure_removes_every_twin_and_the_step_itself(chord_truss):
     g = build_step_graph(chord_truss, 0.0, 1.41)
-    mem = StepMemory(g)
+    mem = StepMemory(g, coarse=False)
     mem.learn_failure(4, 5)
     pairs = {tuple(sorted(p)) for p in mem.failed_pairs()}
     assert (4, 5) in pairs and (5, 6) in pairs
@@ -186,3 +186,55 @@ def test_replay_reuses_swings_on_a_periodic_chord(robot):
     again = StepMemory(g)
     traj2, _ = refine_route(chord_truss, list(range(1, 14)), robot, rng=1, memory=again)
     assert traj2 is not None and np.array_equal(traj.q, traj2.q)  # same seed, same plan
+
+
+def test_class_keys_are_invariant_under_the_lattice_symmetries():
+    from trussmp.generators import cubic_lattice
+
+    t = cubic_lattice(4, 4, 4)
+    g = build_step_graph(t, 0.0, 1.545)
+    mem = StepMemory(g)
+
+    def nid(x, y, z):
+        return 1 + x + 4 * y + 16 * z
+
+    # a face diagonal from an edge node into the interior, and its rotated and mirrored twins
+    k = mem.class_key(nid(0, 0, 1), nid(1, 1, 1))
+    assert k == mem.class_key(nid(0, 0, 2), nid(1, 1, 2))  # translated
+    assert k == mem.class_key(nid(3, 0, 1), nid(2, 1, 1))  # mirrored in x
+    assert k == mem.class_key(nid(1, 0, 0), nid(1, 1, 1))  # rotated: the edge along x
+    assert k != mem.class_key(nid(1, 1, 1), nid(0, 0, 1))  # the opposite step
+    assert k != mem.class_key(nid(1, 0, 1), nid(2, 1, 1))  # from a face node
+    # the translation-only context key tells the rotated twin apart
+    assert mem.key(nid(0, 0, 1), nid(1, 1, 1)) != mem.key(nid(1, 0, 0), nid(1, 1, 1))
+    fw, bw = mem.class_keys
+    assert len(set(fw.tolist()) | set(bw.tolist())) == 21  # any cubic lattice at this reach
+    big = StepMemory(build_step_graph(cubic_lattice(6, 6, 6), 0.0, 1.545))
+    assert set(big.class_keys[0].tolist()) | set(big.class_keys[1].tolist()) == set(fw.tolist()) | set(bw.tolist())
+    # a learnt class removes all its twins; forgetting it brings them back
+    mem.learn_failure(nid(0, 0, 1), nid(1, 1, 1))
+    pairs = {tuple(sorted(p)) for p in mem.failed_pairs()}
+    assert (nid(0, 0, 1), nid(1, 1, 1)) in pairs and tuple(sorted((nid(1, 0, 0), nid(1, 1, 1)))) in pairs
+    assert (1, 2) not in pairs
+    assert mem.forget_last_class() and mem.failed_pairs() == []
+
+
+def test_failed_grip_queries_are_not_solved_again(chord_truss, robot, monkeypatch):
+    """A grip IK query without a solution is remembered by its holder-relative geometry."""
+    calls: list[int] = []
+    real = refine_mod.solve_grip_ik_detailed
+
+    def counted(*a, **k):
+        out = real(*a, **k)
+        if not out:
+            calls.append(1)
+        return out
+
+    monkeypatch.setattr(refine_mod, "solve_grip_ik_detailed", counted)
+    g = build_step_graph(chord_truss, 0.0, 1.41)
+    mem = StepMemory(g)
+    refine_route(chord_truss, [4, 13], robot, rng=1, memory=mem)  # 4.7 m: never reachable
+    first = len(calls)
+    assert mem.ik_failed
+    refine_route(chord_truss, [4, 13], robot, rng=2, memory=mem)
+    assert len(calls) == first  # every failed query was answered from memory

@@ -9,6 +9,12 @@ to that node (rounded, sorted). Only translations are factored out (exact and
 cheap); rotated or mirrored twins get different keys. A node with an obstacle
 within ``radius`` gets a signature of its own, so obstacle scenes never share.
 
+A step's coarser *class key* (:func:`step_class_keys`) keeps only what decides most
+failures: the displacement and the struts at the two nodes themselves (as vectors from
+each node), made invariant under the 48 axis permutations and sign flips (the cube's
+symmetries: the point group of cubic and octet lattices), so that a step that fails at
+one boundary node of a lattice removes its rotated and mirrored twins at every other.
+
 :class:`StepMemory` holds what one planning run learns: step contexts that failed
 (every step of the graph sharing one is dropped before the next route is planned)
 and swings that succeeded (replayed on a twin after re-validation in the actual
@@ -18,6 +24,7 @@ scene, so a wrong key can cost time but never give a colliding plan).
 from __future__ import annotations
 
 import hashlib
+import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -116,6 +123,69 @@ def step_key(sig: np.ndarray, xyz: np.ndarray, i: np.ndarray, j: np.ndarray, dec
     return h
 
 
+def cube_symmetries() -> np.ndarray:
+    """The 48 signed permutation matrices (integer, (48, 3, 3)): the cube's point group."""
+    out = []
+    for perm in itertools.permutations(range(3)):
+        for signs in itertools.product((1, -1), repeat=3):
+            m = np.zeros((3, 3), dtype=np.int64)
+            for r, (c, sgn) in enumerate(zip(perm, signs)):
+                m[r, c] = sgn
+            out.append(m)
+    return np.array(out)
+
+
+def _mix(v: np.ndarray) -> np.ndarray:
+    """One well-spread int64 per row of an int64 array (..., 3)."""
+    h = np.full(v.shape[:-1], np.int64(0x2545F4914F6CDD1D), dtype=np.int64)
+    with np.errstate(over="ignore"):
+        for c in range(v.shape[-1]):
+            h = (h ^ v[..., c]) * np.int64(0x100000001B3)
+            h ^= h >> np.int64(31)
+            h = h * np.int64(0x5851F42D4C957F2D)
+            h ^= h >> np.int64(29)
+    return h
+
+
+def node_patterns(truss: Truss, decimals: int = 3) -> np.ndarray:
+    """(48, n) int64: per cube symmetry g and node, an order-free hash of the node's struts
+    (vectors to their far ends, rounded to ``decimals`` digits of a metre) after applying g.
+    A node with an obstacle within 1 m gets a value of its own."""
+    xyz = truss.xyz
+    n = len(xyz)
+    G = cube_symmetries()
+    out = np.zeros((len(G), n), dtype=np.int64)
+    s = truss.strut_indices
+    if len(s):
+        ends = np.concatenate([s[:, 0], s[:, 1]])
+        vec = np.concatenate([xyz[s[:, 1]] - xyz[s[:, 0]], xyz[s[:, 0]] - xyz[s[:, 1]]])
+        v = np.rint(vec * 10.0**decimals).astype(np.int64)
+        hv = _mix(np.einsum("gij,rj->gri", G, v))  # (48, 2S)
+        with np.errstate(over="ignore"):
+            for g in range(len(G)):
+                np.add.at(out[g], ends, hv[g])  # a sum is order-free (a multiset hash)
+    for ob in truss.obstacles:
+        lo, hi = ob.aabb()
+        gap = np.maximum(np.maximum(np.asarray(lo) - xyz, xyz - np.asarray(hi)), 0.0)
+        near = np.nonzero(np.linalg.norm(gap, axis=1) <= 1.0)[0]
+        out[:, near] = [_digest(b"obstacle", np.int64(i).tobytes()) for i in near]
+    return out
+
+
+def step_class_keys(truss: Truss, i: np.ndarray, j: np.ndarray, decimals: int = 3,
+                    patterns: np.ndarray | None = None) -> np.ndarray:
+    """Class keys of the directed steps ``i[k] -> j[k]`` (node indices): the displacement and the
+    struts at both nodes, minimised over the cube's symmetries (equal for rotated or mirrored twins)."""
+    i = np.asarray(i, dtype=np.int64).reshape(-1)
+    j = np.asarray(j, dtype=np.int64).reshape(-1)
+    pat = node_patterns(truss, decimals) if patterns is None else patterns
+    G = cube_symmetries()
+    d = np.rint((truss.xyz[j] - truss.xyz[i]) * 10.0**decimals).astype(np.int64)
+    hd = _mix(np.einsum("gij,kj->gki", G, d))  # (48, k)
+    parts = np.stack([hd, pat[:, i], pat[:, j]], axis=-1)  # (48, k, 3)
+    return _mix(parts).min(axis=0)
+
+
 @dataclass
 class StepMemory:
     """What a planning run learns about steps, keyed by local context.
@@ -136,11 +206,26 @@ class StepMemory:
     #: is reused without re-validation only in that scene
     scene: object | None = None
     exact: dict[tuple, tuple] = field(default_factory=dict)
+    #: failure classes (coarse keys, :func:`step_class_keys`) learnt; the default way failures generalise
+    failed_classes: set[int] = field(default_factory=set)
+    class_order: list[int] = field(default_factory=list)
+    #: learn failures by class key (True) or by the exact context key (False)
+    coarse: bool = True
+    #: grip IK queries that found no solution, by the holder-relative geometry (see ``refine``)
+    ik_failed: set[tuple] = field(default_factory=set)
     hits: int = 0
     misses: int = 0
     rejected: int = 0
     _sig: np.ndarray | None = None
     _keys: tuple[np.ndarray, np.ndarray] | None = None
+    _class_keys: tuple[np.ndarray, np.ndarray] | None = None
+    _patterns: np.ndarray | None = None
+
+    @property
+    def patterns(self) -> np.ndarray:
+        if self._patterns is None:
+            self._patterns = node_patterns(self.graph.truss, self.decimals)
+        return self._patterns
 
     @property
     def signatures(self) -> np.ndarray:
@@ -165,18 +250,55 @@ class StepMemory:
                           step_key(self.signatures, xyz, e[:, 1], e[:, 0], self.decimals))
         return self._keys
 
-    def learn_failure(self, holding: int, target: int) -> int:
-        """Record the context of a failed step; return its key."""
+    @property
+    def class_keys(self) -> tuple[np.ndarray, np.ndarray]:
+        """Class keys of every step of the graph, forwards and backwards."""
+        if self._class_keys is None:
+            e = self.graph.edges
+            t, pat = self.graph.truss, self.patterns
+            self._class_keys = (step_class_keys(t, e[:, 0], e[:, 1], self.decimals, pat),
+                                step_class_keys(t, e[:, 1], e[:, 0], self.decimals, pat))
+        return self._class_keys
+
+    def class_key(self, holding: int, target: int) -> int:
+        """Class key of the directed step between two node ids."""
+        t = self.graph.truss
+        return int(step_class_keys(t, np.array([t.index(holding)]), np.array([t.index(target)]), self.decimals,
+                                   self.patterns)[0])
+
+    def learn_failure(self, holding: int, target: int, by_class: bool | None = None) -> int:
+        """Record the context of a failed step (its class key if ``by_class``, default ``coarse``);
+        return that key."""
+        if self.coarse if by_class is None else by_class:
+            k = self.class_key(holding, target)
+            self.learn_class(k)
+            return k
         k = self.key(holding, target)
         self.failed.add(k)
         return k
 
+    def learn_class(self, key: int) -> None:
+        if key not in self.failed_classes:
+            self.failed_classes.add(key)
+            self.class_order.append(key)
+
+    def forget_last_class(self) -> bool:
+        """Stop removing the twins of the class learnt last (e.g. when no route avoids them all)."""
+        if not self.class_order:
+            return False
+        self.failed_classes.discard(self.class_order.pop())
+        return True
+
     def failed_pairs(self) -> list[tuple[int, int]]:
-        """Node-id pairs of every step of the graph whose context (either direction) failed."""
-        if not self.failed:
+        """Node-id pairs of every step of the graph whose context or class (either direction) failed."""
+        if not self.failed and not self.failed_classes:
             return []
-        fw, bw = self.edge_keys
-        bad = np.array(sorted(self.failed), dtype=np.int64)
-        mask = np.isin(fw, bad) | np.isin(bw, bad)
+        mask = np.zeros(len(self.graph.edges), dtype=bool)
+        for learnt, keys in ((self.failed, self.edge_keys if self.failed else None),
+                             (self.failed_classes, self.class_keys if self.failed_classes else None)):
+            if keys is None:
+                continue
+            bad = np.array(sorted(learnt), dtype=np.int64)
+            mask |= np.isin(keys[0], bad) | np.isin(keys[1], bad)
         ids = self.graph.truss.node_ids[self.graph.edges[mask]]
         return [(int(a), int(b)) for a, b in ids]

@@ -46,6 +46,8 @@ MIN_SEPARATION = 10.0
 AWAY_ANGLE = 140.0
 #: ranking: a candidate's score is its angle to the holding approach minus this times its clearance (deg)
 CLEARANCE_WEIGHT = 1.0
+#: width (deg) of the bands in which candidates near a preferred approach go first
+PREFER_BAND = 30.0
 #: in-plane sampling step for plane-bound robots (deg)
 PLANE_STEP = 5.0
 
@@ -212,7 +214,7 @@ def rotate_in_plane(a: np.ndarray, step: np.ndarray, angle_deg: float) -> np.nda
 def landing_candidates(truss: Truss, holding_approach: np.ndarray, holding_node: int, target_node: int,
                        tilts: tuple[float, ...] = DEFAULT_TILTS, plane_bound: bool = True,
                        min_angle_deg: float = MIN_STRUT_ANGLE, limit: int = MAX_CANDIDATES,
-                       next_node: int | None = None) -> list[np.ndarray]:
+                       next_node: int | None = None, prefer: np.ndarray | None = None) -> list[np.ndarray]:
     """Approach directions for docking on ``target_node``, at most ``limit``, in order of preference.
 
     Plane-bound robots: rotations of the holding approach in the plane of it and the
@@ -222,7 +224,9 @@ def landing_candidates(truss: Truss, holding_approach: np.ndarray, holding_node:
     holding approach, any plane through it will do, so plane-bound robots get the free
     cone too. With ``next_node`` given, approaches pointing more than
     :data:`AWAY_ANGLE` deg away from the next step (the robot would stand on the far
-    side of the ball from it) go last. Every candidate is at least ``min_angle_deg``
+    side of the ball from it) go last. With ``prefer`` (e.g. a holding approach known to let
+    the robot make the next step), candidates are ordered by their angle to it in bands of
+    :data:`PREFER_BAND` deg, the order above kept within a band. Every candidate is at least ``min_angle_deg``
     from each strut at the target and clear of obstacles.
     """
     p_h = truss.xyz[truss.index(holding_node)]
@@ -235,6 +239,10 @@ def landing_candidates(truss: Truss, holding_approach: np.ndarray, holding_node:
                 & clears_obstacles(truss, target_node, dirs))
 
     def demote(cands: list[np.ndarray]) -> list[np.ndarray]:
+        if prefer is not None and cands:  # nearest the preferred approach first, in 30 deg bands
+            pa = np.asarray(prefer, float) / np.linalg.norm(prefer)
+            band = np.floor(_angle_deg(np.array(cands), pa).ravel() / PREFER_BAND)
+            cands = [cands[i] for i in np.argsort(band, kind="stable")]
         if next_node is None:
             return cands
         nxt = truss.xyz[truss.index(next_node)] - p_t

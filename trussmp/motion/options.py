@@ -27,7 +27,9 @@ class RefineOptions:
     the deepest swing reached before it reports that swing's failure. Both bound
     backtracking, which is otherwise exponential. learn: learn by local context
     (remove the twins of failed steps, replay swings on twins; see
-    :mod:`trussmp.motion.context`).
+    :mod:`trussmp.motion.context`). precheck: before a route is refined, test each of
+    its steps' classes for a collision-free docked pose from any free approach
+    (:mod:`trussmp.motion.feasibility`) and route around the classes that have none.
     timing: time law of the swings (:data:`trussmp.motion.timing.TIMING_LAWS`): "topp"
     (blended corners, TOPP-RA, rests at release, retreat/approach corners and grip),
     "quintic" or "step" (rest-to-rest at every waypoint).
@@ -49,6 +51,7 @@ class RefineOptions:
     retry_budget: int = 6
     max_backtrack: int = 2
     learn: bool = True
+    precheck: bool = False
     timing: str = DEFAULT_TIMING
     retreat_max_jump: float = 0.6
     retreat_ik_restarts: int = 3

@@ -52,6 +52,7 @@ from .failures import (
     boxed_in,
     dead_ends,
 )
+from .feasibility import Feasibility, step_feasible
 from .grips import (
     Grip,
     approaches_plane_bound,
@@ -122,6 +123,9 @@ class _TimeLimitFired(Exception):
     """A swing's wall-clock safety stop fired: abandon the whole search."""
 
 
+#: failure reasons learnt by step class (the others by their exact local context)
+CLASS_REASONS = (IK_UNREACHABLE, GRIP_BLOCKED, SWING_NOT_FOUND)
+
 #: swings kept per local context (they differ by which side of a joint limit the state is on)
 MAX_SWING_VARIANTS = 4
 #: a replayed swing must put the free gripper this close (m, rad) to where the grip must be
@@ -139,8 +143,10 @@ class _Refiner:
 
     def __init__(self, scene: Scene, robot: Robot, truss: Truss, route: list[int], options: RefineOptions,
                  rng: np.random.Generator, on_swing: Callable[[int, int], None] | None = None,
-                 memory: StepMemory | None = None) -> None:
+                 memory: StepMemory | None = None,
+                 hint: Callable[[int, int], np.ndarray | None] | None = None) -> None:
         self.on_swing = on_swing
+        self.hint = hint
         self.scene, self.robot, self.truss, self.route = scene, robot, truss, route
         self.opt, self.rng = options, rng
         self.memory = memory
@@ -149,6 +155,12 @@ class _Refiner:
         self.reached = 0
         self.budget = options.retry_budget
         self.plane_bound = approaches_plane_bound(robot)
+        self.ik_failed: set[tuple] = memory.ik_failed if memory is not None else set()
+        # per holding gripper: does a full-turn twist next to it spin the whole chain about its approach?
+        self.holder_spins = {}
+        for g in ("A", "B"):
+            m = robot.free_twist_joints(_other(g))
+            self.holder_spins[g] = bool(m.any() and np.all((robot.upper - robot.lower)[m] >= 2 * math.pi - 1e-9))
 
     def p(self, node: int) -> np.ndarray:
         return self.truss.xyz[self.truss.index(node)]
@@ -161,10 +173,32 @@ class _Refiner:
             self.deepest = k
             self.failure = StepFailure(self.route[k - 1], self.route[k], reason, detail)
 
+    def _ik_key(self, holder: str, base: np.ndarray, target: np.ndarray, approach: np.ndarray,
+                restarts: int) -> tuple:
+        """The grip query in the holding gripper's frame (0.1 mm, 1e-4), turned about its approach so
+        that the target lies on +x when the holder's twist spins the chain freely about it."""
+        R = base[:3, :3]
+        p = R.T @ (np.asarray(target, float) - base[:3, 3])
+        a = R.T @ np.asarray(approach, float)
+        if self.holder_spins[holder]:
+            ref = p if math.hypot(p[0], p[1]) > 1e-6 else a
+            phi = math.atan2(ref[1], ref[0])
+            c, s = math.cos(-phi), math.sin(-phi)
+            rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            p, a = rz @ p, rz @ a
+        return (holder, restarts, _round_bytes(p, 4), _round_bytes(a, 4))
+
     def ik(self, holder: str, base: np.ndarray, target: np.ndarray, approach: np.ndarray, q0, n: int,
            restarts: int) -> list[np.ndarray]:
+        # a query that found no solution before (here or at a twin: the same geometry seen from the
+        # holding gripper) is not solved again: failed solves run every restart and dominate the cost
+        key = self._ik_key(holder, base, target, approach, restarts)
+        if key in self.ik_failed:
+            return []
         sols = solve_grip_ik_detailed(self.robot, holder, base, target, approach, q0=q0, rng=self.rng,
                                       max_solutions=n, restarts=restarts)
+        if not sols:
+            self.ik_failed.add(key)
         return [s.q for s in sols]
 
     def stow_pose(self, stance: Stance) -> np.ndarray | None:
@@ -308,8 +342,9 @@ class _Refiner:
         tries = 0
         any_ik = False
         next_node = route[k + 1] if k + 1 < len(route) else None
+        prefer = self.hint(t_node, next_node) if self.hint is not None and next_node is not None else None
         cands = landing_candidates(self.truss, holding_approach, h_node, t_node, self.opt.tilts, self.plane_bound,
-                                   next_node=next_node)
+                                   next_node=next_node, prefer=prefer)
         if not cands:
             self._fail(k, NO_FREE_APPROACH, f"node {t_node}: {boxed_in(t_node)}")
             return None
@@ -446,18 +481,22 @@ def _recursion_room(steps: int) -> Iterator[None]:
 def refine_route(truss: Truss, route: list[int], robot: Robot | None = None, scene: Scene | None = None,
                  options: RefineOptions | None = None, rng: np.random.Generator | int | None = None,
                  route_result: RouteResult | None = None, on_swing: Callable[[int, int], None] | None = None,
-                 memory: StepMemory | None = None) -> tuple[Trajectory | None, StepFailure | None]:
+                 memory: StepMemory | None = None,
+                 hint: Callable[[int, int], np.ndarray | None] | None = None
+                 ) -> tuple[Trajectory | None, StepFailure | None]:
     """Refine a node route into a trajectory; on failure, the step that failed and why.
 
     ``rng``: Generator, int seed or ``None`` (fresh entropy), as in ``plan_route``.
     ``on_swing(k, K)`` is called each time swing k of K has been planned (progress).
     ``memory`` replays swings learnt on steps of the same local context (re-validated).
+    ``hint(node, next)`` may give a holding approach at ``node`` known to let the robot
+    dock on ``next``; landing approaches near it are tried first.
     """
     options = options or RefineOptions()
     robot = robot or load_robot("default")
     scene = scene or Scene(truss, robot, options.margin)
     gen = as_rng(rng)
-    ref = _Refiner(scene, robot, truss, list(route), options, gen, on_swing, memory)
+    ref = _Refiner(scene, robot, truss, list(route), options, gen, on_swing, memory, hint)
     try:
         with ompl_seeded(int(gen.integers(1, 2**31 - 1))), _recursion_room(len(route)):
             swings = ref.run()
@@ -466,6 +505,53 @@ def refine_route(truss: Truss, route: list[int], robot: Robot | None = None, sce
     if swings is None:
         return None, ref.failure
     return _trajectory(swings, robot, truss, list(route), options, route_result, scene), None
+
+
+class _Screen:
+    """Step feasibility by class (:mod:`trussmp.motion.feasibility`), each class tested once per plan."""
+
+    def __init__(self, scene: Scene, robot: Robot, truss: Truss, memory: StepMemory | None,
+                 options: RefineOptions) -> None:
+        self.scene, self.robot, self.truss, self.memory, self.opt = scene, robot, truss, memory, options
+        self.by_class: dict[int, Feasibility] = {}
+        self.by_step: dict[tuple[int, int], Feasibility] = {}
+        #: routes screened out before one is refined (a safety bound: each screen removes a step)
+        self.max_screens = 10 * truss.n_nodes + 100
+
+    def test(self, h: int, t: int, key: int) -> Feasibility:
+        f = self.by_step.get((h, t))
+        if f is None:
+            f = step_feasible(self.scene, self.robot, self.truss, h, t, self.opt.retreat, seed=key & 0x7FFFFFFF)
+            self.by_step[(h, t)] = f
+        return f
+
+    def hint(self, h: int, t: int) -> np.ndarray | None:
+        """A holding approach at ``h`` from which the robot docks on ``t`` (tested for this very step)."""
+        key = self.memory.class_key(h, t) if self.memory is not None else _pair_seed(h, t)
+        return self.test(h, t, key).hold
+
+    def screen(self, route: list[int], by_class: bool) -> list[StepFailure]:
+        """Failures of the route's steps that cannot be made (their classes are learnt as failed)."""
+        out = []
+        for h, t in zip(route[:-1], route[1:]):
+            key = self.memory.class_key(h, t) if self.memory is not None else _pair_seed(h, t)
+            if by_class and self.memory is not None:
+                f = self.by_class.get(key)
+                if f is None:
+                    f = self.by_class[key] = self.test(h, t, key)
+                if not f.ok:
+                    self.memory.learn_class(key)
+                    f = self.test(h, t, key)  # this very step: its own reason, or it passes
+            else:
+                f = self.test(h, t, key)
+            if not f.ok:
+                assert f.failure is not None
+                out.append(StepFailure(h, t, f.failure.reason, f.failure.detail))
+        return out
+
+
+def _pair_seed(h: int, t: int) -> int:
+    return (h * 1_000_003 + t) & 0x7FFFFFFF
 
 
 def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path | None = None,
@@ -513,11 +599,18 @@ def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path |
     def done(status: MotionStatus, traj: Trajectory | None, msg: str) -> MotionPlan:
         return MotionPlan(status, res, traj, failures, tried, time.perf_counter() - t0, msg, reach_info)
 
-    for _ in range(options.max_replans + 1):
+    feasible = _Screen(scene, robot, truss, memory, options) if options.precheck else None
+    screens = 0
+    replans = 0
+    while replans <= options.max_replans:
         if learn_twins:
             assert memory is not None
             res = plan_route(full.without_steps(exact + memory.failed_pairs()), start, goal, route_planner,
                              route_options, rng=gen, objective=objective)
+            while not res.found and failures and memory.forget_last_class():
+                log.info("no route avoids every twin of the failure classes; keeping the twins of one class fewer")
+                res = plan_route(full.without_steps(exact + memory.failed_pairs()), start, goal, route_planner,
+                                 route_options, rng=gen, objective=objective)
             if not res.found and failures:
                 log.info("no route avoids every twin of a failed step; removing only the failed steps")
                 learn_twins = False
@@ -525,13 +618,23 @@ def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path |
             res = plan_route(full.without_steps(exact), start, goal, route_planner, route_options, rng=gen,
                              objective=objective)
         assert res is not None
+        if res.found and feasible is not None:
+            bad = feasible.screen(res.nodes, learn_twins)
+            if bad:  # a step no history can make: drop it (and its class) before refining; not a replan
+                failures.extend(bad)
+                exact.extend((f.holding, f.target) for f in bad)
+                screens += 1
+                if screens <= feasible.max_screens:
+                    continue
         if not res.found:
             if failures:
                 return done(MotionStatus.NO_MOTION, None, f"{dead_ends(graph0, failures)}no route is left after "
                             f"removing steps the robot cannot make: {'; '.join(map(str, failures))}")
             return done(MotionStatus.NO_ROUTE, None, res.message or "no route")
         tried.append(res.nodes)
-        traj, fail = refine_route(truss, res.nodes, robot, scene, options, gen, res, on_swing, memory)
+        replans += 1
+        traj, fail = refine_route(truss, res.nodes, robot, scene, options, gen, res, on_swing, memory,
+                                  feasible.hint if feasible is not None else None)
         if traj is not None:
             return done(MotionStatus.FOUND, traj, "" if not failures else
                         "replanned around: " + "; ".join(map(str, failures)))
@@ -550,6 +653,8 @@ def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path |
             continue
         exact.append((fail.holding, fail.target))
         if memory is not None:
-            memory.learn_failure(fail.holding, fail.target)
+            # a failed grip is geometric (the class's twins fail alike); a swing that was not found
+            # depends on the history and the sampler: only its exact local context is learnt
+            memory.learn_failure(fail.holding, fail.target, by_class=memory.coarse and fail.reason in CLASS_REASONS)
     return done(MotionStatus.NO_MOTION, None, f"{dead_ends(graph0, failures)}gave up after "
                 f"{options.max_replans} replans: " + "; ".join(map(str, failures)))

@@ -25,6 +25,8 @@ from .model import Robot, _check_stance
 
 log = logging.getLogger(__name__)
 
+#: damped least squares gives up on a seed after this many steps without progress
+STALL = 12
 #: default acceptance: 0.1 mm and 0.05 deg
 TOL_POS = 1e-4
 TOL_ANG = math.radians(0.05)
@@ -97,28 +99,37 @@ def _dls(
     lam: float,
 ) -> np.ndarray:
     lo, hi = robot.lower, robot.upper
-    eye6 = np.eye(6)
+    eye = np.eye(int(active.sum()))
     prev = np.inf
     stall = 0
+    e = np.empty(6)
+    Jt = np.empty((6, int(active.sum())))
+    dq = np.zeros(len(q))
     for _ in range(iters):
         T, J = robot.dock_pose_and_jacobian(q, stance, B)
         z = T[:3, 2]
-        e = np.concatenate([p_t - T[:3, 3], a_t - z])
+        e[:3] = p_t - T[:3, 3]
+        e[3:] = a_t - z
         en = float(e @ e)
         if en < 1e-22:
             break
         if en > prev * 0.999:
             stall += 1
-            if stall > 25:
+            if stall > STALL:
                 break
         else:
             stall = 0
         prev = min(prev, en)
-        Jt = np.vstack([J[:3], -np.array([[0.0, -z[2], z[1]], [z[2], 0.0, -z[0]], [-z[1], z[0], 0.0]]) @ J[3:]])
-        Jt[:, ~active] = 0.0
-        # damping grows with the error so far steps stay tame; tiny near convergence
-        lam2 = lam * lam * min(1.0, en)
-        dq = Jt.T @ np.linalg.solve(Jt @ Jt.T + lam2 * eye6 + 1e-12 * eye6, e)
+        Ja = J[:, active]
+        Jt[:3] = Ja[:3]
+        w = Ja[3:]  # d z / dt = w x z for each joint's angular velocity column
+        Jt[3] = w[1] * z[2] - w[2] * z[1]
+        Jt[4] = w[2] * z[0] - w[0] * z[2]
+        Jt[5] = w[0] * z[1] - w[1] * z[0]
+        # damping grows with the error so far steps stay tame; tiny near convergence;
+        # (Jt^T Jt + l^2 I)^-1 Jt^T e equals Jt^T (Jt Jt^T + l^2 I)^-1 e, and is smaller here
+        lam2 = lam * lam * min(1.0, en) + 1e-12
+        dq[active] = np.linalg.solve(Jt.T @ Jt + lam2 * eye, Jt.T @ e)
         m = np.abs(dq).max()
         if m > max_step:
             dq *= max_step / m
