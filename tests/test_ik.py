@@ -119,3 +119,26 @@ def test_reach_tilted_in_plane(robot, name, tilt_deg, reachable, stance):
     sols = solve_grip_ik(robot, stance, base, target, a, rng=3)
     assert bool(sols) == reachable
     check(robot, sols, stance, base, target, a)
+
+
+def test_a_hopeless_query_seeded_with_q0_stops_early(robot, monkeypatch):
+    """Along an approach that cannot be docked, the query stops after a few seeds, not all restarts."""
+    from trussmp.robot import ik as ik_mod
+
+    calls: list[int] = []
+    real = ik_mod._dls
+
+    def counted(*a, **k):
+        calls.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(ik_mod, "_dls", counted)
+    q0 = np.zeros(robot.nq)
+    # 1 m away along x, docked from the far side: within the chain's length, but it cannot bend so
+    assert ik_mod.reach_ok(robot, "A", None, np.array([1.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
+    sols = ik_mod.solve_grip_ik_detailed(robot, "A", None, np.array([1.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]),
+                                         q0=q0, rng=np.random.default_rng(0), restarts=12)
+    assert sols == [] and len(calls) == ik_mod.HOPELESS_SEEDS
+    calls.clear()
+    T = robot.dock_pose(np.array([0.3, 0.2, 0.9, -0.4, 0.1]), "A")  # reachable: found from the first seeds
+    assert ik_mod.solve_grip_ik_detailed(robot, "A", None, T[:3, 3], T[:3, 2], q0=q0, rng=np.random.default_rng(0))

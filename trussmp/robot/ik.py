@@ -27,6 +27,11 @@ log = logging.getLogger(__name__)
 
 #: damped least squares gives up on a seed after this many steps without progress
 STALL = 12
+#: a query seeded with q0 gives up when its first this many seeds all end farther than HOPELESS_POS (m) from the
+#: target: measured on lattice plans, solvable grips converge within 1e-6 m from their first seeds,
+#: unsolvable ones stay 0.25 m or more away (their later seeds only cost time)
+HOPELESS_SEEDS = 4
+HOPELESS_POS = 0.05
 #: default acceptance: 0.1 mm and 0.05 deg
 TOL_POS = 1e-4
 TOL_ANG = math.radians(0.05)
@@ -156,7 +161,10 @@ def solve_grip_ik_detailed(
 ) -> list[GripSolution]:
     """Grip IK returning up to ``max_solutions`` distinct branches with residuals.
 
-    Solutions are sorted by joint distance from ``q0`` when given, else by residual.
+    Solutions are sorted by joint distance from ``q0`` when given, else by residual. With ``q0``
+    (the first seed: the current pose, as in planning), a query without a solution after
+    :data:`HOPELESS_SEEDS` seeds all ending over :data:`HOPELESS_POS` m away stops early (the
+    target is out of the chain's reach along that approach).
     An empty list means no converged solution within the joint limits.
     """
     _check_stance(stance)
@@ -177,11 +185,16 @@ def solve_grip_ik_detailed(
     while len(seeds) < restarts:
         seeds.append(robot.random_q(gen))
     sols: list[GripSolution] = []
-    for s in seeds:
+    best_pe = math.inf
+    for n_seed, s in enumerate(seeds):
+        if q0 is not None and not sols and n_seed >= HOPELESS_SEEDS and best_pe > HOPELESS_POS:
+            log.debug("grip IK: %d seeds end %.3f m or more from target %s: giving up", n_seed, best_pe, p_t)
+            break
         s = s.copy()
         s[free] = spin[free]
         q = _dls(robot, s, stance, B, p_t, a_t, active, iters, max_step, lam)
         pe, ae = grip_residual(robot, q, stance, B, p_t, a_t)
+        best_pe = min(best_pe, pe)
         if pe > tol_pos or ae > tol_ang or not robot.within_limits(q):
             continue
         if any(np.abs(_wrap(q - o.q)).max() <= distinct for o in sols):
