@@ -25,13 +25,18 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from ..steps import StepGraph
 from ..truss import Truss
+
+if TYPE_CHECKING:
+    from ..robot import Robot
 
 #: neighbourhood radius beyond the step graph's reach (m): the robot's links have a width
 DEFAULT_RADIUS_MARGIN = 0.25
@@ -302,3 +307,26 @@ class StepMemory:
             mask |= np.isin(keys[0], bad) | np.isin(keys[1], bad)
         ids = self.graph.truss.node_ids[self.graph.edges[mask]]
         return [(int(a), int(b)) for a, b in ids]
+
+
+def holder_spins(robot: Robot, holder: str) -> bool:
+    """True if a full-turn twist next to the holding gripper spins the whole chain about its approach."""
+    m = robot.free_twist_joints("B" if holder == "A" else "A")
+    return bool(m.any() and np.all((robot.upper - robot.lower)[m] >= 2 * math.pi - 1e-9))
+
+
+def grip_query_key(holder: str, base: np.ndarray, target: np.ndarray, approach: np.ndarray, restarts: int,
+                   spins: bool) -> tuple:
+    """A grip IK query in the holding gripper's frame (0.1 mm, 1e-4), turned about its approach so
+    that the target lies on +x when the holder's twist ``spins`` the chain freely about it: equal for
+    the same query at a twin of the step (a failed query need not be solved again)."""
+    R = base[:3, :3]
+    p = R.T @ (np.asarray(target, float) - base[:3, 3])
+    a = R.T @ np.asarray(approach, float)
+    if spins:
+        ref = p if math.hypot(p[0], p[1]) > 1e-6 else a
+        phi = math.atan2(ref[1], ref[0])
+        c, s = math.cos(-phi), math.sin(-phi)
+        rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        p, a = rz @ p, rz @ a
+    return (holder, restarts, (np.round(p, 4) + 0.0).tobytes(), (np.round(a, 4) + 0.0).tobytes())

@@ -19,6 +19,7 @@ falls back to removing the tested step alone when no route avoids the class.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,6 +27,7 @@ from ..collision import Scene, Stance
 from ..robot import Robot
 from ..robot.ik import reach_ok, solve_grip_ik_detailed
 from ..truss import Truss
+from .context import StepMemory
 from .failures import GRIP_BLOCKED, IK_UNREACHABLE, StepFailure
 from .grips import (
     MIN_SEPARATION,
@@ -36,6 +38,9 @@ from .grips import (
     landing_candidates,
     start_candidates,
 )
+
+if TYPE_CHECKING:
+    from .options import RefineOptions
 
 #: holding approaches tried (best clearance first), landing approaches per holding approach
 HOLDS = 4
@@ -103,3 +108,50 @@ def step_feasible(scene: Scene, robot: Robot, truss: Truss, holding: int, target
         why = StepFailure(holding, target, GRIP_BLOCKED, f"every docked pose on node {target} from node {holding} "
                           "collides (step class)")
     return Feasibility(False, why)
+
+
+class StepScreen:
+    """Step feasibility by class (:mod:`trussmp.motion.feasibility`), each class tested once per plan."""
+
+    def __init__(self, scene: Scene, robot: Robot, truss: Truss, memory: StepMemory | None,
+                 options: RefineOptions) -> None:
+        self.scene, self.robot, self.truss, self.memory, self.opt = scene, robot, truss, memory, options
+        self.by_class: dict[int, Feasibility] = {}
+        self.by_step: dict[tuple[int, int], Feasibility] = {}
+        #: routes screened out before one is refined (a safety bound: each screen removes a step)
+        self.max_screens = 10 * truss.n_nodes + 100
+
+    def test(self, h: int, t: int, key: int) -> Feasibility:
+        f = self.by_step.get((h, t))
+        if f is None:
+            f = step_feasible(self.scene, self.robot, self.truss, h, t, self.opt.retreat, seed=key & 0x7FFFFFFF)
+            self.by_step[(h, t)] = f
+        return f
+
+    def hint(self, h: int, t: int) -> np.ndarray | None:
+        """A holding approach at ``h`` from which the robot docks on ``t`` (tested for this very step)."""
+        key = self.memory.class_key(h, t) if self.memory is not None else _pair_seed(h, t)
+        return self.test(h, t, key).hold
+
+    def screen(self, route: list[int], by_class: bool) -> list[StepFailure]:
+        """Failures of the route's steps that cannot be made (their classes are learnt as failed)."""
+        out = []
+        for h, t in zip(route[:-1], route[1:]):
+            key = self.memory.class_key(h, t) if self.memory is not None else _pair_seed(h, t)
+            if by_class and self.memory is not None:
+                f = self.by_class.get(key)
+                if f is None:
+                    f = self.by_class[key] = self.test(h, t, key)
+                if not f.ok:
+                    self.memory.learn_class(key)
+                    f = self.test(h, t, key)  # this very step: its own reason, or it passes
+            else:
+                f = self.test(h, t, key)
+            if not f.ok:
+                assert f.failure is not None
+                out.append(StepFailure(h, t, f.failure.reason, f.failure.detail))
+        return out
+
+
+def _pair_seed(h: int, t: int) -> int:
+    return (h * 1_000_003 + t) & 0x7FFFFFFF

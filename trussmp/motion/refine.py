@@ -40,7 +40,7 @@ from ..routing.base import Objective, RouteResult
 from ..status import Status
 from ..steps import StepGraph, build_step_graph
 from ..truss import Truss
-from .context import StepMemory
+from .context import StepMemory, grip_query_key, holder_spins
 from .failures import (
     GRIP_BLOCKED,
     IK_UNREACHABLE,
@@ -52,7 +52,7 @@ from .failures import (
     boxed_in,
     dead_ends,
 )
-from .feasibility import Feasibility, step_feasible
+from .feasibility import StepScreen
 from .grips import (
     Grip,
     approaches_plane_bound,
@@ -157,10 +157,7 @@ class _Refiner:
         self.plane_bound = approaches_plane_bound(robot)
         self.ik_failed: set[tuple] = memory.ik_failed if memory is not None else set()
         # per holding gripper: does a full-turn twist next to it spin the whole chain about its approach?
-        self.holder_spins = {}
-        for g in ("A", "B"):
-            m = robot.free_twist_joints(_other(g))
-            self.holder_spins[g] = bool(m.any() and np.all((robot.upper - robot.lower)[m] >= 2 * math.pi - 1e-9))
+        self.holder_spins = {g: holder_spins(robot, g) for g in ("A", "B")}
 
     def p(self, node: int) -> np.ndarray:
         return self.truss.xyz[self.truss.index(node)]
@@ -173,26 +170,11 @@ class _Refiner:
             self.deepest = k
             self.failure = StepFailure(self.route[k - 1], self.route[k], reason, detail)
 
-    def _ik_key(self, holder: str, base: np.ndarray, target: np.ndarray, approach: np.ndarray,
-                restarts: int) -> tuple:
-        """The grip query in the holding gripper's frame (0.1 mm, 1e-4), turned about its approach so
-        that the target lies on +x when the holder's twist spins the chain freely about it."""
-        R = base[:3, :3]
-        p = R.T @ (np.asarray(target, float) - base[:3, 3])
-        a = R.T @ np.asarray(approach, float)
-        if self.holder_spins[holder]:
-            ref = p if math.hypot(p[0], p[1]) > 1e-6 else a
-            phi = math.atan2(ref[1], ref[0])
-            c, s = math.cos(-phi), math.sin(-phi)
-            rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-            p, a = rz @ p, rz @ a
-        return (holder, restarts, _round_bytes(p, 4), _round_bytes(a, 4))
-
     def ik(self, holder: str, base: np.ndarray, target: np.ndarray, approach: np.ndarray, q0, n: int,
            restarts: int) -> list[np.ndarray]:
         # a query that found no solution before (here or at a twin: the same geometry seen from the
         # holding gripper) is not solved again: failed solves run every restart and dominate the cost
-        key = self._ik_key(holder, base, target, approach, restarts)
+        key = grip_query_key(holder, base, target, approach, restarts, self.holder_spins[holder])
         if key in self.ik_failed:
             return []
         sols = solve_grip_ik_detailed(self.robot, holder, base, target, approach, q0=q0, rng=self.rng,
@@ -507,53 +489,6 @@ def refine_route(truss: Truss, route: list[int], robot: Robot | None = None, sce
     return _trajectory(swings, robot, truss, list(route), options, route_result, scene), None
 
 
-class _Screen:
-    """Step feasibility by class (:mod:`trussmp.motion.feasibility`), each class tested once per plan."""
-
-    def __init__(self, scene: Scene, robot: Robot, truss: Truss, memory: StepMemory | None,
-                 options: RefineOptions) -> None:
-        self.scene, self.robot, self.truss, self.memory, self.opt = scene, robot, truss, memory, options
-        self.by_class: dict[int, Feasibility] = {}
-        self.by_step: dict[tuple[int, int], Feasibility] = {}
-        #: routes screened out before one is refined (a safety bound: each screen removes a step)
-        self.max_screens = 10 * truss.n_nodes + 100
-
-    def test(self, h: int, t: int, key: int) -> Feasibility:
-        f = self.by_step.get((h, t))
-        if f is None:
-            f = step_feasible(self.scene, self.robot, self.truss, h, t, self.opt.retreat, seed=key & 0x7FFFFFFF)
-            self.by_step[(h, t)] = f
-        return f
-
-    def hint(self, h: int, t: int) -> np.ndarray | None:
-        """A holding approach at ``h`` from which the robot docks on ``t`` (tested for this very step)."""
-        key = self.memory.class_key(h, t) if self.memory is not None else _pair_seed(h, t)
-        return self.test(h, t, key).hold
-
-    def screen(self, route: list[int], by_class: bool) -> list[StepFailure]:
-        """Failures of the route's steps that cannot be made (their classes are learnt as failed)."""
-        out = []
-        for h, t in zip(route[:-1], route[1:]):
-            key = self.memory.class_key(h, t) if self.memory is not None else _pair_seed(h, t)
-            if by_class and self.memory is not None:
-                f = self.by_class.get(key)
-                if f is None:
-                    f = self.by_class[key] = self.test(h, t, key)
-                if not f.ok:
-                    self.memory.learn_class(key)
-                    f = self.test(h, t, key)  # this very step: its own reason, or it passes
-            else:
-                f = self.test(h, t, key)
-            if not f.ok:
-                assert f.failure is not None
-                out.append(StepFailure(h, t, f.failure.reason, f.failure.detail))
-        return out
-
-
-def _pair_seed(h: int, t: int) -> int:
-    return (h * 1_000_003 + t) & 0x7FFFFFFF
-
-
 def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path | None = None,
                 route_planner: str = "astar", route_options: Any = None,
                 reach: tuple[float, float] | None = None, objective: Objective | str = "length",
@@ -599,7 +534,7 @@ def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path |
     def done(status: MotionStatus, traj: Trajectory | None, msg: str) -> MotionPlan:
         return MotionPlan(status, res, traj, failures, tried, time.perf_counter() - t0, msg, reach_info)
 
-    feasible = _Screen(scene, robot, truss, memory, options) if options.precheck else None
+    feasible = StepScreen(scene, robot, truss, memory, options) if options.precheck else None
     screens = 0
     replans = 0
     while replans <= options.max_replans:
