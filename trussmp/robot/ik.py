@@ -30,7 +30,7 @@ STALL = 12
 #: a query seeded with q0 gives up when its first this many seeds all end farther than HOPELESS_POS (m) from the
 #: target: measured on lattice plans, solvable grips converge within 1e-6 m from their first seeds,
 #: unsolvable ones stay 0.25 m or more away (their later seeds only cost time)
-HOPELESS_SEEDS = 4
+HOPELESS_SEEDS = 6
 HOPELESS_POS = 0.05
 #: default acceptance: 0.1 mm and 0.05 deg
 TOL_POS = 1e-4
