@@ -25,6 +25,13 @@ from .model import Robot, _check_stance
 
 log = logging.getLogger(__name__)
 
+#: damped least squares gives up on a seed after this many steps without progress
+STALL = 12
+#: a query seeded with q0 gives up when its first this many seeds all end farther than HOPELESS_POS (m) from the
+#: target: measured on lattice plans, solvable grips converge within 1e-6 m from their first seeds,
+#: unsolvable ones stay 0.25 m or more away (their later seeds only cost time)
+HOPELESS_SEEDS = 6
+HOPELESS_POS = 0.05
 #: default acceptance: 0.1 mm and 0.05 deg
 TOL_POS = 1e-4
 TOL_ANG = math.radians(0.05)
@@ -97,28 +104,37 @@ def _dls(
     lam: float,
 ) -> np.ndarray:
     lo, hi = robot.lower, robot.upper
-    eye6 = np.eye(6)
+    eye = np.eye(int(active.sum()))
     prev = np.inf
     stall = 0
+    e = np.empty(6)
+    Jt = np.empty((6, int(active.sum())))
+    dq = np.zeros(len(q))
     for _ in range(iters):
         T, J = robot.dock_pose_and_jacobian(q, stance, B)
         z = T[:3, 2]
-        e = np.concatenate([p_t - T[:3, 3], a_t - z])
+        e[:3] = p_t - T[:3, 3]
+        e[3:] = a_t - z
         en = float(e @ e)
         if en < 1e-22:
             break
         if en > prev * 0.999:
             stall += 1
-            if stall > 25:
+            if stall > STALL:
                 break
         else:
             stall = 0
         prev = min(prev, en)
-        Jt = np.vstack([J[:3], -np.array([[0.0, -z[2], z[1]], [z[2], 0.0, -z[0]], [-z[1], z[0], 0.0]]) @ J[3:]])
-        Jt[:, ~active] = 0.0
-        # damping grows with the error so far steps stay tame; tiny near convergence
-        lam2 = lam * lam * min(1.0, en)
-        dq = Jt.T @ np.linalg.solve(Jt @ Jt.T + lam2 * eye6 + 1e-12 * eye6, e)
+        Ja = J[:, active]
+        Jt[:3] = Ja[:3]
+        w = Ja[3:]  # d z / dt = w x z for each joint's angular velocity column
+        Jt[3] = w[1] * z[2] - w[2] * z[1]
+        Jt[4] = w[2] * z[0] - w[0] * z[2]
+        Jt[5] = w[0] * z[1] - w[1] * z[0]
+        # damping grows with the error so far steps stay tame; tiny near convergence;
+        # (Jt^T Jt + l^2 I)^-1 Jt^T e equals Jt^T (Jt Jt^T + l^2 I)^-1 e, and is smaller here
+        lam2 = lam * lam * min(1.0, en) + 1e-12
+        dq[active] = np.linalg.solve(Jt.T @ Jt + lam2 * eye, Jt.T @ e)
         m = np.abs(dq).max()
         if m > max_step:
             dq *= max_step / m
@@ -145,7 +161,10 @@ def solve_grip_ik_detailed(
 ) -> list[GripSolution]:
     """Grip IK returning up to ``max_solutions`` distinct branches with residuals.
 
-    Solutions are sorted by joint distance from ``q0`` when given, else by residual.
+    Solutions are sorted by joint distance from ``q0`` when given, else by residual. With ``q0``
+    (the first seed: the current pose, as in planning), a query without a solution after
+    :data:`HOPELESS_SEEDS` seeds all ending over :data:`HOPELESS_POS` m away stops early (the
+    target is out of the chain's reach along that approach).
     An empty list means no converged solution within the joint limits.
     """
     _check_stance(stance)
@@ -166,11 +185,16 @@ def solve_grip_ik_detailed(
     while len(seeds) < restarts:
         seeds.append(robot.random_q(gen))
     sols: list[GripSolution] = []
-    for s in seeds:
+    best_pe = math.inf
+    for n_seed, s in enumerate(seeds):
+        if q0 is not None and not sols and n_seed >= HOPELESS_SEEDS and best_pe > HOPELESS_POS:
+            log.debug("grip IK: %d seeds end %.3f m or more from target %s: giving up", n_seed, best_pe, p_t)
+            break
         s = s.copy()
         s[free] = spin[free]
         q = _dls(robot, s, stance, B, p_t, a_t, active, iters, max_step, lam)
         pe, ae = grip_residual(robot, q, stance, B, p_t, a_t)
+        best_pe = min(best_pe, pe)
         if pe > tol_pos or ae > tol_ang or not robot.within_limits(q):
             continue
         if any(np.abs(_wrap(q - o.q)).max() <= distinct for o in sols):
