@@ -186,3 +186,11 @@ def test_type_checkers_see_every_lazy_name():
     seen = {a.name: "trussmp" + "." * (n.level > 0) + (n.module or "")
             for n in block.body if isinstance(n, ast.ImportFrom) for a in n.names}
     assert seen == trussmp._LAZY
+
+
+def test_toppra_loads_without_pyplot_and_still_plots():
+    code = ("import sys; from trussmp.motion._toppra import import_toppra; t = import_toppra(); "
+            "import toppra.algorithm.algorithm as a; print('matplotlib' in sys.modules, t.algorithm.TOPPRA.__name__); "
+            "import matplotlib; matplotlib.use('Agg'); import matplotlib.pyplot as plt; print(a.plt.plot is plt.plot)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "TOPPRA", "True"]

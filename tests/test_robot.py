@@ -1,4 +1,5 @@
 import copy
+import dataclasses
 import json
 import math
 import xml.etree.ElementTree as ET
@@ -495,3 +496,17 @@ def test_bad_stance(robot):
         robot.dock_pose(np.zeros(5), "C")
     with pytest.raises(ValueError, match="stance"):
         robot.link_placements(np.zeros(5), "C")
+
+
+def test_spec_cache_returns_immutable_spec_and_sees_rewrites(tmp_path):
+    p = write(tmp_path, doc())
+    a = load_robot_spec(p)
+    assert load_robot_spec(str(p)) is a  # unchanged file: not parsed again
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        a.name = "other"  # type: ignore[misc]
+    assert isinstance(a.modules, tuple)
+    d = doc()
+    d["name"] = "renamed_robot"
+    write(tmp_path, d)  # same path, new content and size
+    b = load_robot_spec(p)
+    assert b is not a and b.name == "renamed_robot" and a.name != "renamed_robot"

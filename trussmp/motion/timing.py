@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import OptionError
+from ._toppra import import_toppra
 from .smoothing import SmoothPiece, smooth_polyline
 
 log = logging.getLogger(__name__)
@@ -115,9 +116,8 @@ def topp_piece(piece: SmoothPiece, vmax: np.ndarray, amax: np.ndarray, max_step:
     Limits are ``safety`` x ``vmax`` / ``amax``; TOPP-RA enforces them at gridpoints
     ``grid_ds`` apart in the path parameter, with constant path acceleration between.
     """
-    import toppra.algorithm as algo
-    import toppra.constraint as constraint
-    from toppra.interpolator import SplineInterpolator
+    toppra = import_toppra()  # without matplotlib.pyplot
+    algo, constraint, SplineInterpolator = toppra.algorithm, toppra.constraint, toppra.SplineInterpolator
 
     v = safety * np.asarray(vmax, float)
     a = safety * np.asarray(amax, float)

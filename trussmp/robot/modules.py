@@ -285,16 +285,43 @@ def resolve_robot_path(name_or_path: str | os.PathLike) -> Path:
     return Path(name_or_path)
 
 
+#: parsed module files: (path as given, resolved path, mtime ns, size, inode) -> spec.
+#: RobotSpec is frozen and holds only tuples, strings, numbers and a Path, so callers
+#: cannot change a cached entry; a rewritten file gets a new key.
+_SPEC_CACHE: dict[tuple[str, str, int, int, int], RobotSpec] = {}
+_SPEC_CACHE_MAX = 64
+
+
+def _spec_key(p: Path) -> tuple[str, str, int, int, int] | None:
+    try:
+        st = p.stat()
+        return (str(p), str(p.resolve()), st.st_mtime_ns, st.st_size, st.st_ino)
+    except (OSError, RuntimeError):
+        return None  # read_text reports it
+
+
 def load_robot_spec(path: str | os.PathLike = "default") -> RobotSpec:
-    """Read and validate a module file (``.yaml``/``.yml`` or ``.json``); ``"default"`` is the shipped biped."""
+    """Read and validate a module file (``.yaml``/``.yml`` or ``.json``); ``"default"`` is the shipped biped.
+
+    A file already read, unchanged since (same resolved path, mtime, size and inode),
+    is not parsed again: the same immutable spec is returned.
+    """
     p = resolve_robot_path(path)
     ext = p.suffix.lower()
     if ext not in (".yaml", ".yml", ".json"):
         raise RobotFileError(f"{short_path(p)}: unknown file extension {short(p.suffix)} "
                              "(expected .yaml, .yml or .json)")
+    key = _spec_key(p)
+    if key is not None and key in _SPEC_CACHE:
+        return _SPEC_CACHE[key]
     text = read_text(p, RobotFileError, "robot", MAX_FILE_BYTES)
     parse = parse_json if ext == ".json" else parse_yaml  # YAML: safe loader, no aliases, bounded depth
-    return robot_spec_from_dict(parse(text, short_path(p), RobotFileError), p)
+    spec = robot_spec_from_dict(parse(text, short_path(p), RobotFileError), p)
+    if key is not None:
+        if len(_SPEC_CACHE) >= _SPEC_CACHE_MAX:
+            _SPEC_CACHE.pop(next(iter(_SPEC_CACHE)))
+        _SPEC_CACHE[key] = spec
+    return spec
 
 
 def reversed_spec(spec: RobotSpec) -> RobotSpec:
