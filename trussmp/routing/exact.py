@@ -293,27 +293,33 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
     with_length = query.objective.kind == "steps"
     cos_tol = query.objective.cos_tol - 1e-12
     nodes = sorted(seen)
-    pos = dict(zip(nodes, g.xyz[nodes].tolist()))
     idmap = dict(zip(nodes, g.truss.node_ids[nodes].tolist()))
-    dz = _exact_scale([pos[v][2] for v in nodes])
-    zi = {v: int(pos[v][2] * dz) for v in nodes}
-    seg: dict[tuple[int, int], tuple[float, float, float, float]] = {}
-    for v in nodes:
-        for u in preds(v):
-            a, b = pos[u], pos[v]
-            d = (b[0] - a[0], b[1] - a[1], b[2] - a[2])
-            seg[u, v] = (*d, math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]))
-    dl = _exact_scale([s[3] for s in seg.values()]) if with_length else 1
-    li = {e: int(s[3] * dl) for e, s in seg.items()} if with_length else {}
+    zs_list = g.xyz[nodes, 2].tolist()
+    dz = _exact_scale(zs_list)
+    zi = {v: int(z * dz) for v, z in zip(nodes, zs_list)}
+    # the DAG's edges u -> v in one array pass: the same IEEE operations, in the same order,
+    # as the scalar sqrt(dx*dx + dy*dy + dz*dz), so every length is bit-identical
+    ends = [(u, v) for v in nodes for u in preds(v)]
+    ev = np.array(ends, dtype=np.intp).reshape(-1, 2)
+    dxyz = g.xyz[ev[:, 1]] - g.xyz[ev[:, 0]]
+    dx, dy, dzv = dxyz[:, 0], dxyz[:, 1], dxyz[:, 2]
+    lens = np.sqrt(dx * dx + dy * dy + dzv * dzv)
+    seg: dict[tuple[int, int], tuple[float, float, float, float]] = dict(
+        zip(ends, zip(dx.tolist(), dy.tolist(), dzv.tolist(), lens.tolist())))
+    if with_length:
+        len_list = lens.tolist()
+        dl = _exact_scale(len_list)
+        li = {e: int(x * dl) for e, x in zip(ends, len_list)}
+    else:
+        dl, li = 1, {}
 
     def turned(a: int, b: int, c: int) -> bool:
         s1, s2 = seg[a, b], seg[b, c]
         return (s1[0] * s2[0] + s1[1] * s2[1] + s1[2] * s2[2]) / (s1[3] * s2[3]) < cos_tol
 
     succ: dict[int, list[int]] = {v: [] for v in nodes}
-    for v in nodes:
-        for u in preds(v):
-            succ[u].append(v)
+    for u, v in ends:  # v ascending, so every successor list is sorted
+        succ[u].append(v)
     s0 = query.start
 
     def index_of(n: int, s1: int, s2: int, sl: int, t: int) -> float:
@@ -325,6 +331,8 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
     upper = math.inf
 
     def nearest_height(cands: list[int], z: float) -> int:
+        if len(cands) == 1:
+            return cands[0]
         return min(cands, key=lambda v: (abs(zi[v] - z), v))
 
     for z_ref in {zi[s0], zi[query.goal]}:
@@ -344,11 +352,19 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
     zlo: dict[int, float] = {}
     zhi: dict[int, float] = {}
     for u in reversed(order):
-        if succ[u]:
-            more[u] = 1 + max(more[v] for v in succ[u])
-            less[u] = 1 + min(less[v] for v in succ[u])
-            zlo[u] = min(min(zi[v], zlo.get(v, zi[v])) for v in succ[u])
-            zhi[u] = max(max(zi[v], zhi.get(v, zi[v])) for v in succ[u])
+        su = succ[u]
+        if su:
+            mo, le = -1, math.inf
+            lo, hi = math.inf, -math.inf
+            for v in su:
+                mv, lv, z = more[v], less[v], zi[v]
+                mo = mv if mv > mo else mo
+                le = lv if lv < le else le
+                zl, zh = zlo.get(v, z), zhi.get(v, z)
+                lo = min(lo, z, zl)
+                hi = max(hi, z, zh)
+            more[u], less[u] = 1 + mo, 1 + int(le)
+            zlo[u], zhi[u] = lo, hi
 
     def sd_floor(n1: int, s1v: int, s2v: int, v: int) -> float:
         """Lowest height spread (scaled) any completion of a prefix ending at v can reach.
@@ -365,6 +381,8 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
         d = max(zlo[v] - mean, mean - zhi[v], 0.0)
         if d == 0.0 or hi - lo > 8:
             return math.sqrt(max(0.0, var_p * n1 / (n1 + hi)))
+        if lo == hi:  # one possible m: the same expression as below, without the generator
+            return math.sqrt(max(0.0, var_p * n1 / (n1 + lo) + n1 * lo * d * d / (n1 + lo) ** 2))
         return math.sqrt(max(0.0, min(var_p * n1 / (n1 + m) + n1 * m * d * d / (n1 + m) ** 2
                                       for m in range(lo, hi + 1))))
 
@@ -403,7 +421,8 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
     assert ranked  # the goal lies on the DAG of shortest routes
     low = min(r[0] for r in ranked)
     best = min(_spelled(prefix) for index, prefix in ranked if index == low)
-    return g.truss.indices(np.array(best, dtype=np.int64)).tolist()
+    index_of_id = {nid: v for v, nid in idmap.items()}  # ids are unique: every DAG node has its own
+    return [index_of_id[nid] for nid in best]
 
 
 def _spelled(chain: Any) -> tuple[int, ...]:
