@@ -353,8 +353,8 @@ def _summary(r: SearchResult, solo_t: list[float]) -> dict[str, Any]:
     d: dict[str, Any] = {"status": r.status}
     if r.status == "FOUND":
         fin = [x.finish for x in r.routes or []]
-        d |= {"makespan_s": max(fin), "sum_of_durations_s": sum(fin),
-              "sum_over_lower_bound": sum(fin) / sum(solo_t), "conflicts_resolved": len(r.history)}
+        d |= {"makespan_s": max(fin), "sum_of_durations_s": math.fsum(fin),
+              "sum_over_lower_bound": math.fsum(fin) / math.fsum(solo_t), "conflicts_resolved": len(r.history)}
     else:
         d["message"] = r.message
     return d
@@ -378,7 +378,7 @@ def _independent(search: Search, placed: list[Placed]) -> dict[str, Any]:
                 kinds["robots"] += 1
     fin = [r.finish for r in routes]
     return {"pairs": n * (n - 1) // 2, "colliding_pairs": bad, "by_kind": kinds, "collision_free": bad == 0,
-            "makespan_s": max(fin), "sum_of_durations_s": sum(fin)}
+            "makespan_s": max(fin), "sum_of_durations_s": math.fsum(fin)}
 
 
 def _finish(plan: MissionPlan, search: Search, t_start: float) -> None:

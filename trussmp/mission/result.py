@@ -20,6 +20,7 @@ search resolved on the way to this plan, with the robot constrained and the cons
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
@@ -97,11 +98,11 @@ class MissionPlan:
 
     @property
     def sum_of_durations(self) -> float:
-        return float(sum(r.end_s for r in self.robots))
+        return math.fsum(r.end_s for r in self.robots)  # exactly rounded: the same in any listing order
 
     @property
     def lower_bound(self) -> float:
-        return float(sum(r.solo_duration_s for r in self.robots))
+        return math.fsum(r.solo_duration_s for r in self.robots)
 
     def to_dict(self, timings: bool = True) -> dict[str, Any]:
         """The plan as JSON data; ``timings=False`` leaves wall-clock times out (mission.json)."""
