@@ -1,0 +1,1 @@
+"""Building trusses: members as payloads, task lists, assembly sequences."""
