@@ -452,8 +452,14 @@ def _register_viz(sub: Any) -> None:
     register(sub)
 
 
-#: subcommands defined outside this module (view, plot)
-_EXTRA_COMMANDS: list = [_register_viz]
+def _register_assembly(sub: Any) -> None:
+    from .assembly.cli import register
+
+    register(sub)
+
+
+#: subcommands defined outside this module (view, plot, assemble)
+_EXTRA_COMMANDS: list = [_register_viz, _register_assembly]
 
 
 #: exit handlers main() registered (once per process)

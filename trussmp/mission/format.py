@@ -23,7 +23,7 @@ from ..errors import TrussmpError
 FORMAT = "trussmp.mission/1"
 UNITS = {"m": 1.0, "mm": 1000.0}
 _TOP_KEYS = {"format", "truss", "seed", "robots", "obstacles", "units", "reach", "margin", "options", "name"}
-_ROBOT_KEYS = {"name", "robot", "start", "holding", "goal"}
+_ROBOT_KEYS = {"name", "robot", "start", "holding", "goal", "tasks"}  # tasks: trussmp.assembly.tasks
 _SHAPES = {"box": {"size"}, "sphere": {"radius"}, "cylinder": {"radius", "length"}}
 _OPTION_KEYS = {"method", "budget", "horizon_s", "swing_checks", "max_rounds"}
 
@@ -175,6 +175,13 @@ def _robot(d: Any, where: str, base: Path) -> RobotTask:
     if holding == "B":
         raise MissionFileError(f"{where}.holding: 'B' is not supported yet (the refinement starts with "
                                "gripper A on the start node; the default robot is symmetric, so use 'A')")
+    if "tasks" in d:  # ordered task lists (pick, handover, install, ...): validated by the assembly layer
+        from ..assembly.tasks import parse_tasks
+
+        try:
+            parse_tasks(d["tasks"], f"{where}.tasks")
+        except TrussmpError as exc:
+            raise MissionFileError(str(exc)) from None
     return RobotTask(name, robot, _int(d["start"], f"{where}.start"), _int(d["goal"], f"{where}.goal"), holding)
 
 

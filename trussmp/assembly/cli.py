@@ -1,0 +1,115 @@
+"""``trussmp assemble``: plan an assembly sequence and write its folder (all of it, or nothing).
+
+Exit 0 (plan written), 2 (bad input), 3 (no plan; the reason is printed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from .stock import AssemblyInputError, Depot, MemberKind
+
+
+def _depot(spec: str) -> Depot:
+    """``NODE`` or ``NODE:NAME=LENGTH[xCOUNT],...`` (lengths in m)."""
+    head, _, rest = spec.partition(":")
+    try:
+        node = int(head)
+    except ValueError:
+        raise AssemblyInputError(f"--depot: expected NODE[:KIND=LENGTH,...], got {spec[:40]!r}") from None
+    kinds = []
+    for item in filter(None, rest.split(",")):
+        name, eq, val = item.partition("=")
+        if not eq or not name:
+            raise AssemblyInputError(f"--depot: expected KIND=LENGTH, got {item[:40]!r}")
+        val, _, cnt = val.partition("x")
+        try:
+            length, count = float(val), (int(cnt) if cnt else None)
+        except ValueError:
+            raise AssemblyInputError(f"--depot: {name[:30]}: expected a length in m, got {val[:30]!r}") from None
+        if not (length > 0 and length < 1e6):
+            raise AssemblyInputError(f"--depot: {name[:30]}: length must be positive")
+        kinds.append(MemberKind(name, length, count=count))
+    return Depot(node, tuple(kinds))
+
+
+def _robots(spec: str, start: Any, depot: int) -> tuple[int, ...]:
+    """``N`` robots on the N ball heads nearest the depot (not the depot), or a comma list of start nodes."""
+    import numpy as np
+
+    parts = [p for p in spec.split(",") if p]
+    try:
+        nums = [int(p) for p in parts]
+    except ValueError:
+        raise AssemblyInputError(f"--robots: expected N or start nodes A,B,..., got {spec[:40]!r}") from None
+    if len(nums) == 1 and "," not in spec:
+        n = nums[0]
+        if not 1 <= n <= 64:
+            raise AssemblyInputError(f"--robots: expected 1 to 64 robots, got {n}")
+        ids = [i for i in start.node_ids.tolist() if i != depot]
+        if depot in start.node_ids.tolist():
+            p = start.xyz[start.index(depot)]
+            ids.sort(key=lambda i: (round(float(np.linalg.norm(start.xyz[start.index(i)] - p)), 9), i))
+        if len(ids) < n:
+            raise AssemblyInputError(f"--robots: {n} robots, only {len(ids)} ball heads to start on")
+        return tuple(ids[:n])
+    return tuple(nums)
+
+
+def _cmd_assemble(args: argparse.Namespace) -> int:
+    from ..files import AtomicDirectory, atomic_write_text, dumps_strict
+    from ..planfolder import check_output_dir
+    from ..truss import load_truss, resolve_truss_path, save_truss
+    from .sequence import AssemblyOptions, AssemblyProblem, plan_assembly
+
+    start = load_truss(resolve_truss_path(args.truss))
+    target = load_truss(resolve_truss_path(args.target))
+    depot = _depot(args.depot)
+    starts = _robots(args.robots, start, depot.node)
+    base = None if args.base is None else frozenset(int(b) for b in args.base.split(",") if b)
+    out_dir = Path(args.out).absolute()
+    if not (out_dir / "assembly.json").is_file():  # a previous assembly folder is replaced whole
+        out_dir = check_output_dir(args.out)
+    opts = AssemblyOptions(max_member_m=args.max_member)
+    plan = plan_assembly(AssemblyProblem(start, target, depot, starts, args.robot or "default", base), opts)
+    d = plan.to_dict()
+    if not plan.found:
+        if args.json:
+            sys.stdout.write(dumps_strict(d | {"time_s": plan.time_s}) + "\n")
+        else:
+            print(f"status {plan.status}: {plan.reason}")
+        return 3
+    assert plan.truss_after is not None
+    with AtomicDirectory(out_dir) as tmp:
+        atomic_write_text(Path(tmp) / "assembly.json", dumps_strict(d, indent=1) + "\n")
+        save_truss(plan.truss_after, Path(tmp) / "truss_after.json")
+        from ..planfolder import same_truss
+
+        if not same_truss(load_truss(Path(tmp) / "truss_after.json"), plan.truss_after):
+            raise AssemblyInputError("truss_after.json does not read back as the planned truss")
+    if args.json:
+        sys.stdout.write(dumps_strict(d | {"out": str(out_dir), "time_s": plan.time_s}) + "\n")
+    else:
+        lb = plan.lower_bound["bound"]
+        print(f"{len(plan.installs)} members installed by {len(starts)} robot(s); makespan {plan.makespan:.1f} s, "
+              f"lower bound {lb:.1f} s ({plan.makespan / lb:.3f} x); planned in {plan.time_s:.1f} s")
+        print(f"wrote {out_dir}/: assembly.json, truss_after.json")
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add ``assemble`` to the ``trussmp`` subcommands."""
+    a = sub.add_parser("assemble", help="plan the installation order and every robot's tasks for a target truss")
+    a.add_argument("--truss", required=True, help="the structure in place (file or paper)")
+    a.add_argument("--target", required=True, help="the truss to build: the structure plus new members")
+    a.add_argument("--depot", required=True, help="NODE or NODE:KIND=LENGTH[xCOUNT],... (m): the rack's ball head")
+    a.add_argument("--robots", required=True, help="N (robots on the ball heads nearest the depot) or A,B,...")
+    a.add_argument("--robot", default=None, help="robot module file (default: the default robot)")
+    a.add_argument("--base", default=None, help="ball heads fixed to the ground, A,B,... (default: every one in place)")
+    a.add_argument("--max-member", type=float, default=None, help="longest member a gripper holds (m)")
+    a.add_argument("--out", required=True, help="output folder")
+    a.add_argument("--json", action="store_true", help="print one JSON object")
+    a.set_defaults(func=_cmd_assemble)
