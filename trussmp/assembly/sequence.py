@@ -429,6 +429,41 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
         r = reach + 1e-9
         return bool(np.linalg.norm(pos[s] - pos[m.a]) <= r and np.linalg.norm(pos[s] - pos[m.b]) <= r)
 
+    fails = dict.fromkeys(names, 0)
+
+    def _step_aside(st: _Structure, me: str, x: int, t0: float) -> bool:
+        """An idle robot that found no work steps to the nearest ball head no member still to come needs
+        (not an end, not the depot, not a stand of one), so that it does not block the others for good."""
+        needed = {depot.node}
+        for m in remaining.values():
+            needed |= {m.a, m.b}
+            needed |= {s for s in st.ids if _near(s, m)}
+        spots = [n for n in st.ids if n not in needed and n != x
+                 and not any(w != me and hi >= INF for _, hi, w in res.get(n, []))]
+        if x not in needed or not spots:
+            return False
+        for n in sorted(spots, key=lambda n: (st.travel(x, n), n)):
+            if st.travel(x, n) >= INF:
+                break
+            cons = _intervals_to_cons(res, me, t0, st.idx)
+            stats["sipp_calls"] += 1
+            r = st.sipp.plan(st.idx[x], st.idx[n], cons, max_expansions=o.sipp_expansions)
+            if r.route is None:
+                continue
+            t_arr = t0 + r.route.finish
+            res[x] = [iv for iv in res.get(x, []) if not (iv[2] == me and iv[1] >= INF)]
+            res[x].append((idle_since[me], t0, me))
+            for v, iv in r.route.occupancy().items():
+                for lo, hi in iv:
+                    if lo + t0 < t_arr:
+                        res.setdefault(st.ids[v], []).append((lo + t0, min(hi + t0, t_arr), me))
+            res.setdefault(n, []).append((t_arr, INF, me))
+            tasks[me].append({"task": "move", "nodes": [st.ids[v] for v in r.route.nodes], "t": [t0, t_arr]})
+            rpos[me], tfree[me], idle_since[me] = n, t_arr, t_arr
+            stats["step_asides"] = stats.get("step_asides", 0) + 1
+            return True
+        return False
+
     order = 0
     while remaining:
         stats["dispatches"] += 1
@@ -518,9 +553,14 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
                         why = free_sweep(m, stand)
                         refused[m.key] = why[1] if why[0] is None else "no route to a stand node from the depot"
                 break
+            fails[me] += 1
+            if fails[me] >= 3 and _step_aside(st, me, x, t0):
+                fails[me] = 0
+                continue
             tfree[me] = nxt if nxt is not None else t0 + o.wait_s
             stats["waits"] += 1
             continue
+        fails[me] = 0
         legs, pick_t, inst_t = leg
         # commit
         res[x] = [iv for iv in res.get(x, []) if not (iv[2] == me and iv[1] >= INF)]

@@ -140,7 +140,8 @@ def check_task_lists(tasks: dict[str, tuple[Task, ...]], xyz: dict[int, Any], ki
                 if t.partner not in tasks or t.partner == r:
                     raise AssemblyInputError(f"{w}.handover: no other robot named {str(t.partner)[:30]!r}")
                 if not any(u.kind == "handover" and u.partner == r for u in tasks[t.partner]):
-                    raise AssemblyInputError(f"{w}.handover: robot {t.partner[:30]!r} lists no handover with {r[:30]!r}")
+                    raise AssemblyInputError(f"{w}.handover: robot {t.partner[:30]!r} lists no handover "
+                                             f"with {r[:30]!r}")
             elif t.kind == "install" and t.between is not None:
                 a, b = t.between
                 d = float(np.linalg.norm(np.asarray(xyz[a]) - np.asarray(xyz[b])))
