@@ -58,9 +58,9 @@ class AssemblyOptions:
     """Times (s) and sizes (m) of the tasks, and the work budget.
 
     ``pick_s``: dock the member's grasp at the depot and take it out; an installation takes
-    ``stroke_m / insert_speed_m_s + seat_s + release_s``. ``max_member_m`` (default: the robot's
-    ``max_reach``, the reach bound of its chain) is the longest member a gripper holds: held at its
-    middle, a longer member would stick out beyond what the robot can turn it through.
+    ``stroke_m / insert_speed_m_s + seat_s + release_s``. ``max_member_m`` (default: the grippers'
+    ``max_member_length`` of the robot's module file, as :func:`trussmp.assembly.member.check_holdable`
+    reads it) is the longest member a gripper holds.
     ``reach_m`` (default: the robot's step reach, :func:`trussmp.robot.reach.robot_reach`) bounds
     the stand node's distance to both ends. ``max_dispatches`` bounds the scheduler's work.
     """
@@ -302,6 +302,14 @@ def _intervals_to_cons(res: dict[int, list[tuple[float, float, str]]], me: str, 
     return cons
 
 
+def _holdable_length(robot: Any) -> float:
+    """Longest member either gripper holds, as the member model reads the module file."""
+    from .member import DEFAULT_MAX_MEMBER_LENGTH
+
+    cells = (robot.spec.modules[0], robot.spec.modules[-1])
+    return max(float(getattr(c, "max_member_length", None) or DEFAULT_MAX_MEMBER_LENGTH) for c in cells)
+
+
 def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = None) -> AssemblyPlan:
     """Plan the order of installations and every robot's timed tasks (see the module docstring)."""
     from ..robot import load_robot
@@ -310,7 +318,7 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
     o = options or AssemblyOptions()
     t_wall = time.perf_counter()
     robot = load_robot(problem.robot)
-    max_member = o.max_member_m if o.max_member_m is not None else float(robot.max_reach)
+    max_member = o.max_member_m if o.max_member_m is not None else _holdable_length(robot)
     reach = o.reach_m if o.reach_m is not None else robot_reach(robot).max
     vmax = float(np.min(robot.max_velocity))
     members, base = _check_problem(problem, max_member)
