@@ -14,7 +14,7 @@ import trussmp as tm
 from trussmp.assembly.insertion import InstalledScene, member_sweep
 from trussmp.assembly.sequence import AssemblyProblem, _components, plan_assembly
 from trussmp.assembly.stock import AssemblyInputError, Depot
-from trussmp.assembly.tasks import check_task_lists, parse_tasks
+from trussmp.assembly.tasks import check_task_lists, parse_tasks, plan_tasks_as_lists
 from trussmp.truss import Truss, save_truss
 
 SQUARE = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], dtype=float)
@@ -109,6 +109,12 @@ def test_paper_truss_from_its_bottom_ball_heads(paper_two):
     _ball_heads_exclusive(plan)
     assert plan.makespan >= plan.lower_bound["bound"] - 1e-9
     assert {e["event"] for e in plan.events} == {"grasp", "install", "release"}
+    # the plan's tasks, read back as mission task lists, pass the task-list checks (lengths included)
+    lists = plan_tasks_as_lists(plan.tasks)
+    assert sum(1 for ts in lists.values() for t in ts if "install" in t) == 55
+    xyz = {int(n): p for n, p in zip(problem.target.node_ids.tolist(), problem.target.xyz)}
+    kinds = {i.kind: float(np.linalg.norm(xyz[i.a] - xyz[i.b])) for i in plan.installs}
+    check_task_lists({r: parse_tasks(ts, r) for r, ts in lists.items()}, xyz, kinds)
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -148,3 +148,21 @@ def check_task_lists(tasks: dict[str, tuple[Task, ...]], xyz: dict[int, Any], ki
                 if held is not None and abs(d - held) > LENGTH_TOL_M:
                     raise AssemblyInputError(f"{w}.install: nodes {a} and {b} are {d:.4f} m apart, the member is "
                                              f"{held:.4f} m long")
+
+
+def plan_tasks_as_lists(tasks: dict[str, list[dict[str, Any]]]) -> dict[str, list[dict[str, Any]]]:
+    """An assembly plan's timed tasks (``AssemblyPlan.tasks``) in the mission file's task vocabulary."""
+    out: dict[str, list[dict[str, Any]]] = {}
+    for r, ts in tasks.items():
+        lst: list[dict[str, Any]] = []
+        for t in ts:
+            if t["task"] == "move":
+                lst.append({"move": t["nodes"][-1]})
+            elif t["task"] == "pick":
+                lst.append({"pick": t["member"], "depot": t["depot"]})
+            elif t["task"] == "install":
+                lst.append({"install": list(t["between"])})
+            elif t["task"] == "release":
+                lst.append({"release": True})
+        out[r] = lst
+    return out
