@@ -186,8 +186,8 @@ def _check_problem(p: AssemblyProblem, max_member: float) -> tuple[list[NewMembe
             raise AssemblyInputError(f"target: lacks ball head {i} of the starting structure")
         if float(np.linalg.norm(tpos[i] - s.xyz[k])) > 1e-6:
             raise AssemblyInputError(f"target: ball head {i} is not where the starting structure has it")
-    have = {tuple(sorted(map(int, e))) for e in s.struts.tolist()}
-    want = {tuple(sorted(map(int, e))) for e in t.struts.tolist()}
+    have = {_pair(e) for e in s.struts.tolist()}
+    want = {_pair(e) for e in t.struts.tolist()}
     missing = sorted(have - want)
     if missing:
         raise AssemblyInputError(f"target: lacks strut {missing[0][0]}-{missing[0][1]} of the starting structure")
@@ -233,9 +233,9 @@ def _check_problem(p: AssemblyProblem, max_member: float) -> tuple[list[NewMembe
     counts: dict[str, int] = {}
     for m in members:
         counts[m.kind] = counts.get(m.kind, 0) + 1
-    for k in depot.kinds:
-        if k.count is not None and counts.get(k.name, 0) > k.count:
-            raise AssemblyInputError(f"depot: kind {k.name[:30]!r}: {counts[k.name]} needed, {k.count} stocked")
+    for kd in depot.kinds:
+        if kd.count is not None and counts.get(kd.name, 0) > kd.count:
+            raise AssemblyInputError(f"depot: kind {kd.name[:30]!r}: {counts[kd.name]} needed, {kd.count} stocked")
     starts = p.robot_starts
     if not starts:
         raise AssemblyInputError("robots: expected at least one robot")
@@ -245,6 +245,11 @@ def _check_problem(p: AssemblyProblem, max_member: float) -> tuple[list[NewMembe
         if n in starts[:i]:
             raise AssemblyInputError(f"robots[{i}]: start node {n} is also robots[{starts.index(n)}]'s start")
     return members, base
+
+
+def _pair(e: Any) -> tuple[int, int]:
+    a, b = int(e[0]), int(e[1])
+    return (a, b) if a <= b else (b, a)
 
 
 def _components(nodes: set[int], struts: set[tuple[int, int]], base: frozenset[int]) -> dict[int, int]:
@@ -329,7 +334,7 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
     pos = {int(i): target.xyz[k] for k, i in enumerate(target.node_ids)}
     plan = AssemblyPlan(NO_PLAN, "", robots=names)
     cache: dict[frozenset[int], _Structure] = {}
-    installed: list[tuple[int, int]] = [tuple(sorted(map(int, e))) for e in problem.start.struts.tolist()]
+    installed: list[tuple[int, int]] = [_pair(e) for e in problem.start.struts.tolist()]
 
     def structure(nodes: frozenset[int]) -> _Structure:
         if nodes not in cache:
@@ -486,8 +491,7 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
         x = rpos[me]
         to_depot = st.travel(x, depot.node)
         # candidate (member, stand) pairs, ranked by their estimated install end
-        cands = []
-        deferred = []
+        cands: list[tuple[float, int, tuple[int, int], int, NewMember]] = []
         for m in sorted(remaining.values(), key=lambda m: m.key):
             if m.key in refused:
                 continue
@@ -509,7 +513,8 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
             unlock = sum(1 for y in remaining.values() if y.key != m.key and (set(y.key) & set(m.key)) - set(ready))
             cands.append((best[0], -unlock, m.key, best[1], m))
         cands.sort(key=lambda c: c[:4])
-        ordered, deferred = [], []
+        ordered: list[tuple[int, NewMember, tuple]] = []
+        deferred: list[tuple[int, NewMember, tuple]] = []
         for _est, _, _key, stand, m in cands:
             sw = free_sweep(m, stand)
             if sw[0] is None:
@@ -552,13 +557,13 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
             if nxt is None and not ordered:
                 # nothing is left that any order could insert: say why for each member
                 for m in sorted(remaining.values(), key=lambda m: m.key):
-                    stand = _any_stand(m) if (m.a in ready or m.b in ready) else None
+                    spot = _any_stand(m) if (m.a in ready or m.b in ready) else None
                     if not (m.a in ready or m.b in ready):
                         refused[m.key] = "neither of its ball heads is ever in place"
-                    elif stand is None:
+                    elif spot is None:
                         refused[m.key] = f"no ball head within reach ({reach:.3f} m) of both its ends"
                     else:
-                        why = free_sweep(m, stand)
+                        why = free_sweep(m, spot)
                         refused[m.key] = why[1] if why[0] is None else "no route to a stand node from the depot"
                 break
             fails[me] += 1
@@ -614,8 +619,8 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
         plan.status, plan.reason = FOUND, ""
         plan.truss_after = _truss_after(problem.start, target, [(i.a, i.b) for i in plan.installs])
     elif not plan.reason:
-        k, r = sorted(refused.items())[0] if refused else (next(iter(remaining)), "not scheduled")
-        plan.reason = (f"{len(remaining)} member(s) cannot be installed; first: {k[0]}-{k[1]}: {r}")
+        first, r = sorted(refused.items())[0] if refused else (next(iter(remaining)), "not scheduled")
+        plan.reason = f"{len(remaining)} member(s) cannot be installed; first: {first[0]}-{first[1]}: {r}"
     plan.time_s = time.perf_counter() - t_wall
     return plan
 
@@ -683,12 +688,13 @@ def lower_bound(problem: AssemblyProblem, members: list[NewMember], o: AssemblyO
 
     * ``work``: every member costs at least pick + install + the shortest trip depot -> a stand of it and
       back; each robot skips one trip back: ``(sum - k * longest trip back) / k``;
-    * ``depot``: picks are serial at the one depot, and the last is still to be carried and seated;
+    * ``depot``: visits to the one depot are serial, each holding it for the pick and the first swing
+      away from it (that swing pivots on the depot), and the last member is still to be seated;
     * ``chain``: a ball head ``d`` installs away from the base needs ``d`` seatings one after another.
     """
     target, depot = problem.target, problem.depot
     nodes = frozenset(int(n) for n in target.node_ids.tolist())
-    st = _Structure(target, nodes, [tuple(map(int, e)) for e in target.struts.tolist()], reach, vmax)
+    st = _Structure(target, nodes, [_pair(e) for e in target.struts.tolist()], reach, vmax)
     pos = {int(i): target.xyz[k] for k, i in enumerate(target.node_ids)}
     present = set(problem.start.node_ids.tolist())
     k = len(problem.robot_starts)
@@ -705,7 +711,12 @@ def lower_bound(problem: AssemblyProblem, members: list[NewMember], o: AssemblyO
         go_min = min(go_min, go)
     go_min = 0.0 if go_min >= INF else go_min
     work = max(0.0, total / k - back_max) if members else 0.0
-    depot_b = len(members) * o.pick_s + go_min + o.install_s if members else 0.0
+    # the depot is one ball head: a visit holds it from the pick until the first swing away from it ends
+    # (that swing pivots on it; the stand is never the depot)
+    s_dep = st.space.state(None, st.idx[depot.node])
+    leave = min((st.model.slot(k) for k, _, _ in st.space.successors(s_dep)), default=0.0)
+    leave = 0.0 if leave >= BANNED else leave
+    depot_b = len(members) * (o.pick_s + leave) + o.install_s if members else 0.0
     # depth of each new ball head: installs needed from the present structure (BFS over target struts)
     adj: dict[int, set[int]] = {}
     for a, b in (m.key for m in members):
