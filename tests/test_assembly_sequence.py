@@ -12,7 +12,8 @@ from hypothesis import strategies as st
 
 import trussmp as tm
 from trussmp.assembly.insertion import InstalledScene, member_sweep
-from trussmp.assembly.sequence import AssemblyProblem, _components, plan_assembly
+from trussmp.assembly.problem import _components
+from trussmp.assembly.sequence import AssemblyProblem, plan_assembly
 from trussmp.assembly.stock import AssemblyInputError, Depot
 from trussmp.assembly.tasks import check_task_lists, parse_tasks, plan_tasks_as_lists
 from trussmp.truss import Truss, save_truss

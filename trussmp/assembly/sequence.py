@@ -41,12 +41,15 @@ from typing import Any
 
 import numpy as np
 
-from ..mission.sipp import Constraints, Sipp
-from ..mission.timeline import BANNED, INF, DurationModel, Heuristic, StateSpace
-from ..steps import build_step_graph
+from ..mission.timeline import INF
 from ..truss import Truss
+from .bound import lower_bound
 from .insertion import CONNECTOR_M, STROKE_M, InstalledScene, lateral_candidates, member_sweep
-from .stock import LENGTH_TOL_M, AssemblyInputError, Depot
+from .legs import Structure, intervals_to_cons, plan_legs
+from .problem import AssemblyProblem, NewMember, _pair, check_problem
+from .stock import AssemblyInputError
+
+__all__ = ["AssemblyOptions", "AssemblyPlan", "AssemblyProblem", "Install", "lower_bound", "plan_assembly"]
 
 log = logging.getLogger(__name__)
 
@@ -95,21 +98,6 @@ class AssemblyOptions:
         return self.stroke_m / self.insert_speed_m_s + self.seat_s + self.release_s
 
 
-@dataclass(frozen=True)
-class NewMember:
-    """A member of the target not in place: ball heads ``a``, ``b`` (ids), its length and depot kind."""
-
-    a: int
-    b: int
-    length: float
-    kind: str
-    radius: float
-
-    @property
-    def key(self) -> tuple[int, int]:
-        return (self.a, self.b)
-
-
 @dataclass
 class Install:
     """One installation as planned: member a-b by ``robot`` standing on ``stand``; ``new_node``: the
@@ -132,19 +120,6 @@ class Install:
                 "stand": self.stand, "new_node": self.new_node, "pick_s": list(self.pick_t),
                 "install_s": list(self.install_t), "insertion": self.insertion,
                 "direction": [round(x, 6) for x in self.direction]}
-
-
-@dataclass
-class AssemblyProblem:
-    """What to build: ``start`` (in place) -> ``target``; ``base``: ball heads fixed to the ground."""
-
-    start: Truss
-    target: Truss
-    depot: Depot
-    robot_starts: tuple[int, ...]
-    robot: str = "default"
-    base: frozenset[int] | None = None  # default: every ball head of ``start``
-    names: tuple[str, ...] = ()
 
 
 @dataclass
@@ -177,136 +152,6 @@ class AssemblyPlan:
 
 
 # ----------------------------------------------------------------------------------------------
-def _check_problem(p: AssemblyProblem, max_member: float) -> tuple[list[NewMember], frozenset[int]]:
-    """Validate the problem (bad input raises); the new members, in a canonical order, and the base."""
-    s, t = p.start, p.target
-    tpos = {int(i): t.xyz[k] for k, i in enumerate(t.node_ids)}
-    for k, i in enumerate(s.node_ids.tolist()):
-        if i not in tpos:
-            raise AssemblyInputError(f"target: lacks ball head {i} of the starting structure")
-        if float(np.linalg.norm(tpos[i] - s.xyz[k])) > 1e-6:
-            raise AssemblyInputError(f"target: ball head {i} is not where the starting structure has it")
-    have = {_pair(e) for e in s.struts.tolist()}
-    want = {_pair(e) for e in t.struts.tolist()}
-    missing = sorted(have - want)
-    if missing:
-        raise AssemblyInputError(f"target: lacks strut {missing[0][0]}-{missing[0][1]} of the starting structure")
-    present = set(s.node_ids.tolist())
-    base = frozenset(present) if p.base is None else frozenset(int(b) for b in p.base)
-    for b in sorted(base):
-        if b not in present:
-            raise AssemblyInputError(f"base: node {b} is not a ball head of the starting structure")
-    # the starting structure must be connected to the ground (base nodes joined through it)
-    comp = _components(present, have, base)
-    loose = sorted(n for n in present if comp[n] != comp[-1])
-    if loose:
-        raise AssemblyInputError(f"truss: ball head {loose[0]} of the starting structure is not connected to the base")
-    new = sorted(want - have)
-    touched = {n for e in new for n in e}
-    for n in sorted(set(tpos) - present):
-        if n not in touched:
-            raise AssemblyInputError(f"target: new ball head {n} is joined by no new member")
-    depot = p.depot
-    if depot.node not in tpos:
-        raise AssemblyInputError(f"depot: unknown node {depot.node}")
-    if depot.node not in present:
-        raise AssemblyInputError(f"depot: node {depot.node} is not a ball head of the starting structure")
-    members = []
-    for a, b in new:
-        d = float(np.linalg.norm(tpos[a] - tpos[b]))
-        if depot.kinds:
-            kind = depot.kind_for(d)
-            if kind is None:
-                longest = max(k.length for k in depot.kinds)
-                raise AssemblyInputError(
-                    f"target strut {a}-{b}: ball heads {d:.4f} m apart, no depot member of that length "
-                    f"(longest {longest:.4f} m)")
-            name, radius, length = kind.name, kind.radius, kind.length
-        else:
-            name, radius, length = f"L{round(d * 1000)}", t.strut_radius, d
-        if length > max_member + 1e-12:
-            raise AssemblyInputError(f"target strut {a}-{b}: member {length:.3f} m long, longer than any gripper "
-                                     f"of the team holds ({max_member:.3f} m)")
-        if abs(length - d) > LENGTH_TOL_M:  # unreachable with kind_for, kept as the invariant
-            raise AssemblyInputError(f"target strut {a}-{b}: member {length:.4f} m does not span {d:.4f} m")
-        members.append(NewMember(a, b, d, name, radius))
-    counts: dict[str, int] = {}
-    for m in members:
-        counts[m.kind] = counts.get(m.kind, 0) + 1
-    for kd in depot.kinds:
-        if kd.count is not None and counts.get(kd.name, 0) > kd.count:
-            raise AssemblyInputError(f"depot: kind {kd.name[:30]!r}: {counts[kd.name]} needed, {kd.count} stocked")
-    starts = p.robot_starts
-    if not starts:
-        raise AssemblyInputError("robots: expected at least one robot")
-    for i, n in enumerate(starts):
-        if n not in present:
-            raise AssemblyInputError(f"robots[{i}]: start node {n} is not a ball head of the starting structure")
-        if n in starts[:i]:
-            raise AssemblyInputError(f"robots[{i}]: start node {n} is also robots[{starts.index(n)}]'s start")
-    return members, base
-
-
-def _pair(e: Any) -> tuple[int, int]:
-    a, b = int(e[0]), int(e[1])
-    return (a, b) if a <= b else (b, a)
-
-
-def _components(nodes: set[int], struts: set[tuple[int, int]], base: frozenset[int]) -> dict[int, int]:
-    """Union-find labels; label of the ground is stored at key -1 (base nodes join it)."""
-    parent = {n: n for n in nodes} | {-1: -1}
-
-    def find(x: int) -> int:
-        while parent[x] != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
-
-    for a, b in struts:
-        parent[find(a)] = find(b)
-    for b in base:
-        parent[find(b)] = find(-1)
-    return {n: find(n) for n in parent}
-
-
-class _Structure:
-    """Step graph, state space, duration model and SIPP of one set of ball heads in place (cached)."""
-
-    def __init__(self, target: Truss, nodes: frozenset[int], struts: list[tuple[int, int]], reach: float,
-                 vmax: float) -> None:
-        ids = np.array(sorted(nodes), dtype=np.int64)
-        xyz = target.xyz[target.indices(ids)]
-        st = np.array(struts, dtype=np.int64).reshape(-1, 2)
-        self.truss = Truss(ids, xyz, st, target.node_radius, target.strut_radius, target.obstacles,
-                           frozenset(b for b in target.blocked_nodes if b in nodes), name=target.name)
-        self.graph = build_step_graph(self.truss, 0.0, reach)
-        self.space = StateSpace(self.graph)
-        self.model = DurationModel(self.space, vmax)
-        self.h = Heuristic(self.space, self.model)
-        self.sipp = Sipp(self.space, self.model, self.h)
-        self.ids = ids.tolist()
-        self.idx = {n: i for i, n in enumerate(self.ids)}
-
-    def travel(self, a: int, b: int) -> float:
-        """Time (s) from docked on ``a`` (other gripper free) to docked on ``b``, no other robot."""
-        if a == b:
-            return 0.0
-        v = self.h.to_goal(self.idx[b])[self.space.state(None, self.idx[a])]
-        return INF if v >= BANNED else float(v)
-
-
-def _intervals_to_cons(res: dict[int, list[tuple[float, float, str]]], me: str, t0: float,
-                       idx: dict[int, int]) -> Constraints:
-    cons = Constraints()
-    for node, ivs in res.items():
-        if node not in idx:
-            continue
-        for a, b, who in ivs:
-            if who != me and b > t0 + 1e-9:
-                cons.forbid_node(idx[node], max(0.0, a - t0), b - t0 if b < INF else INF)
-    return cons
-
-
 def _holdable_length(robot: Any) -> float:
     """Longest member either gripper holds, as the member model reads the module file."""
     from .member import DEFAULT_MAX_MEMBER_LENGTH
@@ -326,19 +171,19 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
     max_member = o.max_member_m if o.max_member_m is not None else _holdable_length(robot)
     reach = o.reach_m if o.reach_m is not None else robot_reach(robot).max
     vmax = float(np.min(robot.max_velocity))
-    members, base = _check_problem(problem, max_member)
+    members, base = check_problem(problem, max_member)
     names = problem.names or tuple(f"r{i + 1}" for i in range(len(problem.robot_starts)))
     if len(names) != len(problem.robot_starts) or len(set(names)) != len(names):
         raise AssemblyInputError("robots: names must be distinct, one per robot")
     target, depot = problem.target, problem.depot
     pos = {int(i): target.xyz[k] for k, i in enumerate(target.node_ids)}
     plan = AssemblyPlan(NO_PLAN, "", robots=names)
-    cache: dict[frozenset[int], _Structure] = {}
+    cache: dict[frozenset[int], Structure] = {}
     installed: list[tuple[int, int]] = [_pair(e) for e in problem.start.struts.tolist()]
 
-    def structure(nodes: frozenset[int]) -> _Structure:
+    def structure(nodes: frozenset[int]) -> Structure:
         if nodes not in cache:
-            cache[nodes] = _Structure(target, nodes, installed_at(nodes), reach, vmax)
+            cache[nodes] = Structure(target, nodes, installed_at(nodes), reach, vmax)
         return cache[nodes]
 
     def installed_at(nodes: frozenset[int]) -> list[tuple[int, int]]:
@@ -444,7 +289,7 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
 
     fails = dict.fromkeys(names, 0)
 
-    def _step_aside(st: _Structure, me: str, x: int, t0: float) -> bool:
+    def _step_aside(st: Structure, me: str, x: int, t0: float) -> bool:
         """An idle robot that found no work steps to the nearest ball head no member still to come needs
         (not an end, not the depot, not a stand of one), so that it does not block the others for good."""
         needed = {depot.node}
@@ -458,7 +303,7 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
         for n in sorted(spots, key=lambda n: (st.travel(x, n), n)):
             if st.travel(x, n) >= INF:
                 break
-            cons = _intervals_to_cons(res, me, t0, st.idx)
+            cons = intervals_to_cons(res, me, t0, st.idx)
             stats["sipp_calls"] += 1
             r = st.sipp.plan(st.idx[x], st.idx[n], cons, max_expansions=o.sipp_expansions)
             if r.route is None:
@@ -546,7 +391,7 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
                     s = s2
                 return None
 
-            leg = _plan_legs(st, me, x, depot.node, stand, t0, res, o, stats, earliest)
+            leg = plan_legs(st, me, x, depot.node, stand, t0, res, o, stats, earliest)
             if leg is not None:
                 sweep = _sw
                 break
@@ -625,40 +470,6 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
     return plan
 
 
-def _plan_legs(st: _Structure, me: str, x: int, depot: int, stand: int, t0: float,
-               res: dict[int, list[tuple[float, float, str]]], o: AssemblyOptions, stats: dict[str, int],
-               earliest: Any) -> tuple | None:
-    """Two SIPP legs (x -> depot, pick, depot -> stand) from t0 and the install slot; None if none is found.
-
-    SIPP keeps each leg's goal free of the other robots for good, so the robot may wait at the
-    stand until ``earliest(arrival)`` lets the member seat.
-    """
-    legs: list[tuple[tuple[list[int], float, float], dict[int, list[tuple[float, float]]]]] = []
-    t = t0
-    pick = (t0, t0)
-    for frm, goal in ((x, depot), (depot, stand)):
-        if frm == goal:
-            legs.append((([goal], t, t), {}))
-            t_arr = t
-        else:
-            cons = _intervals_to_cons(res, me, t, st.idx)
-            stats["sipp_calls"] += 1
-            r = st.sipp.plan(st.idx[frm], st.idx[goal], cons, max_expansions=o.sipp_expansions)
-            if r.route is None:
-                return None
-            t_arr = t + r.route.finish
-            occ = {st.ids[v]: [(lo + t, min(hi + t, t_arr)) for lo, hi in iv if lo + t < t_arr]
-                   for v, iv in r.route.occupancy().items()}
-            legs.append((([st.ids[v] for v in r.route.nodes], t, t_arr), occ))
-        if goal == depot and len(legs) == 1:
-            pick = (t_arr, t_arr + o.pick_s)
-            t = pick[1]
-    start = earliest(legs[-1][0][2])
-    if start is None:
-        return None
-    return legs, pick, (start, start + o.install_s)
-
-
 def _events(installs: list[Install], depot: int) -> list[dict[str, Any]]:
     ev: list[dict[str, Any]] = []
     for i in installs:
@@ -679,61 +490,3 @@ def _truss_after(start: Truss, target: Truss, added: list[tuple[int, int]]) -> T
                  target.node_radius, target.strut_radius, target.obstacles,
                  frozenset(b for b in target.blocked_nodes if b in set(nodes)), name=f"{target.name}_after",
                  units=target.units, note=target.note)
-
-
-def lower_bound(problem: AssemblyProblem, members: list[NewMember], o: AssemblyOptions, reach: float, vmax: float,
-                base: frozenset[int]) -> dict[str, float]:
-    """Lower bounds (s) on the makespan under the same duration model, on the target's step graph
-    (more ball heads never lengthen a shortest route), with no other robot in the way:
-
-    * ``work``: every member costs at least pick + install + the shortest trip depot -> a stand of it and
-      back; each robot skips one trip back: ``(sum - k * longest trip back) / k``;
-    * ``depot``: visits to the one depot are serial, each holding it for the pick and the first swing
-      away from it (that swing pivots on the depot), and the last member is still to be seated;
-    * ``chain``: a ball head ``d`` installs away from the base needs ``d`` seatings one after another.
-    """
-    target, depot = problem.target, problem.depot
-    nodes = frozenset(int(n) for n in target.node_ids.tolist())
-    st = _Structure(target, nodes, [_pair(e) for e in target.struts.tolist()], reach, vmax)
-    pos = {int(i): target.xyz[k] for k, i in enumerate(target.node_ids)}
-    present = set(problem.start.node_ids.tolist())
-    k = len(problem.robot_starts)
-    total, back_max, go_min = 0.0, 0.0, INF
-    for m in members:
-        stands = [s for s in st.ids if s not in (m.a, m.b, depot.node)
-                  and max(np.linalg.norm(pos[s] - pos[m.a]), np.linalg.norm(pos[s] - pos[m.b])) <= reach + 1e-9]
-        go = min((st.travel(depot.node, s) for s in stands), default=INF)
-        back = min((st.travel(s, depot.node) for s in stands), default=INF)
-        if go >= INF:
-            go = back = 0.0
-        total += o.pick_s + o.install_s + go + back
-        back_max = max(back_max, back)
-        go_min = min(go_min, go)
-    go_min = 0.0 if go_min >= INF else go_min
-    work = max(0.0, total / k - back_max) if members else 0.0
-    # the depot is one ball head: a visit holds it from the pick until the first swing away from it ends
-    # (that swing pivots on it; the stand is never the depot)
-    s_dep = st.space.state(None, st.idx[depot.node])
-    leave = min((st.model.slot(k) for k, _, _ in st.space.successors(s_dep)), default=0.0)
-    leave = 0.0 if leave >= BANNED else leave
-    depot_b = len(members) * (o.pick_s + leave) + o.install_s if members else 0.0
-    # depth of each new ball head: installs needed from the present structure (BFS over target struts)
-    adj: dict[int, set[int]] = {}
-    for a, b in (m.key for m in members):
-        adj.setdefault(a, set()).add(b)
-        adj.setdefault(b, set()).add(a)
-    depth = {n: 0 for n in present}
-    frontier = list(present)
-    while frontier:
-        nxt = []
-        for n in frontier:
-            for v in adj.get(n, ()):
-                if v not in depth:
-                    depth[v] = depth[n] + 1
-                    nxt.append(v)
-        frontier = nxt
-    dmax = max(depth.values(), default=0)
-    chain = (o.pick_s + go_min + dmax * o.install_s) if dmax > 0 else 0.0
-    if members and dmax == 0:
-        chain = o.pick_s + go_min + o.install_s
-    return {"bound": max(work, depot_b, chain), "work": work, "depot": depot_b, "chain": chain}
