@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from importlib import metadata
 
 import numpy as np
 from _common import RESULTS, atomic_write, machine, versions
@@ -29,7 +30,7 @@ DEPOT = 6
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--robots", default="1,2,4")
-    ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     paper = tm.load_truss("paper")
     ids = [n for n in paper.node_ids.tolist() if n <= 12]
@@ -63,7 +64,7 @@ def main() -> None:
         f"(repeats {args.repeats}; deterministic: no random seed is used).",
         "",
         f"Machine: {machine()} -- shared with other heavy jobs while measured (planning times inflated).",
-        f"Versions: {versions('numpy', 'scipy', 'fcl')}.",
+        f"Versions: {versions('numpy', 'scipy')}, python-fcl {metadata.version('python-fcl')}.",
         "",
         "Start: the 12 bottom ball heads (nodes 1-12, z = 0) fixed to a base plate, no struts; all 55 struts",
         "go in, 12 of them bringing the top ball heads. Depot: a rack at node 6. Default robot, its reach",
