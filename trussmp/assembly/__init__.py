@@ -1,5 +1,6 @@
 """Truss assembly: members as payloads (:mod:`.member`, :mod:`.payload`), explicit joint drive
-scripts (:mod:`.drives`) and the seed's Sec. 5 transfer-and-install simulation (:mod:`.sec5`)."""
+scripts (:mod:`.drives`), the seed's Sec. 5 transfer-and-install simulation (:mod:`.sec5`); assembly
+sequences (:mod:`.sequence`) and mission task lists (:mod:`.tasks`)."""
 
 from .drives import Drive, DriveError, RobotJoints, drive_joints, drive_times, validate_drives
 from .member import (

@@ -23,7 +23,7 @@ from ..errors import TrussmpError
 FORMAT = "trussmp.mission/1"
 UNITS = {"m": 1.0, "mm": 1000.0}
 _TOP_KEYS = {"format", "truss", "seed", "robots", "obstacles", "units", "reach", "margin", "options", "name"}
-_ROBOT_KEYS = {"name", "robot", "start", "holding", "goal"}
+_ROBOT_KEYS = {"name", "robot", "start", "holding", "goal", "tasks"}  # tasks: trussmp.assembly.tasks
 _SHAPES = {"box": {"size"}, "sphere": {"radius"}, "cylinder": {"radius", "length"}}
 _OPTION_KEYS = {"method", "budget", "horizon_s", "swing_checks", "max_rounds", "suboptimality"}
 
@@ -172,6 +172,13 @@ def _robot(d: Any, where: str, base: Path) -> RobotTask:
     holding = d.get("holding", "A")
     if holding not in ("A", "B"):
         raise MissionFileError(f"{where}.holding: expected 'A' or 'B', got {_short(holding)}")
+    if "tasks" in d:  # ordered task lists (pick, handover, install, ...): validated by the assembly layer
+        from ..assembly.tasks import parse_tasks
+
+        try:
+            parse_tasks(d["tasks"], f"{where}.tasks")
+        except TrussmpError as exc:
+            raise MissionFileError(str(exc)) from None
     return RobotTask(name, robot, _int(d["start"], f"{where}.start"), _int(d["goal"], f"{where}.goal"), holding)
 
 
