@@ -92,10 +92,11 @@ class Refiner:
         log.info("refined a route of %d steps in %.2f s: %s", len(route_ids) - 1, time.perf_counter() - t0,
                  "ok" if traj is not None else fail)
         if traj is None:
-            out: Refined | Failed = Failed(route_ids, fail.holding, fail.target, str(fail), fail.reason) if fail \
+            failed = Failed(route_ids, fail.holding, fail.target, str(fail), fail.reason) if fail \
                 else Failed(route_ids, route_ids[0], route_ids[1], "refinement failed")
-            if self.memory is not None and out.kind in _TWIN_FAILURES:
-                self.memory.learn_failure(out.holding, out.target)
+            if self.memory is not None and failed.kind in _TWIN_FAILURES:
+                self.memory.learn_failure(failed.holding, failed.target)
+            out: Refined | Failed = failed
         else:
             out = _segments(route_ids, traj, self.options.grip_time)
         self.cache[route_ids] = out
@@ -242,8 +243,8 @@ def mirrored(traj: Trajectory, signs: np.ndarray) -> Trajectory:
     grippers A and B swapped everywhere; every shape follows the same motion in the world."""
     swap = {"A": "B", "B": "A"}
     q = traj.q[:, ::-1] * signs
-    swings = [sw | {"stance": swap.get(sw.get("stance"), sw.get("stance"))} for sw in traj.swings]
-    grips = [g | {"gripper": swap.get(g.get("gripper"), g.get("gripper"))} for g in traj.grips]
+    swings = [sw | {"stance": swap.get(str(sw.get("stance")), sw.get("stance"))} for sw in traj.swings]
+    grips = [g | {"gripper": swap.get(str(g.get("gripper")), g.get("gripper"))} for g in traj.grips]
     return Trajectory(list(traj.joint_names), traj.t.copy(), np.ascontiguousarray(q),
                       [swap[s] for s in traj.stance], list(traj.stance_node), traj.base_pose.copy(), swings, grips,
                       list(traj.route), dict(traj.meta), traj.truss_path, traj.robot_path, traj.robot_urdf_path)

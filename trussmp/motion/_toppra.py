@@ -33,7 +33,7 @@ def import_toppra() -> types.ModuleType:
     if "toppra" in sys.modules or any(n in sys.modules for n in _NAMES):
         return importlib.import_module("toppra")
     placeholders = {n: _Deferred(n) for n in _NAMES}
-    placeholders["matplotlib"].pyplot = placeholders["matplotlib.pyplot"]  # read by ``import a.b as c``
+    placeholders["matplotlib"].pyplot = placeholders["matplotlib.pyplot"]  # type: ignore[attr-defined]  # read by ``import a.b as c``
     sys.modules.update(placeholders)
     try:
         return importlib.import_module("toppra")
