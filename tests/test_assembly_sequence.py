@@ -213,3 +213,14 @@ def test_mission_file_robots_may_carry_task_lists():
     d["robots"][0]["tasks"] = [{"release": True}]
     with pytest.raises(MissionFileError, match=r"robots\[0\].tasks\[0\].release: follows no install"):
         mission_from_dict(d)
+
+
+def test_mission_planning_refuses_task_lists_it_does_not_execute():
+    from trussmp.errors import QueryError
+    from trussmp.mission import mission_from_dict, plan_mission
+
+    d = {"format": "trussmp.mission/1", "truss": "paper",
+         "robots": [{"name": "r1", "start": 9, "goal": 21, "tasks": [{"pick": 0.7, "depot": 9}, {"install": [9, 16]},
+                                                                    {"release": True}]}]}
+    with pytest.raises(QueryError, match=r"robot 'r1' has a tasks: list"):
+        plan_mission(mission_from_dict(d))

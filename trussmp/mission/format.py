@@ -46,6 +46,7 @@ class RobotTask:
     start: int
     goal: int
     holding: str = "A"
+    n_tasks: int = 0  # length of the robot's validated ``tasks:`` list (executed by the assembly layer only)
 
 
 @dataclass(frozen=True)
@@ -172,14 +173,16 @@ def _robot(d: Any, where: str, base: Path) -> RobotTask:
     holding = d.get("holding", "A")
     if holding not in ("A", "B"):
         raise MissionFileError(f"{where}.holding: expected 'A' or 'B', got {_short(holding)}")
+    n_tasks = 0
     if "tasks" in d:  # ordered task lists (pick, handover, install, ...): validated by the assembly layer
         from ..assembly.tasks import parse_tasks
 
         try:
-            parse_tasks(d["tasks"], f"{where}.tasks")
+            n_tasks = len(parse_tasks(d["tasks"], f"{where}.tasks"))
         except TrussmpError as exc:
             raise MissionFileError(str(exc)) from None
-    return RobotTask(name, robot, _int(d["start"], f"{where}.start"), _int(d["goal"], f"{where}.goal"), holding)
+    return RobotTask(name, robot, _int(d["start"], f"{where}.start"), _int(d["goal"], f"{where}.goal"), holding,
+                     n_tasks)
 
 
 def _moving(d: dict, where: str, base: Path, per_m: float) -> MovingObstacle:
