@@ -160,3 +160,11 @@ def test_carried_member_collides_with_a_strut_and_the_planner_avoids_it(sec5):
     straight = np.linspace(a, b, 46)
     assert verify_configurations(sec5.truss_before, None, straight, st, verifier=v)
     assert not verify_configurations(sec5.truss_before, None, res.path, st, verifier=v)
+
+
+def test_pose_difference_keeps_small_angles():
+    """acos of the trace would round an angle of 1e-9 deg to about 1e-6 deg; the atan2 form keeps it."""
+    from trussmp.assembly.member import pose_difference, rot_x
+
+    for deg in (1e-9, 1e-4, 1.0, 90.0, 179.5):
+        assert pose_difference(np.eye(4), rot_x(math.radians(deg)))[1] == pytest.approx(deg, rel=1e-9)

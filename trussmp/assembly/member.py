@@ -81,8 +81,9 @@ def pose_difference(T1: np.ndarray, T2: np.ndarray) -> tuple[float, float]:
     """(distance in m, angle in deg) between two 4x4 poses."""
     d = float(np.linalg.norm(np.asarray(T1)[:3, 3] - np.asarray(T2)[:3, 3]))
     R = np.asarray(T1)[:3, :3].T @ np.asarray(T2)[:3, :3]
-    c = max(-1.0, min(1.0, (float(np.trace(R)) - 1.0) / 2.0))
-    return d, math.degrees(math.acos(c))
+    # atan2(sin, cos) of the rotation angle: accurate near 0, where acos of the trace loses half the digits
+    v = (R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1])
+    return d, math.degrees(math.atan2(0.5 * math.hypot(*v), 0.5 * (float(np.trace(R)) - 1.0)))
 
 
 @dataclass(frozen=True)
