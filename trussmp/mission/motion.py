@@ -64,7 +64,10 @@ class Refiner:
         # swings learnt on one route are replayed on every later route that makes the same swing
         # (exactly, without re-checking, when the state is the same; re-validated on a twin step):
         # a wait or a time shift never changes a swing, and most new routes share most swings
-        self.memory = StepMemory(graph, scene=scene) if graph is not None and options.learn else None
+        # translation twins only (coarse=False): the mission layer bans a failed step's twins in its own
+        # duration model and has no relaxation when class-wide bans leave a robot without a route
+        # (with class keys, 2 of 13 instances of 8 robots on the 882-node prism lost every solo plan)
+        self.memory = StepMemory(graph, scene=scene, coarse=False) if graph is not None and options.learn else None
         self._banned_keys: set[int] = set()
 
     def new_twin_failures(self) -> list[tuple[int, int]]:
