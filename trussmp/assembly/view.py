@@ -20,7 +20,6 @@ from typing import Any
 import meshcat.geometry as mg
 import numpy as np
 
-from ..files import atomic_write_text
 from ..motion import load_trajectory
 from ..robot import load_robot
 from ..truss import load_truss
@@ -157,25 +156,17 @@ def assembly_scene(folder: str | os.PathLike, vis: Any = None, *, fps: float = 1
 def save_assembly_html(path: str | os.PathLike, folder: str | os.PathLike, *, paused_at: float | None = None,
                        fps: float = 10.0) -> Path:
     """One self-contained HTML file animating the assembly plan in ``folder``."""
-    from ..viz.scene import scene_html
+    from ..viz.scene import write_scene_html
 
-    html = scene_html(assembly_scene(folder, fps=fps, play=paused_at is None), paused_at, "trussmp: assembly")
-    out = Path(path)
-    atomic_write_text(out, html)
-    return out
+    return write_scene_html(path, assembly_scene(folder, fps=fps, play=paused_at is None), paused_at,
+                            "trussmp: assembly")
 
 
 def show_assembly(folder: str | os.PathLike, *, fps: float = 10.0) -> Any:
     """Serve the assembly plan on a live meshcat server (127.0.0.1); returns the running LiveViewer."""
-    from ..viz.scene import LiveViewer
+    from ..viz.scene import serve_scene
 
-    viewer = LiveViewer()
-    try:
-        assembly_scene(folder, viewer.vis, fps=fps)
-    except BaseException:
-        viewer.close()
-        raise
-    return viewer
+    return serve_scene(lambda vis: assembly_scene(folder, vis, fps=fps))
 
 
 __all__ = ["MEMBER_COLOR", "assembly_scene", "member_pose_at", "read_assembly_folder", "save_assembly_html",

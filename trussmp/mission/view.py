@@ -21,7 +21,6 @@ import meshcat.geometry as mg
 import numpy as np
 from meshcat.animation import Animation
 
-from ..files import atomic_write_text
 from ..motion import load_trajectory
 from ..robot import load_robot
 from .check import _keyframe_obstacle, read_plan_folder
@@ -134,23 +133,13 @@ def mission_scene(folder: str | os.PathLike, vis: Any = None, *, fps: float = 10
 def save_mission_html(path: str | os.PathLike, folder: str | os.PathLike, *, paused_at: float | None = None,
                       fps: float = 10.0) -> Path:
     """One self-contained HTML file animating the mission plan in ``folder``."""
-    from ..viz.scene import scene_html
+    from ..viz.scene import write_scene_html
 
-    vis = mission_scene(folder, fps=fps, play=paused_at is None)
-    html = scene_html(vis, paused_at, "trussmp: mission")
-    out = Path(path)
-    atomic_write_text(out, html)
-    return out
+    return write_scene_html(path, mission_scene(folder, fps=fps, play=paused_at is None), paused_at, "trussmp: mission")
 
 
 def show_mission(folder: str | os.PathLike, *, fps: float = 10.0) -> Any:
     """Serve the mission on a live meshcat server (127.0.0.1); returns the running LiveViewer."""
-    from ..viz.scene import LiveViewer
+    from ..viz.scene import serve_scene
 
-    viewer = LiveViewer()
-    try:
-        mission_scene(folder, viewer.vis, fps=fps)
-    except BaseException:
-        viewer.close()
-        raise
-    return viewer
+    return serve_scene(lambda vis: mission_scene(folder, vis, fps=fps))

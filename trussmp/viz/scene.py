@@ -18,7 +18,7 @@ from __future__ import annotations
 import base64
 import logging
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -462,6 +462,27 @@ def scene_html(vis: meshcat.Visualizer, paused_at: float | None = None, title: s
     return window.get_scene(_seek_js(paused_at) if paused_at is not None else "", title=title)
 
 
+def write_scene_html(path: str | os.PathLike, vis: meshcat.Visualizer, paused_at: float | None, title: str) -> Path:
+    """Write an offline visualizer's scene as one self-contained HTML file (atomically); returns the path."""
+    html = scene_html(vis, paused_at, title)
+    out = Path(path)
+    atomic_write_text(out, html)
+    log.info("wrote %s (%.2f MB)", out, len(html) / 1e6)
+    return out
+
+
+def serve_scene(draw: Callable[[meshcat.Visualizer], Any], host: str = LOCALHOST) -> LiveViewer:
+    """Start a meshcat server, ``draw(vis)`` into it, return the running :class:`LiveViewer`
+    (the server is stopped again if drawing fails)."""
+    viewer = LiveViewer(host)
+    try:
+        draw(viewer.vis)
+    except BaseException:
+        viewer.close()
+        raise
+    return viewer
+
+
 def save_html(
     path: str | os.PathLike,
     truss: Truss,
@@ -479,11 +500,7 @@ def save_html(
     animation paused at that trajectory time (seconds from its start) instead of playing.
     """
     vis = scene(truss, routes, robot, trajectory, fps=fps, play=paused_at is None)
-    html = scene_html(vis, paused_at, title or f"trussmp: {truss.name}")
-    path = Path(path)
-    atomic_write_text(path, html)
-    log.info("wrote %s (%.2f MB)", path, len(html) / 1e6)
-    return path
+    return write_scene_html(path, vis, paused_at, title or f"trussmp: {truss.name}")
 
 
 def show(
@@ -500,10 +517,4 @@ def show(
     Nothing is printed: read ``viewer.url``. Stop it with ``viewer.close()`` or a ``with`` block.
     ``host``: the web server's address; anything but 127.0.0.1 opens it to other machines.
     """
-    viewer = LiveViewer(host)
-    try:
-        scene(truss, routes, robot, trajectory, vis=viewer.vis, fps=fps)
-    except BaseException:
-        viewer.close()
-        raise
-    return viewer
+    return serve_scene(lambda vis: scene(truss, routes, robot, trajectory, vis=vis, fps=fps), host)
