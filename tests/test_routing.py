@@ -263,3 +263,56 @@ def test_ranking_dp_equals_listing_every_route(q, objective):
     finally:
         exact._ENUMERATE_MAX = saved
     assert dp.nodes == listed.nodes and dp.extra == listed.extra
+
+
+
+def check_recorded_ties(graph, s, g, objective):
+    """A* run with search-time tie predecessors and with the walk-back: same DAG, same route."""
+    from trussmp.routing import exact, make_query
+
+    query = make_query(graph, s, g, objective=objective)
+    best, dist, closed, _, cand, expansions = exact._astar_search(query, True, True)
+    assert expansions >= 0 and best < float("inf")
+    dist_of = lambda nbrs: [dist[x] for x in nbrs]  # noqa: E731
+    recorded = exact._tie_dag_preds(query, dist_of, closed, exact._recorded_preds(query, dist, cand))
+    walked = exact._tie_dag_preds(query, dist_of, closed)
+    stack, seen = [query.goal], {query.goal}
+    while stack:  # every node of the tie DAG, found by the walk-back
+        v = stack.pop()
+        ps = walked(v)
+        assert recorded(v) == ps, f"node {v}"
+        for p in ps:
+            if p not in seen:
+                seen.add(p)
+                stack.append(p)
+    assert recorded.dist == walked.dist
+    saved = exact.RECORD_TIES
+    try:
+        exact.RECORD_TIES = False
+        old = plan_route(graph, s, g, "astar", objective=objective)
+    finally:
+        exact.RECORD_TIES = saved
+    new = plan_route(graph, s, g, "astar", objective=objective)
+    assert new.nodes == old.nodes and new.extra == old.extra
+    return new, len(seen)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_query(), st.sampled_from(["length", "steps"]))
+def test_search_time_tie_predecessors_equal_walk_back(q, objective):
+    """The tied predecessors A* records while it relaxes equal the ones read from the neighbours afterwards."""
+    t, s, g, hi = q
+    graph = build_step_graph(t, 0, hi)
+    if graph.connected(t.index(s), t.index(g)):
+        check_recorded_ties(graph, s, g, objective)
+
+
+@pytest.mark.parametrize("objective", ["length", "steps"])
+def test_search_time_tie_predecessors_on_large_tie_dags(objective):
+    """Corner to corner on a prism and a cubic lattice: tie DAGs of hundreds of nodes, many routes."""
+    from trussmp import cubic_lattice
+
+    for truss, goal in ((triangular_prism(30, 30, 2), None), (cubic_lattice(6, 6, 6, 1.0), 216)):
+        graph = build_step_graph(truss, 0, 1.41)
+        r, dag_nodes = check_recorded_ties(graph, 1, goal or truss.n_nodes, objective)
+        assert r.extra["tied_routes"] > 1 and dag_nodes > 20

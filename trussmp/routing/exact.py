@@ -12,9 +12,10 @@ Dijkstra for ``length`` and ``steps`` takes its distance field from scipy's
 ``csgraph.dijkstra`` (C); A* is a heap search in Python.
 
 Optimal routes are often not unique (the paper truss has two of exactly
-4509.902 mm from 9 to 21). The search itself ignores ties; afterwards one pass
-walks the shortest-path DAG back from the goal (the tied predecessors of ``v`` are
-the neighbours ``u`` with ``dist[u] + w(u, v) == dist[v]`` within rounding) and
+4509.902 mm from 9 to 21). The tie pass walks the shortest-path DAG back from the
+goal (the tied predecessors of ``v`` are the neighbours ``u`` with
+``dist[u] + w(u, v) == dist[v]`` within rounding; A* records them as it relaxes,
+Dijkstra reads them from the neighbours of scipy's distance field afterwards) and
 returns the tied route with the lowest Eq. 20 index (then the smallest node ids) —
 or, with too many ties to rank, the one through the smallest-id tied predecessors.
 The DAG is the same whichever search filled ``dist``, so A* and Dijkstra agree
@@ -39,6 +40,8 @@ TIE_BREAK_MAX_WORK = 50_000
 _TIE_RTOL = 1e-12
 #: up to this many tied routes are listed and ranked one by one; more go through the DP
 _ENUMERATE_MAX = 16
+#: A* takes the tied predecessors from its own relaxations (False: walks the neighbours back afterwards)
+RECORD_TIES = True
 #: Eq. 20 indices (mm-scaled, ~10^2..10^5) that agree to this many decimals rank as equal
 _INDEX_DIGITS = 6
 
@@ -82,8 +85,38 @@ def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = Tr
     """Heap search over nodes on the CSR arrays (A* with ``use_h``, else Dijkstra in Python).
 
     With ``rank_ties`` it drains the plateau f == best (so that every node of a tied
-    route is closed) and ranks the tied routes; without, it stops at the goal and
-    returns the parent chain (kept for measuring what the ranking costs).
+    route is closed), records tied predecessors as it relaxes, and ranks the tied
+    routes; without, it stops at the goal and returns the parent chain (kept for
+    measuring what the ranking costs).
+    """
+    found = _astar_search(query, use_h, rank_ties)
+    if found is None:
+        return _time_out(query, name, query.graph.n_nodes)
+    best, dist, closed, parent, cand, expansions = found
+    if expansions < 0:
+        return _time_out(query, name, -expansions)
+    goal = query.goal
+    if best == math.inf:
+        return _no_route(query, name, expansions)
+    if not rank_ties:
+        route = [goal]
+        while parent[route[-1]] >= 0:
+            route.append(parent[route[-1]])
+        return make_result(query, name, route[::-1], expansions=expansions)
+    route, n_tied = _best_tied(query, lambda nbrs: [dist[x] for x in nbrs], closed,
+                               _recorded_preds(query, dist, cand) if RECORD_TIES else None)
+    return make_result(query, name, route, expansions=expansions, extra={"tied_routes": n_tied})
+
+
+def _astar_search(query: RouteQuery, use_h: bool, record: bool):
+    """The heap search of ``_astar_nodes``: (best, dist, closed, parent, candidates, expansions).
+
+    With ``record`` it drains the plateau f == best and keeps, for every reached node v,
+    (u, CSR position in u's row) of the relaxations u -> v that may tie
+    with v's final distance: each one whose cost came within the tie tolerance of v's
+    distance at the time, the list reset whenever v's distance drops by more than the
+    tolerance (every earlier entry then lies above it). ``parent`` is kept only without
+    ``record``. A time-out gives expansions < 0.
     """
     g = query.graph
     indptr, indices, weights = g.indptr, g.indices, g.weights
@@ -94,6 +127,7 @@ def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = Tr
     dist = [inf] * g.n_nodes  # flat lists: cheaper than dicts or numpy scalars in the loop
     dist[start] = 0.0
     parent = {start: -1}
+    cand: dict[int, list[tuple[int, int]]] = {start: []}
     closed = bytearray(g.n_nodes)
     heap = [(0.0 if h is None else float(h[start]), 0.0, start)]
     push, pop = heapq.heappush, heapq.heappop
@@ -108,32 +142,62 @@ def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = Tr
             continue
         if u == goal:
             best = gu
-            if not rank_ties:
+            if not record:
                 break
             continue  # drain the plateau f == best so that every tied route is closed
         closed[u] = 1
         expansions += 1
         if expansions % _CHECK_EVERY == 0 and query.out_of_time():
-            return _time_out(query, name, expansions)
+            return best, dist, closed, parent, cand, -expansions
         a, b = int(indptr[u]), int(indptr[u + 1])
         nb = indices[a:b]
         nds = [gu + 1.0] * (b - a) if unit else (gu + weights[a:b]).tolist()
         hs = h[nb].tolist() if h is not None else None
-        for k, v in enumerate(nb.tolist()):
-            nd = nds[k]
-            if nd < dist[v] and not closed[v]:
-                dist[v] = nd
-                parent[v] = u
-                push(heap, (nd if hs is None else nd + hs[k], nd, v))
-    if best == inf:
-        return _no_route(query, name, expansions)
-    if not rank_ties:
-        route = [goal]
-        while parent[route[-1]] >= 0:
-            route.append(parent[route[-1]])
-        return make_result(query, name, route[::-1], expansions=expansions)
-    route, n_tied = _best_tied(query, lambda nbrs: [dist[x] for x in nbrs], closed)
-    return make_result(query, name, route, expansions=expansions, extra={"tied_routes": n_tied})
+        if record:
+            for k, v in enumerate(nb.tolist()):
+                nd, dv = nds[k], dist[v]
+                if nd < dv and not closed[v]:
+                    dist[v] = nd
+                    push(heap, (nd if hs is None else nd + hs[k], nd, v))
+                    if nd < dv - tol:
+                        cand[v] = [(u, a + k)]
+                    else:
+                        cand[v].append((u, a + k))
+                elif nd <= dv + tol:
+                    cand[v].append((u, a + k))
+        else:
+            for k, v in enumerate(nb.tolist()):
+                nd = nds[k]
+                if nd < dist[v] and not closed[v]:
+                    dist[v] = nd
+                    parent[v] = u
+                    push(heap, (nd if hs is None else nd + hs[k], nd, v))
+    return best, dist, closed, parent, cand, expansions
+
+
+def _recorded_preds(query: RouteQuery, dist: list[float], cand: dict[int, list[tuple[int, int]]]):
+    """Tied predecessors of v from the search's recorded relaxations, judged exactly as the walk-back judges them.
+
+    Every recorded entry is a step from an expanded (closed) node; the graph is symmetric,
+    so its weight is the one the walk-back reads from v's row.
+    """
+    g = query.graph
+    weights = g.weights
+    unit = query.objective.kind == "steps"
+    tol = _tolerance(query)
+
+    def preds(v: int) -> list[tuple[int, float]]:
+        dv = dist[v]
+        out = []
+        for u, pos in cand.get(v, ()):
+            du = dist[u]
+            w = 1.0 if unit else float(weights[pos])
+            if du + w - dv <= tol and dv - du - w <= tol:
+                out.append((u, du))
+        out.sort()
+        return out
+
+    return preds
 
 
 def _scipy_nodes(query: RouteQuery, name: str) -> RouteResult:
@@ -155,17 +219,25 @@ def _scipy_nodes(query: RouteQuery, name: str) -> RouteResult:
     return make_result(query, name, route, expansions=expansions, extra={"tied_routes": n_tied})
 
 
-def _best_tied(query: RouteQuery, dist_of, closed: bytearray | None) -> tuple[list[int], int]:
+def _best_tied(query: RouteQuery, dist_of, closed: bytearray | None, recorded=None) -> tuple[list[int], int]:
     """The tied-optimal route with the lowest Eq. 20 index, and how many routes tie.
 
     ``dist_of(nodes)`` gives the search's distances of a list of node indices;
-    ``closed`` (or None: every node) marks the nodes whose distance is final.
+    ``closed`` (or None: every node) marks the nodes whose distance is final;
+    ``recorded(v)``, if given, lists v's tied predecessors as (node, distance), ascending,
+    from the search's own relaxations instead of reading v's neighbours afterwards.
     """
+    pcache = _tie_dag_preds(query, dist_of, closed, recorded)
+    return _rank_dag(query, pcache)
+
+
+def _tie_dag_preds(query: RouteQuery, dist_of, closed: bytearray | None, recorded=None):
+    """``preds(v)``: v's tied predecessors (ascending), cached; ``preds.dist`` holds the distances met."""
     g = query.graph
     indptr, indices, weights = g.indptr, g.indices, g.weights
     unit = query.objective.kind == "steps"
     tol = _tolerance(query)
-    start, goal = query.start, query.goal
+    start = query.start
     dcache: dict[int, float] = {}
     pcache: dict[int, list[int]] = {}
 
@@ -177,6 +249,13 @@ def _best_tied(query: RouteQuery, dist_of, closed: bytearray | None) -> tuple[li
         if v == start:
             pcache[v] = []
             return []
+        if recorded is not None:
+            ps = []
+            for u, du in recorded(v):
+                ps.append(u)
+                dcache[u] = du
+            pcache[v] = ps
+            return ps
         a, b = int(indptr[v]), int(indptr[v + 1])
         nb = indices[a:b].tolist()
         ds = dist_of(nb)
@@ -190,7 +269,17 @@ def _best_tied(query: RouteQuery, dist_of, closed: bytearray | None) -> tuple[li
         pcache[v] = ps  # nb is sorted, so is ps
         return ps
 
-    dcache[goal] = dist_of([goal])[0]
+    dcache[query.goal] = dist_of([query.goal])[0]
+    preds.dist = dcache  # type: ignore[attr-defined]
+    preds.cache = pcache  # type: ignore[attr-defined]
+    return preds
+
+
+def _rank_dag(query: RouteQuery, preds) -> tuple[list[int], int]:
+    """The ranking half of ``_best_tied``, over the DAG that ``preds`` spans back from the goal."""
+    g = query.graph
+    goal = query.goal
+    dcache, pcache = preds.dist, preds.cache
     # nodes on some tied route, found backwards from the goal (iteratively: routes can be long)
     seen = {goal}
     stack = [goal]
