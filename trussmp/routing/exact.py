@@ -111,12 +111,13 @@ def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = Tr
 def _astar_search(query: RouteQuery, use_h: bool, record: bool):
     """The heap search of ``_astar_nodes``: (best, dist, closed, parent, candidates, expansions).
 
-    With ``record`` it drains the plateau f == best and keeps, for every reached node v,
-    (u, CSR position in u's row) of the relaxations u -> v that may tie
-    with v's final distance: each one whose cost came within the tie tolerance of v's
-    distance at the time, the list reset whenever v's distance drops by more than the
-    tolerance (every earlier entry then lies above it). ``parent`` is kept only without
-    ``record``. A time-out gives expansions < 0.
+    With ``record`` it drains the plateau f == best and keeps, as candidates = (last, more),
+    (u, CSR position in u's row) of every relaxation u -> v that may tie with v's final
+    distance: v's latest improvement, the improvement it replaced when that was by no more
+    than the tie tolerance, and every relaxation that came within the tolerance of v's
+    distance at the time (v's distance only drops, so nothing that can tie is missed; the
+    exact test is left to ``_recorded_preds``). ``parent`` is kept only without ``record``:
+    the hot loop pays one extra comparison per relaxation. A time-out gives expansions < 0.
     """
     g = query.graph
     indptr, indices, weights = g.indptr, g.indices, g.weights
@@ -127,7 +128,9 @@ def _astar_search(query: RouteQuery, use_h: bool, record: bool):
     dist = [inf] * g.n_nodes  # flat lists: cheaper than dicts or numpy scalars in the loop
     dist[start] = 0.0
     parent = {start: -1}
-    cand: dict[int, list[tuple[int, int]]] = {start: []}
+    last: dict[int, tuple[int, int]] = {}  # v -> (u, CSR position in u's row) of v's latest improvement
+    more: dict[int, list[tuple[int, int]]] = {}  # v -> other relaxations that came within the tolerance
+    cand = (last, more)
     closed = bytearray(g.n_nodes)
     heap = [(0.0 if h is None else float(h[start]), 0.0, start)]
     push, pop = heapq.heappush, heapq.heappop
@@ -155,16 +158,18 @@ def _astar_search(query: RouteQuery, use_h: bool, record: bool):
         hs = h[nb].tolist() if h is not None else None
         if record:
             for k, v in enumerate(nb.tolist()):
-                nd, dv = nds[k], dist[v]
+                nd = nds[k]
+                dv = dist[v]
+                if nd - dv > tol:  # the common case: no better, no tie
+                    continue
                 if nd < dv and not closed[v]:
+                    if nd >= dv - tol:  # a rounding-level improvement: the previous best may still tie
+                        more.setdefault(v, []).append(last[v])
                     dist[v] = nd
+                    last[v] = (u, a + k)
                     push(heap, (nd if hs is None else nd + hs[k], nd, v))
-                    if nd < dv - tol:
-                        cand[v] = [(u, a + k)]
-                    else:
-                        cand[v].append((u, a + k))
-                elif nd <= dv + tol:
-                    cand[v].append((u, a + k))
+                else:
+                    more.setdefault(v, []).append((u, a + k))
         else:
             for k, v in enumerate(nb.tolist()):
                 nd = nds[k]
@@ -175,7 +180,7 @@ def _astar_search(query: RouteQuery, use_h: bool, record: bool):
     return best, dist, closed, parent, cand, expansions
 
 
-def _recorded_preds(query: RouteQuery, dist: list[float], cand: dict[int, list[tuple[int, int]]]):
+def _recorded_preds(query: RouteQuery, dist: list[float], cand: tuple[dict, dict]):
     """Tied predecessors of v from the search's recorded relaxations, judged exactly as the walk-back judges them.
 
     Every recorded entry is a step from an expanded (closed) node; the graph is symmetric,
@@ -185,11 +190,13 @@ def _recorded_preds(query: RouteQuery, dist: list[float], cand: dict[int, list[t
     weights = g.weights
     unit = query.objective.kind == "steps"
     tol = _tolerance(query)
+    last, more = cand
 
     def preds(v: int) -> list[tuple[int, float]]:
         dv = dist[v]
         out = []
-        for u, pos in cand.get(v, ()):
+        first = last.get(v)
+        for u, pos in ([first] if first else []) + more.get(v, []):
             du = dist[u]
             w = 1.0 if unit else float(weights[pos])
             if du + w - dv <= tol and dv - du - w <= tol:
