@@ -94,8 +94,17 @@ def large_case(bays: int, levels: int, reference: bool) -> dict:
     n = truss.n_nodes
     reps = 3
     astar = timed(lambda: tm.plan_route(g, 1, n, "astar"), reps)
-    ranked = timed(lambda: _astar_nodes(make_query(g, 1, n), "astar", True, rank_ties=True), reps)
-    unranked = timed(lambda: _astar_nodes(make_query(g, 1, n), "astar", True, rank_ties=False), reps)
+    # what ranking costs: the same query with and without it, alternated, CPU time of each call
+    tie_reps = 31 if n < 500_000 else 11
+    query = make_query(g, 1, n)
+    ranked, unranked, ranked_cpu, unranked_cpu = [], [], [], []
+    for _ in range(tie_reps):
+        for rank, walls, cpus in ((True, ranked, ranked_cpu), (False, unranked, unranked_cpu)):
+            w0, k0 = time.perf_counter(), cpu()
+            _astar_nodes(query, "astar", True, rank_ties=rank)
+            cpus.append(cpu() - k0)
+            walls.append(time.perf_counter() - w0)
+    tie_ratio = spread([a / b - 1 for a, b in zip(ranked_cpu, unranked_cpu)])
     dij = timed(lambda: tm.plan_route(g, 1, n, "dijkstra"), reps)
     ref_dij = timed(lambda: scipy_dijkstra(g.csr, directed=True, indices=0), reps)
     d = tm.plan_route(g, 1, n, "dijkstra")
@@ -104,7 +113,11 @@ def large_case(bays: int, levels: int, reference: bool) -> dict:
     return {"nodes": n, "struts": truss.n_struts, "steps": g.n_steps, "gen_s": gen, "graph_s": t2 - t1,
             "graph_cpu_s": c2 - c1, "astar_first_s": t3 - t2, "astar_first_cpu_s": c3 - c2,
             "astar_median_s": med(astar), "astar_ranked_s": med(ranked),
-            "astar_unranked_s": med(unranked), "dijkstra_s": med(dij), "scipy_dijkstra_s": med(ref_dij),
+            "astar_unranked_s": med(unranked), "astar_ranked_cpu_s": med(ranked_cpu),
+            "astar_unranked_cpu_s": med(unranked_cpu), "tie_reps": tie_reps,
+            "tie_overhead_cpu": med(ranked_cpu) / med(unranked_cpu) - 1,
+            "tie_pair_q1": tie_ratio["q1"], "tie_pair_q3": tie_ratio["q3"],
+            "dijkstra_s": med(dij), "scipy_dijkstra_s": med(ref_dij),
             "route_steps": first.steps, "tied_routes": first.extra.get("tied_routes", 1),
             "route_length_m": first.length, "expansions": first.expansions,
             "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20}
@@ -140,6 +153,7 @@ def sweep_speed(repeats: int, seeds: int) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--sizes", help="prisms to run as BAYSxLEVELS,... (default: all four)")
     ap.add_argument("--case", nargs=2, type=int, help=argparse.SUPPRESS)
     ap.add_argument("--reference", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -148,6 +162,9 @@ def main() -> None:
         return
     rows = paper_queries(5 if args.quick else 15)
     sizes = [(100, 2), (300, 2)] if args.quick else [(100, 2), (300, 2), (707, 2), (224, 20)]
+    if args.sizes:
+        sizes = [tuple(map(int, s.split("x"))) for s in args.sizes.split(",")]
+    load_start = os.getloadavg()[0]
     big = []
     for bays, levels in sizes:
         runs, refs = [], []
@@ -156,7 +173,8 @@ def main() -> None:
             refs.append(subprocess_case(bays, levels, True))
         row = runs[0] | {"runs": len(runs), "case": f"prism {bays}x{bays}x{levels}"}
         for key in ("gen_s", "graph_s", "graph_cpu_s", "astar_first_s", "astar_first_cpu_s", "astar_median_s",
-                    "astar_ranked_s", "astar_unranked_s",
+                    "astar_ranked_s", "astar_unranked_s", "astar_ranked_cpu_s", "astar_unranked_cpu_s",
+                    "tie_overhead_cpu", "tie_pair_q1", "tie_pair_q3",
                     "dijkstra_s", "scipy_dijkstra_s", "peak_rss_gb"):
             row[key] = statistics.median(x[key] for x in runs)
         row["ref_s"] = statistics.median(x["ref_s"] for x in refs)
@@ -170,15 +188,19 @@ def main() -> None:
         row["ref_s_min"], row["ref_s_max"] = min(x["ref_s"] for x in refs), max(x["ref_s"] for x in refs)
         row["dijkstra_ratio"] = statistics.median(x["dijkstra_s"] / x["scipy_dijkstra_s"] for x in runs)
         row["tie_overhead"] = statistics.median(x["astar_ranked_s"] / x["astar_unranked_s"] - 1 for x in runs)
+        row["tie_overhead_cpu_min"] = min(x["tie_overhead_cpu"] for x in runs)
+        row["tie_overhead_cpu_max"] = max(x["tie_overhead_cpu"] for x in runs)
         big.append(row)
     sw = sweep_speed(3, 2 if args.quick else 8)
     write_csv(RESULTS / "routes_paper.csv", rows)
     write_csv(RESULTS / "routes_large.csv", big)
     lines = ["# Exact route planning speed", "",
              f"Machine: {machine()}. {versions('numpy', 'scipy')}. The machine was shared with other work "
-             f"while this ran (load average at the end: {os.getloadavg()[0]:.1f}), so absolute times are "
+             f"while this ran (1-minute load average {load_start:.1f} at the start, "
+             f"{os.getloadavg()[0]:.1f} at the end), so absolute times are "
              "inflated and noisy; compare the ratios, each measured against its reference in the same run.",
-             f"Command: `python benchmarks/bench_routes.py{' --quick' if args.quick else ''}`. "
+             f"Command: `python benchmarks/bench_routes.py{' --quick' if args.quick else ''}"
+             f"{' --sizes ' + args.sizes if args.sizes else ''}`. "
              "Deterministic inputs (no seeds involved, except the sweep's seeds 0..n-1).", "",
              "## Paper truss, 9 -> 21, reach (0, 1.41] m: time per query in-process (us)", "",
              "Each repeat times 200 queries; the table gives median [q1, q3] and min-max over repeats.", "",
@@ -213,14 +235,21 @@ def main() -> None:
               "Dijkstra = `plan_route(..., \"dijkstra\")` (scipy's single-source distance field, then the exact "
               "tie pass on the shortest-path DAG, validation and result); scipy = "
               "`scipy.sparse.csgraph.dijkstra(graph.csr, indices=start)` alone, same process. A* ranked / "
-              "unranked: the same search with the Eq. 20 tie ranking, and stopping at the goal with whichever "
-              "tied route it met first (medians of 3). Both give the same route.", "",
-              "| truss | Dijkstra (s) | scipy (s) | Dijkstra / scipy | A* ranked (s) | A* unranked (s) | "
-              "ranking overhead | tied routes |", "|---|---|---|---|---|---|---|---|"]
+              "unranked: the same search with the Eq. 20 tie ranking (plateau drained, tied predecessors "
+              "recorded during the search, DAG ranked), and stopping at the goal with whichever tied route it "
+              f"met first; the two alternate on one query object in each process ({big[0]['tie_reps']} pairs "
+              "at up to 181k nodes, 11 at 1M). Overhead = median ranked CPU time / median unranked CPU time - 1 "
+              "(median over the processes, min-max over them); q1-q3 = quartiles of the per-pair ratio in the "
+              "first process; wall = the same from wall-clock medians.", "",
+              "| truss | Dijkstra (s) | scipy (s) | Dijkstra / scipy | A* ranked, CPU (s) | A* unranked, CPU (s) | "
+              "ranking overhead, CPU | min-max | per-pair q1-q3 | overhead, wall | tied routes |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for b in big:
         lines.append(f"| {b['case']} | {b['dijkstra_s']:.3f} | {b['scipy_dijkstra_s']:.3f} | "
-                     f"{b['dijkstra_ratio']:.2f} | {b['astar_ranked_s']:.4f} | {b['astar_unranked_s']:.4f} | "
-                     f"{b['tie_overhead'] * 100:+.0f} % | {b['tied_routes']} |")
+                     f"{b['dijkstra_ratio']:.2f} | {b['astar_ranked_cpu_s']:.4f} | {b['astar_unranked_cpu_s']:.4f} | "
+                     f"{b['tie_overhead_cpu'] * 100:+.1f} % | {b['tie_overhead_cpu_min'] * 100:+.1f} to "
+                     f"{b['tie_overhead_cpu_max'] * 100:+.1f} % | {b['tie_pair_q1'] * 100:+.0f} to "
+                     f"{b['tie_pair_q3'] * 100:+.0f} % | {b['tie_overhead'] * 100:+.0f} % | {b['tied_routes']} |")
     lines += ["", "## A seeded sweep on 1 and 2 worker processes", "",
               f"{sw['jobs']} seeded runs (Table 3's four planner variants at Nc = N = 10, 20, 30, paper truss "
               f"9 -> 21, seeds 0..{sw['jobs'] // 12 - 1}) through `trussmp.sweep.run_sweep`, `workers=1` and "

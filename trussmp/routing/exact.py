@@ -425,19 +425,22 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
 
     # branch and bound: an upper bound from a few greedy tied routes (each keeps to one height)
     upper = math.inf
-
-    def nearest_height(cands: list[int], z: float) -> int:
-        if len(cands) == 1:
-            return cands[0]
-        return min(cands, key=lambda v: (abs(zi[v] - z), v))
-
     for z_ref in {zi[s0], zi[query.goal]}:
         route = [s0]
-        while succ[route[-1]]:
-            route.append(nearest_height(succ[route[-1]], z_ref))
+        cands = succ[s0]
+        while cands:
+            pick = cands[0]
+            if len(cands) > 1:  # the successor nearest in height, then the smallest index
+                best_d = abs(zi[pick] - z_ref)
+                for c in cands[1:]:
+                    dc = abs(zi[c] - z_ref)
+                    if dc < best_d:
+                        pick, best_d = c, dc
+            route.append(pick)
+            cands = succ[pick]
         zs = [zi[v] for v in route]
         turns = sum(turned(a, b, c) for a, b, c in zip(route, route[1:], route[2:]))
-        sl = sum(li.get(e, 0) for e in zip(route, route[1:]))
+        sl = sum(li.get(e, 0) for e in zip(route, route[1:])) if with_length else 0
         upper = min(upper, index_of(len(zs), sum(zs), sum(z * z for z in zs), sl, turns))
     bound = upper + 10.0 ** (1 - _INDEX_DIGITS)  # a margin above the rounding of the comparison
     # most nodes any completion from v can still add: the height spread of a prefix can shrink
@@ -447,18 +450,27 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
     less = dict.fromkeys(nodes, 0)
     zlo: dict[int, float] = {}
     zhi: dict[int, float] = {}
+    inf = math.inf
     for u in reversed(order):
         su = succ[u]
         if su:
-            mo, le = -1, math.inf
-            lo, hi = math.inf, -math.inf
+            mo, le = -1, inf
+            lo, hi = inf, -inf
             for v in su:
                 mv, lv, z = more[v], less[v], zi[v]
-                mo = mv if mv > mo else mo
-                le = lv if lv < le else le
+                if mv > mo:
+                    mo = mv
+                if lv < le:
+                    le = lv
                 zl, zh = zlo.get(v, z), zhi.get(v, z)
-                lo = min(lo, z, zl)
-                hi = max(hi, z, zh)
+                if z < lo:
+                    lo = z
+                if zl < lo:
+                    lo = zl
+                if z > hi:
+                    hi = z
+                if zh > hi:
+                    hi = zh
             more[u], less[u] = 1 + mo, 1 + int(le)
             zlo[u], zhi[u] = lo, hi
 
@@ -468,6 +480,7 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
         The m nodes still to come lie within [zlo, zhi]; the spread is least with all of them
         at the prefix mean clamped to that interval: var = var_p n/N + n m d^2 / N^2 (N = n + m,
         d = how far the mean lies outside the interval), minimised over the possible m.
+        The DP below inlines the cases with one or no m to consider.
         """
         var_p = (n1 * s2v - s1v * s1v) / (n1 * n1)  # exact integers, one rounding
         lo, hi = less[v], more[v]
@@ -490,28 +503,54 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
     states: dict[int, dict[tuple, tuple[int, Any]]] = {v: {} for v in nodes}
     states[s0][(-1, 1, zi[s0], zi[s0] ** 2, 0)] = (0, (idmap[s0], None))
     scale = wts.j * 1000 / dz
+    wk, wi = wts.k, wts.i * 1000
+    sqrt = math.sqrt
+    length_term = None if with_length else wi * best_length
     for u in order:  # ascending distance from the start: a topological order of the DAG
         here = states[u] if u == query.goal else states.pop(u)
         if not here:
             continue
-        by_prev: dict[int, list] = {}
-        for (pu, *sig), val in here.items():
-            by_prev.setdefault(pu, []).append((sig, val))
+        items = list(here.items())
         for v in succ[u]:
             nxt = states[v]
             zv, lv, idv = zi[v], li.get((u, v), 0), idmap[v]
-            for pu, group in by_prev.items():
-                turn = pu >= 0 and turned(pu, u, v)
-                for (n, s1, s2, sl), (t, prefix) in group:
-                    n1, s1v, s2v, slv, tv = n + 1, s1 + zv, s2 + zv * zv, sl + lv, t + turn
-                    lower = wts.k * tv + scale * sd_floor(n1, s1v, s2v, v)
-                    lower += wts.i * 1000 * (slv / dl if with_length else best_length)
-                    if lower > bound:
-                        continue
-                    key = (u, n1, s1v, s2v, slv)
-                    old = nxt.get(key)
-                    if old is None or tv < old[0] or (tv == old[0] and _spelled((idv, prefix)) < _spelled(old[1])):
-                        nxt[key] = (tv, (idv, prefix))
+            zz = zv * zv
+            sb = seg[u, v]
+            lo_m, hi_m = less[v], more[v]
+            zl_v, zh_v = zlo.get(v, 0), zhi.get(v, 0)
+            for (pu, n, s1, s2, sl), (t, prefix) in items:
+                tv = t
+                if pu >= 0:
+                    sa = seg[pu, u]
+                    if (sa[0] * sb[0] + sa[1] * sb[1] + sa[2] * sb[2]) / (sa[3] * sb[3]) < cos_tol:
+                        tv += 1
+                n1, s1v, s2v, slv = n + 1, s1 + zv, s2 + zz, sl + lv
+                # sd_floor(n1, s1v, s2v, v), inlined where it has one or no m to consider
+                var_p = (n1 * s2v - s1v * s1v) / (n1 * n1)
+                if hi_m == 0:
+                    sd = sqrt(var_p) if var_p > 0.0 else 0.0
+                else:
+                    mean = s1v / n1
+                    d = zl_v - mean
+                    e = mean - zh_v
+                    if e > d:
+                        d = e
+                    if d == 0.0 or d < 0.0 or hi_m - lo_m > 8:
+                        x = var_p * n1 / (n1 + hi_m)
+                        sd = sqrt(x) if x > 0.0 else 0.0
+                    elif lo_m == hi_m:
+                        x = var_p * n1 / (n1 + lo_m) + n1 * lo_m * d * d / (n1 + lo_m) ** 2
+                        sd = sqrt(x) if x > 0.0 else 0.0
+                    else:
+                        sd = sd_floor(n1, s1v, s2v, v)
+                lower = wk * tv + scale * sd
+                lower += wi * (slv / dl) if length_term is None else length_term
+                if lower > bound:
+                    continue
+                key = (u, n1, s1v, s2v, slv)
+                old = nxt.get(key)
+                if old is None or tv < old[0] or (tv == old[0] and _spelled((idv, prefix)) < _spelled(old[1])):
+                    nxt[key] = (tv, (idv, prefix))
     ranked = [(round(index_of(n, s1, s2, sl, t), _INDEX_DIGITS), prefix)
               for (_, n, s1, s2, sl), (t, prefix) in states[query.goal].items()]
     assert ranked  # the goal lies on the DAG of shortest routes
