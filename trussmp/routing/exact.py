@@ -192,15 +192,27 @@ def _recorded_preds(query: RouteQuery, dist: list[float], cand: tuple[dict, dict
     tol = _tolerance(query)
     last, more = cand
 
-    def preds(v: int) -> list[tuple[int, float]]:
+    def preds(v: int, dcache: dict[int, float]) -> list[int]:
         dv = dist[v]
-        out = []
         first = last.get(v)
-        for u, pos in ([first] if first else []) + more.get(v, []):
+        cands = more.get(v)
+        if cands is None:  # one candidate: the usual case
+            if first is None:
+                return []
+            u, pos = first
             du = dist[u]
             w = 1.0 if unit else float(weights[pos])
             if du + w - dv <= tol and dv - du - w <= tol:
-                out.append((u, du))
+                dcache[u] = du
+                return [u]
+            return []
+        out = []
+        for u, pos in ([first] if first else []) + cands:
+            du = dist[u]
+            w = 1.0 if unit else float(weights[pos])
+            if du + w - dv <= tol and dv - du - w <= tol:
+                out.append(u)
+                dcache[u] = du
         out.sort()
         return out
 
@@ -231,8 +243,9 @@ def _best_tied(query: RouteQuery, dist_of, closed: bytearray | None, recorded=No
 
     ``dist_of(nodes)`` gives the search's distances of a list of node indices;
     ``closed`` (or None: every node) marks the nodes whose distance is final;
-    ``recorded(v)``, if given, lists v's tied predecessors as (node, distance), ascending,
-    from the search's own relaxations instead of reading v's neighbours afterwards.
+    ``recorded(v, distances)``, if given, lists v's tied predecessors (ascending) from the
+    search's own relaxations, and enters their distances, instead of reading v's
+    neighbours afterwards.
     """
     pcache = _tie_dag_preds(query, dist_of, closed, recorded)
     return _rank_dag(query, pcache)
@@ -257,11 +270,7 @@ def _tie_dag_preds(query: RouteQuery, dist_of, closed: bytearray | None, recorde
             pcache[v] = []
             return []
         if recorded is not None:
-            ps = []
-            for u, du in recorded(v):
-                ps.append(u)
-                dcache[u] = du
-            pcache[v] = ps
+            ps = pcache[v] = recorded(v, dcache)
             return ps
         a, b = int(indptr[v]), int(indptr[v + 1])
         nb = indices[a:b].tolist()
@@ -393,17 +402,21 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
     zs_list = g.xyz[nodes, 2].tolist()
     dz = _exact_scale(zs_list)
     zi = {v: int(z * dz) for v, z in zip(nodes, zs_list)}
-    # the DAG's edges u -> v in one array pass: the same IEEE operations, in the same order,
-    # as the scalar sqrt(dx*dx + dy*dy + dz*dz), so every length is bit-identical
-    ends = [(u, v) for v in nodes for u in preds(v)]
-    ev = np.array(ends, dtype=np.intp).reshape(-1, 2)
-    dxyz = g.xyz[ev[:, 1]] - g.xyz[ev[:, 0]]
-    dx, dy, dzv = dxyz[:, 0], dxyz[:, 1], dxyz[:, 2]
-    lens = np.sqrt(dx * dx + dy * dy + dzv * dzv)
-    seg: dict[tuple[int, int], tuple[float, float, float, float]] = dict(
-        zip(ends, zip(dx.tolist(), dy.tolist(), dzv.tolist(), lens.tolist())))
+    # the DAG's edges u -> v: (dx, dy, dz, sqrt(dx*dx + dy*dy + dz*dz)), each a correctly rounded
+    # IEEE operation, so every length is bit-identical to route_metrics' array pass
+    pos = dict(zip(nodes, g.xyz[nodes].tolist()))
+    ends = []
+    seg: dict[tuple[int, int], tuple[float, float, float, float]] = {}
+    sqrt = math.sqrt
+    for v in nodes:
+        xv, yv, zv = pos[v]
+        for u in preds(v):
+            xu, yu, zu = pos[u]
+            dx, dy, dzv = xv - xu, yv - yu, zv - zu
+            seg[u, v] = (dx, dy, dzv, sqrt(dx * dx + dy * dy + dzv * dzv))
+            ends.append((u, v))
     if with_length:
-        len_list = lens.tolist()
+        len_list = [seg[e][3] for e in ends]
         dl = _exact_scale(len_list)
         li = {e: int(x * dl) for e, x in zip(ends, len_list)}
     else:
@@ -504,7 +517,6 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
     states[s0][(-1, 1, zi[s0], zi[s0] ** 2, 0)] = (0, (idmap[s0], None))
     scale = wts.j * 1000 / dz
     wk, wi = wts.k, wts.i * 1000
-    sqrt = math.sqrt
     length_term = None if with_length else wi * best_length
     for u in order:  # ascending distance from the start: a topological order of the DAG
         here = states[u] if u == query.goal else states.pop(u)
