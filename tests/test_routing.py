@@ -248,34 +248,34 @@ def test_search_without_ranking_finds_an_optimum(paper_graph):
 @given(random_query(), st.sampled_from(["length", "steps"]))
 def test_ranking_dp_equals_listing_every_route(q, objective):
     """The bounded DP over the tie DAG and the one-by-one listing of tied routes pick the same route."""
-    from trussmp.routing import exact
+    from trussmp.routing import ties
 
     t, s, g, hi = q
     graph = build_step_graph(t, 0, hi)
     if not graph.connected(t.index(s), t.index(g)):
         return
-    saved = exact._ENUMERATE_MAX
+    saved = ties._ENUMERATE_MAX
     try:
-        exact._ENUMERATE_MAX = 0
+        ties._ENUMERATE_MAX = 0
         dp = plan_route(graph, s, g, "astar", objective=objective)
-        exact._ENUMERATE_MAX = 10**9
+        ties._ENUMERATE_MAX = 10**9
         listed = plan_route(graph, s, g, "astar", objective=objective)
     finally:
-        exact._ENUMERATE_MAX = saved
+        ties._ENUMERATE_MAX = saved
     assert dp.nodes == listed.nodes and dp.extra == listed.extra
 
 
 
 def check_recorded_ties(graph, s, g, objective):
     """A* run with search-time tie predecessors and with the walk-back: same DAG, same route."""
-    from trussmp.routing import exact, make_query
+    from trussmp.routing import exact, make_query, ties
 
     query = make_query(graph, s, g, objective=objective)
     best, dist, closed, _, cand, expansions = exact._astar_search(query, True, True)
     assert expansions >= 0 and best < float("inf")
     dist_of = lambda nbrs: [dist[x] for x in nbrs]  # noqa: E731
-    recorded = exact._tie_dag_preds(query, dist_of, closed, exact._recorded_preds(query, dist, cand))
-    walked = exact._tie_dag_preds(query, dist_of, closed)
+    recorded = ties._tie_dag_preds(query, dist_of, closed, exact._recorded_preds(query, dist, cand))
+    walked = ties._tie_dag_preds(query, dist_of, closed)
     stack, seen = [query.goal], {query.goal}
     while stack:  # every node of the tie DAG, found by the walk-back
         v = stack.pop()

@@ -18,8 +18,8 @@ goal (the tied predecessors of ``v`` are the neighbours ``u`` with
 Dijkstra reads them from the neighbours of scipy's distance field afterwards) and
 returns the tied route with the lowest Eq. 20 index (then the smallest node ids) —
 or, with too many ties to rank, the one through the smallest-id tied predecessors.
-The DAG is the same whichever search filled ``dist``, so A* and Dijkstra agree
-route for route.
+The ranking lives in ``ties.py``. The DAG is the same whichever search filled
+``dist``, so A* and Dijkstra agree route for route.
 """
 
 from __future__ import annotations
@@ -27,23 +27,18 @@ from __future__ import annotations
 import heapq
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from scipy.sparse.csgraph import dijkstra as _scipy_dijkstra
 
-from .base import IndexWeights, RouteQuery, RouteResult, Status, make_result
+from .base import RouteQuery, RouteResult, Status, make_result
+from .ties import TIE_BREAK_MAX_WORK, _best_tied, _tolerance
+
+__all__ = ["TIE_BREAK_MAX_WORK", "ExactOptions", "astar", "dijkstra"]
 
 _CHECK_EVERY = 4096
-#: ranking of equal-cost routes is skipped when (tied routes x route length) exceeds this
-TIE_BREAK_MAX_WORK = 50_000
-_TIE_RTOL = 1e-12
-#: up to this many tied routes are listed and ranked one by one; more go through the DP
-_ENUMERATE_MAX = 16
 #: A* takes the tied predecessors from its own relaxations (False: walks the neighbours back afterwards)
 RECORD_TIES = True
-#: Eq. 20 indices (mm-scaled, ~10^2..10^5) that agree to this many decimals rank as equal
-_INDEX_DIGITS = 6
 
 
 @dataclass(frozen=True)
@@ -62,13 +57,6 @@ def _heuristic(query: RouteQuery, use: bool) -> np.ndarray | None:
     h = np.sqrt(np.einsum("ij,ij->i", d, d))
     h *= scale
     return h
-
-
-def _tolerance(query: RouteQuery) -> float:
-    """Absolute slack under which two costs count as equal: costs are sums of a few hundred terms at most."""
-    g = query.graph
-    span = 4 * float(np.linalg.norm(g.xyz[query.goal] - g.xyz[query.start]))
-    return _TIE_RTOL * max(1.0, span / (g.reach_max if query.objective.kind == "steps" else 1.0))
 
 
 def _time_out(query: RouteQuery, name: str, expansions: int, where: str = "") -> RouteResult:
@@ -236,349 +224,6 @@ def _scipy_nodes(query: RouteQuery, name: str) -> RouteResult:
         return _time_out(query, name, expansions, " (checked after the distance field)")
     route, n_tied = _best_tied(query, lambda nbrs: dist[nbrs].tolist(), None)
     return make_result(query, name, route, expansions=expansions, extra={"tied_routes": n_tied})
-
-
-def _best_tied(query: RouteQuery, dist_of, closed: bytearray | None, recorded=None) -> tuple[list[int], int]:
-    """The tied-optimal route with the lowest Eq. 20 index, and how many routes tie.
-
-    ``dist_of(nodes)`` gives the search's distances of a list of node indices;
-    ``closed`` (or None: every node) marks the nodes whose distance is final;
-    ``recorded(v, distances)``, if given, lists v's tied predecessors (ascending) from the
-    search's own relaxations, and enters their distances, instead of reading v's
-    neighbours afterwards.
-    """
-    pcache = _tie_dag_preds(query, dist_of, closed, recorded)
-    return _rank_dag(query, pcache)
-
-
-def _tie_dag_preds(query: RouteQuery, dist_of, closed: bytearray | None, recorded=None):
-    """``preds(v)``: v's tied predecessors (ascending), cached; ``preds.dist`` holds the distances met."""
-    g = query.graph
-    indptr, indices, weights = g.indptr, g.indices, g.weights
-    unit = query.objective.kind == "steps"
-    tol = _tolerance(query)
-    start = query.start
-    dcache: dict[int, float] = {}
-    pcache: dict[int, list[int]] = {}
-
-    def preds(v: int) -> list[int]:
-        """Tied predecessors of v, ascending index."""
-        ps = pcache.get(v)
-        if ps is not None:
-            return ps
-        if v == start:
-            pcache[v] = []
-            return []
-        if recorded is not None:
-            ps = pcache[v] = recorded(v, dcache)
-            return ps
-        a, b = int(indptr[v]), int(indptr[v + 1])
-        nb = indices[a:b].tolist()
-        ds = dist_of(nb)
-        ws = [1.0] * (b - a) if unit else weights[a:b].tolist()
-        dv = dcache[v]
-        ps = []
-        for u, du, w in zip(nb, ds, ws):
-            if du + w - dv <= tol and dv - du - w <= tol and (closed is None or closed[u]):
-                ps.append(u)
-                dcache[u] = du
-        pcache[v] = ps  # nb is sorted, so is ps
-        return ps
-
-    dcache[query.goal] = dist_of([query.goal])[0]
-    preds.dist = dcache  # type: ignore[attr-defined]
-    preds.cache = pcache  # type: ignore[attr-defined]
-    return preds
-
-
-def _rank_dag(query: RouteQuery, preds) -> tuple[list[int], int]:
-    """The ranking half of ``_best_tied``, over the DAG that ``preds`` spans back from the goal."""
-    g = query.graph
-    goal = query.goal
-    dcache, pcache = preds.dist, preds.cache
-    # nodes on some tied route, found backwards from the goal (iteratively: routes can be long)
-    seen = {goal}
-    stack = [goal]
-    while stack:
-        for p in preds(stack.pop()):
-            if p not in seen:
-                seen.add(p)
-                stack.append(p)
-    # the first route: smallest-index tied predecessor at each node
-    rev = [goal]
-    while ps := preds(rev[-1]):
-        rev.append(ps[0])
-    first = rev[::-1]
-    if all(len(pcache[v]) <= 1 for v in seen):  # the DAG is one path
-        return first, 1
-    cap = TIE_BREAK_MAX_WORK // max(1, len(first)) + 1
-    count: dict[int, int] = {}
-    order = sorted(seen, key=dcache.__getitem__)  # tied predecessors are strictly closer to the start
-    for v in order:
-        ps = preds(v)
-        count[v] = 1 if not ps else min(cap, sum(count[p] for p in ps))
-    total = count[goal]
-    if total <= 1:
-        return first, total
-    ids = g.truss.node_ids
-    if total >= cap:
-        # too many to rank: follow the smallest-id tied predecessor back from the goal,
-        # which does not depend on the search order either
-        rev = [goal]
-        while ps := preds(rev[-1]):
-            rev.append(min(ps, key=lambda p: ids[p]))
-        return rev[::-1], total
-    best_length = math.fsum(math.dist(a, b) for a, b in zip(g.xyz[first[:-1]].tolist(), g.xyz[first[1:]].tolist()))
-    if total <= _ENUMERATE_MAX:
-        return _rank_enumerated(query, preds, best_length), total
-    return _rank_tied(query, preds, seen, order, best_length), total
-
-
-def _rank_enumerated(query: RouteQuery, preds, best_length: float) -> list[int]:
-    """The few-ties case of ``_rank_tied``: list the tied routes and rank each by the same exact index."""
-    g = query.graph
-    wts = IndexWeights()
-    with_length = query.objective.kind == "steps"
-    cos_tol = query.objective.cos_tol - 1e-12
-    routes: list[list[int]] = []
-    partial = [[query.goal]]
-    while partial:
-        rev = partial.pop()
-        ps = preds(rev[-1])
-        if not ps:
-            routes.append(rev[::-1])
-        partial.extend([*rev, p] for p in ps)
-    best_key = None
-    best_route: list[int] = []
-    for route in routes:
-        pos = g.xyz[route].tolist()
-        zs = [p[2] for p in pos]
-        dz = _exact_scale(zs)
-        zi = [int(z * dz) for z in zs]
-        n, s1, s2 = len(zi), sum(zi), sum(z * z for z in zi)
-        hsd = math.sqrt((n * s2 - s1 * s1) / (n * n)) / dz  # as in _rank_tied: the same value for any scale
-        seg = []
-        for a, b in zip(pos, pos[1:]):
-            d = (b[0] - a[0], b[1] - a[1], b[2] - a[2])
-            seg.append((*d, math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])))
-        turns = sum((s[0] * t[0] + s[1] * t[1] + s[2] * t[2]) / (s[3] * t[3]) < cos_tol for s, t in zip(seg, seg[1:]))
-        if with_length:
-            dl = _exact_scale([s[3] for s in seg])
-            length = sum(int(s[3] * dl) for s in seg) / dl
-        else:
-            length = best_length
-        index = wts.i * length * 1000 + wts.j * hsd * 1000 + wts.k * turns  # Eq. 20
-        key = (round(index, _INDEX_DIGITS), g.truss.node_ids[route].tolist())
-        if best_key is None or key < best_key:
-            best_key, best_route = key, route
-    return best_route
-
-
-def _exact_scale(values: list[float]) -> int:
-    """A power of two D such that every value * D is an integer (floats are dyadic rationals)."""
-    return max((v.as_integer_ratio()[1] for v in values), default=1)
-
-
-def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_length: float) -> list[int]:
-    """The tied route with the lowest (Eq. 20 index, node ids), by dynamic programming over the DAG.
-
-    Eq. 20 is I = i*L + j*h + k*T (L, h in mm). Along a route it depends only on the
-    node count n, the sums of the heights and of their squares (h^2 = S2/n - (S1/n)^2),
-    the turn count T and (for ``steps``, whose ties differ in length) the summed
-    length. Those sums are kept as exact integers (heights and lengths scaled by a
-    power of two), so routes with the same signature have bit-identical indices
-    whatever their order, and of those only the lexicographically smallest id prefix
-    can win; a state is (node, previous node, signature). The index is compared
-    to ``_INDEX_DIGITS`` decimals, so that rounding noise does not decide: routes whose
-    indices agree that far are ranked by their node ids. Turns are judged as
-    ``route_metrics`` judges them. Same answer as enumerating every tied route.
-    """
-    g = query.graph
-    wts = IndexWeights()
-    with_length = query.objective.kind == "steps"
-    cos_tol = query.objective.cos_tol - 1e-12
-    nodes = sorted(seen)
-    idmap = dict(zip(nodes, g.truss.node_ids[nodes].tolist()))
-    zs_list = g.xyz[nodes, 2].tolist()
-    dz = _exact_scale(zs_list)
-    zi = {v: int(z * dz) for v, z in zip(nodes, zs_list)}
-    # the DAG's edges u -> v: (dx, dy, dz, sqrt(dx*dx + dy*dy + dz*dz)), each a correctly rounded
-    # IEEE operation, so every length is bit-identical to route_metrics' array pass
-    pos = dict(zip(nodes, g.xyz[nodes].tolist()))
-    ends = []
-    seg: dict[tuple[int, int], tuple[float, float, float, float]] = {}
-    sqrt = math.sqrt
-    for v in nodes:
-        xv, yv, zv = pos[v]
-        for u in preds(v):
-            xu, yu, zu = pos[u]
-            dx, dy, dzv = xv - xu, yv - yu, zv - zu
-            seg[u, v] = (dx, dy, dzv, sqrt(dx * dx + dy * dy + dzv * dzv))
-            ends.append((u, v))
-    if with_length:
-        len_list = [seg[e][3] for e in ends]
-        dl = _exact_scale(len_list)
-        li = {e: int(x * dl) for e, x in zip(ends, len_list)}
-    else:
-        dl, li = 1, {}
-
-    def turned(a: int, b: int, c: int) -> bool:
-        s1, s2 = seg[a, b], seg[b, c]
-        return (s1[0] * s2[0] + s1[1] * s2[1] + s1[2] * s2[2]) / (s1[3] * s2[3]) < cos_tol
-
-    succ: dict[int, list[int]] = {v: [] for v in nodes}
-    for u, v in ends:  # v ascending, so every successor list is sorted
-        succ[u].append(v)
-    s0 = query.start
-
-    def index_of(n: int, s1: int, s2: int, sl: int, t: int) -> float:
-        hsd = math.sqrt((n * s2 - s1 * s1) / (n * n)) / dz  # exact integers, one correctly rounded division
-        length = sl / dl if with_length else best_length
-        return wts.i * length * 1000 + wts.j * hsd * 1000 + wts.k * t  # Eq. 20
-
-    # branch and bound: an upper bound from a few greedy tied routes (each keeps to one height)
-    upper = math.inf
-    for z_ref in {zi[s0], zi[query.goal]}:
-        route = [s0]
-        cands = succ[s0]
-        while cands:
-            pick = cands[0]
-            if len(cands) > 1:  # the successor nearest in height, then the smallest index
-                best_d = abs(zi[pick] - z_ref)
-                for c in cands[1:]:
-                    dc = abs(zi[c] - z_ref)
-                    if dc < best_d:
-                        pick, best_d = c, dc
-            route.append(pick)
-            cands = succ[pick]
-        zs = [zi[v] for v in route]
-        turns = sum(turned(a, b, c) for a, b, c in zip(route, route[1:], route[2:]))
-        sl = sum(li.get(e, 0) for e in zip(route, route[1:])) if with_length else 0
-        upper = min(upper, index_of(len(zs), sum(zs), sum(z * z for z in zs), sl, turns))
-    bound = upper + 10.0 ** (1 - _INDEX_DIGITS)  # a margin above the rounding of the comparison
-    # most nodes any completion from v can still add: the height spread of a prefix can shrink
-    # by adding points at its mean, at most to n / (n + m) of its variance
-    more = dict.fromkeys(nodes, 0)
-    # fewest nodes any completion adds, and the heights (scaled) every completion stays within
-    less = dict.fromkeys(nodes, 0)
-    zlo: dict[int, float] = {}
-    zhi: dict[int, float] = {}
-    inf = math.inf
-    for u in reversed(order):
-        su = succ[u]
-        if su:
-            mo, le = -1, inf
-            lo, hi = inf, -inf
-            for v in su:
-                mv, lv, z = more[v], less[v], zi[v]
-                if mv > mo:
-                    mo = mv
-                if lv < le:
-                    le = lv
-                zl, zh = zlo.get(v, z), zhi.get(v, z)
-                if z < lo:
-                    lo = z
-                if zl < lo:
-                    lo = zl
-                if z > hi:
-                    hi = z
-                if zh > hi:
-                    hi = zh
-            more[u], less[u] = 1 + mo, 1 + int(le)
-            zlo[u], zhi[u] = lo, hi
-
-    def sd_floor(n1: int, s1v: int, s2v: int, v: int) -> float:
-        """Lowest height spread (scaled) any completion of a prefix ending at v can reach.
-
-        The m nodes still to come lie within [zlo, zhi]; the spread is least with all of them
-        at the prefix mean clamped to that interval: var = var_p n/N + n m d^2 / N^2 (N = n + m,
-        d = how far the mean lies outside the interval), minimised over the possible m.
-        The DP below inlines the cases with one or no m to consider.
-        """
-        var_p = (n1 * s2v - s1v * s1v) / (n1 * n1)  # exact integers, one rounding
-        lo, hi = less[v], more[v]
-        if hi == 0:
-            return math.sqrt(max(0.0, var_p))
-        mean = s1v / n1
-        d = max(zlo[v] - mean, mean - zhi[v], 0.0)
-        if d == 0.0 or hi - lo > 8:
-            return math.sqrt(max(0.0, var_p * n1 / (n1 + hi)))
-        if lo == hi:  # one possible m: the same expression as below, without the generator
-            return math.sqrt(max(0.0, var_p * n1 / (n1 + lo) + n1 * lo * d * d / (n1 + lo) ** 2))
-        return math.sqrt(max(0.0, min(var_p * n1 / (n1 + m) + n1 * m * d * d / (n1 + m) ** 2
-                                      for m in range(lo, hi + 1))))
-
-    # state (prev, n, S1, S2, SL) -> (T, id prefix): of two states that differ only in T the one
-    # with fewer turns always ends with the lower index (k*T counts 0.1 per turn), so only the
-    # fewest turns are kept, and of those the lexicographically smallest prefix
-    # a prefix is kept as a chain (last id, chain of the rest): extending it costs O(1), and it is
-    # spelled out (ids from the start) only when two candidates for one state tie on turns
-    states: dict[int, dict[tuple, tuple[int, Any]]] = {v: {} for v in nodes}
-    states[s0][(-1, 1, zi[s0], zi[s0] ** 2, 0)] = (0, (idmap[s0], None))
-    scale = wts.j * 1000 / dz
-    wk, wi = wts.k, wts.i * 1000
-    length_term = None if with_length else wi * best_length
-    for u in order:  # ascending distance from the start: a topological order of the DAG
-        here = states[u] if u == query.goal else states.pop(u)
-        if not here:
-            continue
-        items = list(here.items())
-        for v in succ[u]:
-            nxt = states[v]
-            zv, lv, idv = zi[v], li.get((u, v), 0), idmap[v]
-            zz = zv * zv
-            sb = seg[u, v]
-            lo_m, hi_m = less[v], more[v]
-            zl_v, zh_v = zlo.get(v, 0), zhi.get(v, 0)
-            for (pu, n, s1, s2, sl), (t, prefix) in items:
-                tv = t
-                if pu >= 0:
-                    sa = seg[pu, u]
-                    if (sa[0] * sb[0] + sa[1] * sb[1] + sa[2] * sb[2]) / (sa[3] * sb[3]) < cos_tol:
-                        tv += 1
-                n1, s1v, s2v, slv = n + 1, s1 + zv, s2 + zz, sl + lv
-                # sd_floor(n1, s1v, s2v, v), inlined where it has one or no m to consider
-                var_p = (n1 * s2v - s1v * s1v) / (n1 * n1)
-                if hi_m == 0:
-                    sd = sqrt(var_p) if var_p > 0.0 else 0.0
-                else:
-                    mean = s1v / n1
-                    d = zl_v - mean
-                    e = mean - zh_v
-                    if e > d:
-                        d = e
-                    if d == 0.0 or d < 0.0 or hi_m - lo_m > 8:
-                        x = var_p * n1 / (n1 + hi_m)
-                        sd = sqrt(x) if x > 0.0 else 0.0
-                    elif lo_m == hi_m:
-                        x = var_p * n1 / (n1 + lo_m) + n1 * lo_m * d * d / (n1 + lo_m) ** 2
-                        sd = sqrt(x) if x > 0.0 else 0.0
-                    else:
-                        sd = sd_floor(n1, s1v, s2v, v)
-                lower = wk * tv + scale * sd
-                lower += wi * (slv / dl) if length_term is None else length_term
-                if lower > bound:
-                    continue
-                key = (u, n1, s1v, s2v, slv)
-                old = nxt.get(key)
-                if old is None or tv < old[0] or (tv == old[0] and _spelled((idv, prefix)) < _spelled(old[1])):
-                    nxt[key] = (tv, (idv, prefix))
-    ranked = [(round(index_of(n, s1, s2, sl, t), _INDEX_DIGITS), prefix)
-              for (_, n, s1, s2, sl), (t, prefix) in states[query.goal].items()]
-    assert ranked  # the goal lies on the DAG of shortest routes
-    low = min(r[0] for r in ranked)
-    best = min(_spelled(prefix) for index, prefix in ranked if index == low)
-    index_of_id = {nid: v for v, nid in idmap.items()}  # ids are unique: every DAG node has its own
-    return [index_of_id[nid] for nid in best]
-
-
-def _spelled(chain: Any) -> tuple[int, ...]:
-    """The ids of a prefix chain (last id, chain of the rest), from the start."""
-    out = []
-    while chain is not None:
-        out.append(chain[0])
-        chain = chain[1]
-    return tuple(reversed(out))
 
 
 def _search_turns(query: RouteQuery, name: str, use_h: bool) -> RouteResult:
