@@ -123,6 +123,13 @@ def large_case(bays: int, levels: int, reference: bool) -> dict:
             "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20}
 
 
+def tie_cap(row: dict) -> int:
+    """The tie count above which the exact planners stop ranking (see trussmp.routing.ties)."""
+    from trussmp.routing.ties import TIE_BREAK_MAX_WORK
+
+    return TIE_BREAK_MAX_WORK // (row["route_steps"] + 1) + 1
+
+
 def subprocess_case(bays: int, levels: int, reference: bool) -> dict:
     cmd = [sys.executable, __file__, "--case", str(bays), str(levels)] + (["--reference"] if reference else [])
     out = subprocess.run(cmd, check=True, capture_output=True, text=True)
@@ -249,7 +256,13 @@ def main() -> None:
                      f"{b['dijkstra_ratio']:.2f} | {b['astar_ranked_cpu_s']:.4f} | {b['astar_unranked_cpu_s']:.4f} | "
                      f"{b['tie_overhead_cpu'] * 100:+.1f} % | {b['tie_overhead_cpu_min'] * 100:+.1f} to "
                      f"{b['tie_overhead_cpu_max'] * 100:+.1f} % | {b['tie_pair_q1'] * 100:+.0f} to "
-                     f"{b['tie_pair_q3'] * 100:+.0f} % | {b['tie_overhead'] * 100:+.0f} % | {b['tied_routes']} |")
+                     f"{b['tie_pair_q3'] * 100:+.0f} % | {b['tie_overhead'] * 100:+.0f} % | {b['tied_routes']}"
+                     f"{' (cap)' if b['tied_routes'] >= tie_cap(b) else ''} |")
+    lines += ["", "tied routes = the count the tie pass saw, capped at TIE_BREAK_MAX_WORK / route nodes + 1; at the "
+              "cap (too many ties to rank by Eq. 20) the route is the one through the smallest-id tied "
+              "predecessors, so that row's overhead is the plateau drain, the recording and the counting alone."]
+    if args.sizes:
+        lines += ["", f"Prisms run: {args.sizes} (BAYSxLEVELS); the others of the full list were left out of this run."]
     lines += ["", "## A seeded sweep on 1 and 2 worker processes", "",
               f"{sw['jobs']} seeded runs (Table 3's four planner variants at Nc = N = 10, 20, 30, paper truss "
               f"9 -> 21, seeds 0..{sw['jobs'] // 12 - 1}) through `trussmp.sweep.run_sweep`, `workers=1` and "
