@@ -290,9 +290,10 @@ def check_recorded_ties(graph, s, g, objective):
     try:
         exact.RECORD_TIES = False
         old = plan_route(graph, s, g, "astar", objective=objective)
+        exact.RECORD_TIES = True
+        new = plan_route(graph, s, g, "astar", objective=objective)
     finally:
         exact.RECORD_TIES = saved
-    new = plan_route(graph, s, g, "astar", objective=objective)
     assert new.nodes == old.nodes and new.extra == old.extra
     return new, len(seen)
 

@@ -14,8 +14,8 @@ Dijkstra for ``length`` and ``steps`` takes its distance field from scipy's
 Optimal routes are often not unique (the paper truss has two of exactly
 4509.902 mm from 9 to 21). The tie pass walks the shortest-path DAG back from the
 goal (the tied predecessors of ``v`` are the neighbours ``u`` with
-``dist[u] + w(u, v) == dist[v]`` within rounding; A* records them as it relaxes,
-Dijkstra reads them from the neighbours of scipy's distance field afterwards) and
+``dist[u] + w(u, v) == dist[v]`` within rounding, read from the neighbours of the
+DAG's nodes afterwards; A* can record them as it relaxes instead, ``RECORD_TIES``) and
 returns the tied route with the lowest Eq. 20 index (then the smallest node ids) —
 or, with too many ties to rank, the one through the smallest-id tied predecessors.
 The ranking lives in ``ties.py``. The DAG is the same whichever search filled
@@ -37,8 +37,10 @@ from .ties import TIE_BREAK_MAX_WORK, _best_tied, _tolerance
 __all__ = ["TIE_BREAK_MAX_WORK", "ExactOptions", "astar", "dijkstra"]
 
 _CHECK_EVERY = 4096
-#: A* takes the tied predecessors from its own relaxations (False: walks the neighbours back afterwards)
-RECORD_TIES = True
+#: A* records the tied predecessors while it relaxes instead of reading the tie DAG's neighbours
+#: afterwards; the same routes either way, but one more comparison per relaxation cost more than
+#: the walk-back saved on 20k-181k-node prisms (benchmarks/bench_routes.py), so it is off
+RECORD_TIES = False
 
 
 @dataclass(frozen=True)
@@ -77,7 +79,7 @@ def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = Tr
     routes; without, it stops at the goal and returns the parent chain (kept for
     measuring what the ranking costs).
     """
-    found = _astar_search(query, use_h, rank_ties)
+    found = _astar_search(query, use_h, rank_ties, rank_ties and RECORD_TIES)
     if found is None:
         return _time_out(query, name, query.graph.n_nodes)
     best, dist, closed, parent, cand, expansions = found
@@ -96,10 +98,11 @@ def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = Tr
     return make_result(query, name, route, expansions=expansions, extra={"tied_routes": n_tied})
 
 
-def _astar_search(query: RouteQuery, use_h: bool, record: bool):
+def _astar_search(query: RouteQuery, use_h: bool, drain: bool, record: bool | None = None):
     """The heap search of ``_astar_nodes``: (best, dist, closed, parent, candidates, expansions).
 
-    With ``record`` it drains the plateau f == best and keeps, as candidates = (last, more),
+    With ``drain`` it drains the plateau f == best (so that every tied route is closed);
+    with ``record`` (default: ``drain``) it also keeps, as candidates = (last, more),
     (u, CSR position in u's row) of every relaxation u -> v that may tie with v's final
     distance: v's latest improvement, the improvement it replaced when that was by no more
     than the tie tolerance, and every relaxation that came within the tolerance of v's
@@ -125,6 +128,8 @@ def _astar_search(query: RouteQuery, use_h: bool, record: bool):
     expansions = 0
     best = inf
     tol = _tolerance(query)
+    if record is None:
+        record = drain
     while heap:
         f, gu, u = pop(heap)
         if f > best + tol:
@@ -133,7 +138,7 @@ def _astar_search(query: RouteQuery, use_h: bool, record: bool):
             continue
         if u == goal:
             best = gu
-            if not record:
+            if not drain:
                 break
             continue  # drain the plateau f == best so that every tied route is closed
         closed[u] = 1
