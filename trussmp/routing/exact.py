@@ -12,13 +12,14 @@ Dijkstra for ``length`` and ``steps`` takes its distance field from scipy's
 ``csgraph.dijkstra`` (C); A* is a heap search in Python.
 
 Optimal routes are often not unique (the paper truss has two of exactly
-4509.902 mm from 9 to 21). The search itself ignores ties; afterwards one pass
-walks the shortest-path DAG back from the goal (the tied predecessors of ``v`` are
-the neighbours ``u`` with ``dist[u] + w(u, v) == dist[v]`` within rounding) and
+4509.902 mm from 9 to 21). The tie pass walks the shortest-path DAG back from the
+goal (the tied predecessors of ``v`` are the neighbours ``u`` with
+``dist[u] + w(u, v) == dist[v]`` within rounding, read from the neighbours of the
+DAG's nodes afterwards; A* can record them as it relaxes instead, ``RECORD_TIES``) and
 returns the tied route with the lowest Eq. 20 index (then the smallest node ids) —
 or, with too many ties to rank, the one through the smallest-id tied predecessors.
-The DAG is the same whichever search filled ``dist``, so A* and Dijkstra agree
-route for route.
+The ranking lives in ``ties.py``. The DAG is the same whichever search filled
+``dist``, so A* and Dijkstra agree route for route.
 """
 
 from __future__ import annotations
@@ -26,21 +27,20 @@ from __future__ import annotations
 import heapq
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from scipy.sparse.csgraph import dijkstra as _scipy_dijkstra
 
-from .base import IndexWeights, RouteQuery, RouteResult, Status, make_result
+from .base import RouteQuery, RouteResult, Status, make_result
+from .ties import TIE_BREAK_MAX_WORK, _best_tied, _tolerance
+
+__all__ = ["TIE_BREAK_MAX_WORK", "ExactOptions", "astar", "dijkstra"]
 
 _CHECK_EVERY = 4096
-#: ranking of equal-cost routes is skipped when (tied routes x route length) exceeds this
-TIE_BREAK_MAX_WORK = 50_000
-_TIE_RTOL = 1e-12
-#: up to this many tied routes are listed and ranked one by one; more go through the DP
-_ENUMERATE_MAX = 16
-#: Eq. 20 indices (mm-scaled, ~10^2..10^5) that agree to this many decimals rank as equal
-_INDEX_DIGITS = 6
+#: A* records the tied predecessors while it relaxes instead of reading the tie DAG's neighbours
+#: afterwards; the same routes either way, but one more comparison per relaxation cost more than
+#: the walk-back saved on 20k-181k-node prisms (benchmarks/bench_routes.py), so it is off
+RECORD_TIES = False
 
 
 @dataclass(frozen=True)
@@ -61,13 +61,6 @@ def _heuristic(query: RouteQuery, use: bool) -> np.ndarray | None:
     return h
 
 
-def _tolerance(query: RouteQuery) -> float:
-    """Absolute slack under which two costs count as equal: costs are sums of a few hundred terms at most."""
-    g = query.graph
-    span = 4 * float(np.linalg.norm(g.xyz[query.goal] - g.xyz[query.start]))
-    return _TIE_RTOL * max(1.0, span / (g.reach_max if query.objective.kind == "steps" else 1.0))
-
-
 def _time_out(query: RouteQuery, name: str, expansions: int, where: str = "") -> RouteResult:
     return make_result(query, name, None, Status.TIME_LIMIT, expansions=expansions,
                        message=f"time limit {query.time_limit} s reached{where}")
@@ -82,8 +75,40 @@ def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = Tr
     """Heap search over nodes on the CSR arrays (A* with ``use_h``, else Dijkstra in Python).
 
     With ``rank_ties`` it drains the plateau f == best (so that every node of a tied
-    route is closed) and ranks the tied routes; without, it stops at the goal and
-    returns the parent chain (kept for measuring what the ranking costs).
+    route is closed), records tied predecessors as it relaxes, and ranks the tied
+    routes; without, it stops at the goal and returns the parent chain (kept for
+    measuring what the ranking costs).
+    """
+    found = _astar_search(query, use_h, rank_ties, rank_ties and RECORD_TIES)
+    if found is None:
+        return _time_out(query, name, query.graph.n_nodes)
+    best, dist, closed, parent, cand, expansions = found
+    if expansions < 0:
+        return _time_out(query, name, -expansions)
+    goal = query.goal
+    if best == math.inf:
+        return _no_route(query, name, expansions)
+    if not rank_ties:
+        route = [goal]
+        while parent[route[-1]] >= 0:
+            route.append(parent[route[-1]])
+        return make_result(query, name, route[::-1], expansions=expansions)
+    route, n_tied = _best_tied(query, lambda nbrs: [dist[x] for x in nbrs], closed,
+                               _recorded_preds(query, dist, cand) if RECORD_TIES else None)
+    return make_result(query, name, route, expansions=expansions, extra={"tied_routes": n_tied})
+
+
+def _astar_search(query: RouteQuery, use_h: bool, drain: bool, record: bool | None = None):
+    """The heap search of ``_astar_nodes``: (best, dist, closed, parent, candidates, expansions).
+
+    With ``drain`` it drains the plateau f == best (so that every tied route is closed);
+    with ``record`` (default: ``drain``) it also keeps, as candidates = (last, more),
+    (u, CSR position in u's row) of every relaxation u -> v that may tie with v's final
+    distance: v's latest improvement, the improvement it replaced when that was by no more
+    than the tie tolerance, and every relaxation that came within the tolerance of v's
+    distance at the time (v's distance only drops, so nothing that can tie is missed; the
+    exact test is left to ``_recorded_preds``). ``parent`` is kept only without ``record``:
+    the hot loop pays one extra comparison per relaxation. A time-out gives expansions < 0.
     """
     g = query.graph
     indptr, indices, weights = g.indptr, g.indices, g.weights
@@ -94,12 +119,17 @@ def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = Tr
     dist = [inf] * g.n_nodes  # flat lists: cheaper than dicts or numpy scalars in the loop
     dist[start] = 0.0
     parent = {start: -1}
+    last: dict[int, tuple[int, int]] = {}  # v -> (u, CSR position in u's row) of v's latest improvement
+    more: dict[int, list[tuple[int, int]]] = {}  # v -> other relaxations that came within the tolerance
+    cand = (last, more)
     closed = bytearray(g.n_nodes)
     heap = [(0.0 if h is None else float(h[start]), 0.0, start)]
     push, pop = heapq.heappush, heapq.heappop
     expansions = 0
     best = inf
     tol = _tolerance(query)
+    if record is None:
+        record = drain
     while heap:
         f, gu, u = pop(heap)
         if f > best + tol:
@@ -108,32 +138,78 @@ def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = Tr
             continue
         if u == goal:
             best = gu
-            if not rank_ties:
+            if not drain:
                 break
             continue  # drain the plateau f == best so that every tied route is closed
         closed[u] = 1
         expansions += 1
         if expansions % _CHECK_EVERY == 0 and query.out_of_time():
-            return _time_out(query, name, expansions)
+            return best, dist, closed, parent, cand, -expansions
         a, b = int(indptr[u]), int(indptr[u + 1])
         nb = indices[a:b]
         nds = [gu + 1.0] * (b - a) if unit else (gu + weights[a:b]).tolist()
         hs = h[nb].tolist() if h is not None else None
-        for k, v in enumerate(nb.tolist()):
-            nd = nds[k]
-            if nd < dist[v] and not closed[v]:
-                dist[v] = nd
-                parent[v] = u
-                push(heap, (nd if hs is None else nd + hs[k], nd, v))
-    if best == inf:
-        return _no_route(query, name, expansions)
-    if not rank_ties:
-        route = [goal]
-        while parent[route[-1]] >= 0:
-            route.append(parent[route[-1]])
-        return make_result(query, name, route[::-1], expansions=expansions)
-    route, n_tied = _best_tied(query, lambda nbrs: [dist[x] for x in nbrs], closed)
-    return make_result(query, name, route, expansions=expansions, extra={"tied_routes": n_tied})
+        if record:
+            for k, v in enumerate(nb.tolist()):
+                nd = nds[k]
+                dv = dist[v]
+                if nd - dv > tol:  # the common case: no better, no tie
+                    continue
+                if nd < dv and not closed[v]:
+                    if nd >= dv - tol:  # a rounding-level improvement: the previous best may still tie
+                        more.setdefault(v, []).append(last[v])
+                    dist[v] = nd
+                    last[v] = (u, a + k)
+                    push(heap, (nd if hs is None else nd + hs[k], nd, v))
+                else:
+                    more.setdefault(v, []).append((u, a + k))
+        else:
+            for k, v in enumerate(nb.tolist()):
+                nd = nds[k]
+                if nd < dist[v] and not closed[v]:
+                    dist[v] = nd
+                    parent[v] = u
+                    push(heap, (nd if hs is None else nd + hs[k], nd, v))
+    return best, dist, closed, parent, cand, expansions
+
+
+def _recorded_preds(query: RouteQuery, dist: list[float], cand: tuple[dict, dict]):
+    """Tied predecessors of v from the search's recorded relaxations, judged exactly as the walk-back judges them.
+
+    Every recorded entry is a step from an expanded (closed) node; the graph is symmetric,
+    so its weight is the one the walk-back reads from v's row.
+    """
+    g = query.graph
+    weights = g.weights
+    unit = query.objective.kind == "steps"
+    tol = _tolerance(query)
+    last, more = cand
+
+    def preds(v: int, dcache: dict[int, float]) -> list[int]:
+        dv = dist[v]
+        first = last.get(v)
+        cands = more.get(v)
+        if cands is None:  # one candidate: the usual case
+            if first is None:
+                return []
+            u, pos = first
+            du = dist[u]
+            w = 1.0 if unit else float(weights[pos])
+            if du + w - dv <= tol and dv - du - w <= tol:
+                dcache[u] = du
+                return [u]
+            return []
+        out = []
+        for u, pos in ([first] if first else []) + cands:
+            du = dist[u]
+            w = 1.0 if unit else float(weights[pos])
+            if du + w - dv <= tol and dv - du - w <= tol:
+                out.append(u)
+                dcache[u] = du
+        out.sort()
+        return out
+
+    return preds
 
 
 def _scipy_nodes(query: RouteQuery, name: str) -> RouteResult:
@@ -153,285 +229,6 @@ def _scipy_nodes(query: RouteQuery, name: str) -> RouteResult:
         return _time_out(query, name, expansions, " (checked after the distance field)")
     route, n_tied = _best_tied(query, lambda nbrs: dist[nbrs].tolist(), None)
     return make_result(query, name, route, expansions=expansions, extra={"tied_routes": n_tied})
-
-
-def _best_tied(query: RouteQuery, dist_of, closed: bytearray | None) -> tuple[list[int], int]:
-    """The tied-optimal route with the lowest Eq. 20 index, and how many routes tie.
-
-    ``dist_of(nodes)`` gives the search's distances of a list of node indices;
-    ``closed`` (or None: every node) marks the nodes whose distance is final.
-    """
-    g = query.graph
-    indptr, indices, weights = g.indptr, g.indices, g.weights
-    unit = query.objective.kind == "steps"
-    tol = _tolerance(query)
-    start, goal = query.start, query.goal
-    dcache: dict[int, float] = {}
-    pcache: dict[int, list[int]] = {}
-
-    def preds(v: int) -> list[int]:
-        """Tied predecessors of v, ascending index."""
-        ps = pcache.get(v)
-        if ps is not None:
-            return ps
-        if v == start:
-            pcache[v] = []
-            return []
-        a, b = int(indptr[v]), int(indptr[v + 1])
-        nb = indices[a:b].tolist()
-        ds = dist_of(nb)
-        ws = [1.0] * (b - a) if unit else weights[a:b].tolist()
-        dv = dcache[v]
-        ps = []
-        for u, du, w in zip(nb, ds, ws):
-            if du + w - dv <= tol and dv - du - w <= tol and (closed is None or closed[u]):
-                ps.append(u)
-                dcache[u] = du
-        pcache[v] = ps  # nb is sorted, so is ps
-        return ps
-
-    dcache[goal] = dist_of([goal])[0]
-    # nodes on some tied route, found backwards from the goal (iteratively: routes can be long)
-    seen = {goal}
-    stack = [goal]
-    while stack:
-        for p in preds(stack.pop()):
-            if p not in seen:
-                seen.add(p)
-                stack.append(p)
-    # the first route: smallest-index tied predecessor at each node
-    rev = [goal]
-    while ps := preds(rev[-1]):
-        rev.append(ps[0])
-    first = rev[::-1]
-    if all(len(pcache[v]) <= 1 for v in seen):  # the DAG is one path
-        return first, 1
-    cap = TIE_BREAK_MAX_WORK // max(1, len(first)) + 1
-    count: dict[int, int] = {}
-    order = sorted(seen, key=dcache.__getitem__)  # tied predecessors are strictly closer to the start
-    for v in order:
-        ps = preds(v)
-        count[v] = 1 if not ps else min(cap, sum(count[p] for p in ps))
-    total = count[goal]
-    if total <= 1:
-        return first, total
-    ids = g.truss.node_ids
-    if total >= cap:
-        # too many to rank: follow the smallest-id tied predecessor back from the goal,
-        # which does not depend on the search order either
-        rev = [goal]
-        while ps := preds(rev[-1]):
-            rev.append(min(ps, key=lambda p: ids[p]))
-        return rev[::-1], total
-    best_length = math.fsum(math.dist(a, b) for a, b in zip(g.xyz[first[:-1]].tolist(), g.xyz[first[1:]].tolist()))
-    if total <= _ENUMERATE_MAX:
-        return _rank_enumerated(query, preds, best_length), total
-    return _rank_tied(query, preds, seen, order, best_length), total
-
-
-def _rank_enumerated(query: RouteQuery, preds, best_length: float) -> list[int]:
-    """The few-ties case of ``_rank_tied``: list the tied routes and rank each by the same exact index."""
-    g = query.graph
-    wts = IndexWeights()
-    with_length = query.objective.kind == "steps"
-    cos_tol = query.objective.cos_tol - 1e-12
-    routes: list[list[int]] = []
-    partial = [[query.goal]]
-    while partial:
-        rev = partial.pop()
-        ps = preds(rev[-1])
-        if not ps:
-            routes.append(rev[::-1])
-        partial.extend([*rev, p] for p in ps)
-    best_key = None
-    best_route: list[int] = []
-    for route in routes:
-        pos = g.xyz[route].tolist()
-        zs = [p[2] for p in pos]
-        dz = _exact_scale(zs)
-        zi = [int(z * dz) for z in zs]
-        n, s1, s2 = len(zi), sum(zi), sum(z * z for z in zi)
-        hsd = math.sqrt((n * s2 - s1 * s1) / (n * n)) / dz  # as in _rank_tied: the same value for any scale
-        seg = []
-        for a, b in zip(pos, pos[1:]):
-            d = (b[0] - a[0], b[1] - a[1], b[2] - a[2])
-            seg.append((*d, math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])))
-        turns = sum((s[0] * t[0] + s[1] * t[1] + s[2] * t[2]) / (s[3] * t[3]) < cos_tol for s, t in zip(seg, seg[1:]))
-        if with_length:
-            dl = _exact_scale([s[3] for s in seg])
-            length = sum(int(s[3] * dl) for s in seg) / dl
-        else:
-            length = best_length
-        index = wts.i * length * 1000 + wts.j * hsd * 1000 + wts.k * turns  # Eq. 20
-        key = (round(index, _INDEX_DIGITS), g.truss.node_ids[route].tolist())
-        if best_key is None or key < best_key:
-            best_key, best_route = key, route
-    return best_route
-
-
-def _exact_scale(values: list[float]) -> int:
-    """A power of two D such that every value * D is an integer (floats are dyadic rationals)."""
-    return max((v.as_integer_ratio()[1] for v in values), default=1)
-
-
-def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_length: float) -> list[int]:
-    """The tied route with the lowest (Eq. 20 index, node ids), by dynamic programming over the DAG.
-
-    Eq. 20 is I = i*L + j*h + k*T (L, h in mm). Along a route it depends only on the
-    node count n, the sums of the heights and of their squares (h^2 = S2/n - (S1/n)^2),
-    the turn count T and (for ``steps``, whose ties differ in length) the summed
-    length. Those sums are kept as exact integers (heights and lengths scaled by a
-    power of two), so routes with the same signature have bit-identical indices
-    whatever their order, and of those only the lexicographically smallest id prefix
-    can win; a state is (node, previous node, signature). The index is compared
-    to ``_INDEX_DIGITS`` decimals, so that rounding noise does not decide: routes whose
-    indices agree that far are ranked by their node ids. Turns are judged as
-    ``route_metrics`` judges them. Same answer as enumerating every tied route.
-    """
-    g = query.graph
-    wts = IndexWeights()
-    with_length = query.objective.kind == "steps"
-    cos_tol = query.objective.cos_tol - 1e-12
-    nodes = sorted(seen)
-    idmap = dict(zip(nodes, g.truss.node_ids[nodes].tolist()))
-    zs_list = g.xyz[nodes, 2].tolist()
-    dz = _exact_scale(zs_list)
-    zi = {v: int(z * dz) for v, z in zip(nodes, zs_list)}
-    # the DAG's edges u -> v in one array pass: the same IEEE operations, in the same order,
-    # as the scalar sqrt(dx*dx + dy*dy + dz*dz), so every length is bit-identical
-    ends = [(u, v) for v in nodes for u in preds(v)]
-    ev = np.array(ends, dtype=np.intp).reshape(-1, 2)
-    dxyz = g.xyz[ev[:, 1]] - g.xyz[ev[:, 0]]
-    dx, dy, dzv = dxyz[:, 0], dxyz[:, 1], dxyz[:, 2]
-    lens = np.sqrt(dx * dx + dy * dy + dzv * dzv)
-    seg: dict[tuple[int, int], tuple[float, float, float, float]] = dict(
-        zip(ends, zip(dx.tolist(), dy.tolist(), dzv.tolist(), lens.tolist())))
-    if with_length:
-        len_list = lens.tolist()
-        dl = _exact_scale(len_list)
-        li = {e: int(x * dl) for e, x in zip(ends, len_list)}
-    else:
-        dl, li = 1, {}
-
-    def turned(a: int, b: int, c: int) -> bool:
-        s1, s2 = seg[a, b], seg[b, c]
-        return (s1[0] * s2[0] + s1[1] * s2[1] + s1[2] * s2[2]) / (s1[3] * s2[3]) < cos_tol
-
-    succ: dict[int, list[int]] = {v: [] for v in nodes}
-    for u, v in ends:  # v ascending, so every successor list is sorted
-        succ[u].append(v)
-    s0 = query.start
-
-    def index_of(n: int, s1: int, s2: int, sl: int, t: int) -> float:
-        hsd = math.sqrt((n * s2 - s1 * s1) / (n * n)) / dz  # exact integers, one correctly rounded division
-        length = sl / dl if with_length else best_length
-        return wts.i * length * 1000 + wts.j * hsd * 1000 + wts.k * t  # Eq. 20
-
-    # branch and bound: an upper bound from a few greedy tied routes (each keeps to one height)
-    upper = math.inf
-
-    def nearest_height(cands: list[int], z: float) -> int:
-        if len(cands) == 1:
-            return cands[0]
-        return min(cands, key=lambda v: (abs(zi[v] - z), v))
-
-    for z_ref in {zi[s0], zi[query.goal]}:
-        route = [s0]
-        while succ[route[-1]]:
-            route.append(nearest_height(succ[route[-1]], z_ref))
-        zs = [zi[v] for v in route]
-        turns = sum(turned(a, b, c) for a, b, c in zip(route, route[1:], route[2:]))
-        sl = sum(li.get(e, 0) for e in zip(route, route[1:]))
-        upper = min(upper, index_of(len(zs), sum(zs), sum(z * z for z in zs), sl, turns))
-    bound = upper + 10.0 ** (1 - _INDEX_DIGITS)  # a margin above the rounding of the comparison
-    # most nodes any completion from v can still add: the height spread of a prefix can shrink
-    # by adding points at its mean, at most to n / (n + m) of its variance
-    more = dict.fromkeys(nodes, 0)
-    # fewest nodes any completion adds, and the heights (scaled) every completion stays within
-    less = dict.fromkeys(nodes, 0)
-    zlo: dict[int, float] = {}
-    zhi: dict[int, float] = {}
-    for u in reversed(order):
-        su = succ[u]
-        if su:
-            mo, le = -1, math.inf
-            lo, hi = math.inf, -math.inf
-            for v in su:
-                mv, lv, z = more[v], less[v], zi[v]
-                mo = mv if mv > mo else mo
-                le = lv if lv < le else le
-                zl, zh = zlo.get(v, z), zhi.get(v, z)
-                lo = min(lo, z, zl)
-                hi = max(hi, z, zh)
-            more[u], less[u] = 1 + mo, 1 + int(le)
-            zlo[u], zhi[u] = lo, hi
-
-    def sd_floor(n1: int, s1v: int, s2v: int, v: int) -> float:
-        """Lowest height spread (scaled) any completion of a prefix ending at v can reach.
-
-        The m nodes still to come lie within [zlo, zhi]; the spread is least with all of them
-        at the prefix mean clamped to that interval: var = var_p n/N + n m d^2 / N^2 (N = n + m,
-        d = how far the mean lies outside the interval), minimised over the possible m.
-        """
-        var_p = (n1 * s2v - s1v * s1v) / (n1 * n1)  # exact integers, one rounding
-        lo, hi = less[v], more[v]
-        if hi == 0:
-            return math.sqrt(max(0.0, var_p))
-        mean = s1v / n1
-        d = max(zlo[v] - mean, mean - zhi[v], 0.0)
-        if d == 0.0 or hi - lo > 8:
-            return math.sqrt(max(0.0, var_p * n1 / (n1 + hi)))
-        if lo == hi:  # one possible m: the same expression as below, without the generator
-            return math.sqrt(max(0.0, var_p * n1 / (n1 + lo) + n1 * lo * d * d / (n1 + lo) ** 2))
-        return math.sqrt(max(0.0, min(var_p * n1 / (n1 + m) + n1 * m * d * d / (n1 + m) ** 2
-                                      for m in range(lo, hi + 1))))
-
-    # state (prev, n, S1, S2, SL) -> (T, id prefix): of two states that differ only in T the one
-    # with fewer turns always ends with the lower index (k*T counts 0.1 per turn), so only the
-    # fewest turns are kept, and of those the lexicographically smallest prefix
-    # a prefix is kept as a chain (last id, chain of the rest): extending it costs O(1), and it is
-    # spelled out (ids from the start) only when two candidates for one state tie on turns
-    states: dict[int, dict[tuple, tuple[int, Any]]] = {v: {} for v in nodes}
-    states[s0][(-1, 1, zi[s0], zi[s0] ** 2, 0)] = (0, (idmap[s0], None))
-    scale = wts.j * 1000 / dz
-    for u in order:  # ascending distance from the start: a topological order of the DAG
-        here = states[u] if u == query.goal else states.pop(u)
-        if not here:
-            continue
-        by_prev: dict[int, list] = {}
-        for (pu, *sig), val in here.items():
-            by_prev.setdefault(pu, []).append((sig, val))
-        for v in succ[u]:
-            nxt = states[v]
-            zv, lv, idv = zi[v], li.get((u, v), 0), idmap[v]
-            for pu, group in by_prev.items():
-                turn = pu >= 0 and turned(pu, u, v)
-                for (n, s1, s2, sl), (t, prefix) in group:
-                    n1, s1v, s2v, slv, tv = n + 1, s1 + zv, s2 + zv * zv, sl + lv, t + turn
-                    lower = wts.k * tv + scale * sd_floor(n1, s1v, s2v, v)
-                    lower += wts.i * 1000 * (slv / dl if with_length else best_length)
-                    if lower > bound:
-                        continue
-                    key = (u, n1, s1v, s2v, slv)
-                    old = nxt.get(key)
-                    if old is None or tv < old[0] or (tv == old[0] and _spelled((idv, prefix)) < _spelled(old[1])):
-                        nxt[key] = (tv, (idv, prefix))
-    ranked = [(round(index_of(n, s1, s2, sl, t), _INDEX_DIGITS), prefix)
-              for (_, n, s1, s2, sl), (t, prefix) in states[query.goal].items()]
-    assert ranked  # the goal lies on the DAG of shortest routes
-    low = min(r[0] for r in ranked)
-    best = min(_spelled(prefix) for index, prefix in ranked if index == low)
-    index_of_id = {nid: v for v, nid in idmap.items()}  # ids are unique: every DAG node has its own
-    return [index_of_id[nid] for nid in best]
-
-
-def _spelled(chain: Any) -> tuple[int, ...]:
-    """The ids of a prefix chain (last id, chain of the rest), from the start."""
-    out = []
-    while chain is not None:
-        out.append(chain[0])
-        chain = chain[1]
-    return tuple(reversed(out))
 
 
 def _search_turns(query: RouteQuery, name: str, use_h: bool) -> RouteResult:
