@@ -174,3 +174,23 @@ def test_one_call_pass_serves_the_paper_truss(paper, robot):
     for q1, q2 in zip(Q[:40], Q[40:80], strict=True):
         q2 = q1 + 0.1 * (q2 - q1)
         assert a.is_motion_valid(q1, q2) == b.is_motion_valid(q1, q2)
+
+
+def test_built_passes_are_bounded_and_rebuilt_with_the_same_verdicts(paper, robot):
+    """A scene keeps at most ``keep`` one-call passes (memory); a dropped stance is rebuilt when checked again."""
+    from trussmp.collision.checker import KINEMATIC_AFTER, PassPool
+
+    fast, slow = Scene(paper, robot), Scene(paper, robot)
+    fast.passes = PassPool(keep=2)
+    slow.fast_pass = False
+    rng = np.random.default_rng(3)
+    stances = [Stance("A", n, pose(paper.xyz[paper.index(n)], [0.2, 0.1, 1.0])) for n in (9, 16, 18)]
+    checkers = [fast.checker(s) for s in stances]
+    refs = [slow.checker(s) for s in stances]
+    Q = rng.uniform(robot.lower, robot.upper, (KINEMATIC_AFTER + 20, robot.nq))
+    for a, b in zip(checkers, refs, strict=True):
+        assert [a.is_valid(q) for q in Q] == [b.is_valid(q) for q in Q]
+    assert len(fast.passes) == 2
+    assert checkers[0]._fast is None and checkers[1]._fast is not None and checkers[2]._fast is not None
+    assert [checkers[0].is_valid(q) for q in Q] == [refs[0].is_valid(q) for q in Q]
+    assert checkers[0]._fast is not None and checkers[1]._fast is None and len(fast.passes) == 2

@@ -61,14 +61,42 @@ def bisection_order(n: int) -> Sequence[int]:
 KINEMATIC_AFTER = 32
 
 
+#: one-call passes a scene keeps built at once (each holds a Pinocchio/coal model of the stance's
+#: truss rows, several MB): the oldest is dropped, and rebuilt if its stance is checked again
+KINEMATIC_KEEP = 48
+
+
+class PassPool:
+    """The built :class:`KinematicPass` objects of one scene, at most ``keep`` at a time (oldest dropped).
+
+    Checkers of past stances stay referenced by swing records and planners; without a bound their
+    passes made memory grow with every stance a long or many-robot plan visits. A dropped pass only
+    costs a rebuild: both paths give the same verdicts.
+    """
+
+    def __init__(self, keep: int = KINEMATIC_KEEP) -> None:
+        self.keep = int(keep)
+        self._built: dict[int, _LazyPass] = {}
+
+    def add(self, lazy: _LazyPass) -> None:
+        while len(self._built) >= self.keep:
+            self._built.pop(next(iter(self._built))).drop()
+        self._built[id(lazy)] = lazy
+
+    def __len__(self) -> int:
+        return len(self._built)
+
+
 class _LazyPass:
     """Builds a stance's :class:`KinematicPass` once it has been asked for ``KINEMATIC_AFTER`` checks.
 
-    Shared by the checkers of equal stances, so it is built once for all of them.
+    Shared by the checkers of equal stances, so it is built once for all of them; ``pool`` bounds
+    how many are built at once across the scene.
     """
 
-    def __init__(self, build: Callable[[], KinematicPass] | None) -> None:
+    def __init__(self, build: Callable[[], KinematicPass] | None, pool: PassPool | None = None) -> None:
         self.build = build
+        self.pool = pool
         self.possible = build is not None
         self.left = KINEMATIC_AFTER
         self.made: KinematicPass | None = None
@@ -79,8 +107,14 @@ class _LazyPass:
             self.left -= n
             if self.left <= 0:
                 self.made = self.build()
-                self.build = None
+                if self.pool is not None:
+                    self.pool.add(self)
         return self.made
+
+    def drop(self) -> None:
+        """Free the built pass; it is built again after ``KINEMATIC_AFTER`` more checks."""
+        self.made = None
+        self.left = KINEMATIC_AFTER
 
 
 class StanceChecker:
@@ -170,7 +204,7 @@ class StanceChecker:
         fixed_pairs = pairs[both]
         self._fixed_contacts = self._fixed_static_contacts(cand) + [
             c for a, b in fixed_pairs.tolist() if (c := self._self_pair_contact(a, b, True)) is not None]
-        self._lazy = _LazyPass(self._kinematic_pass(scene, stance, cand, moving))
+        self._lazy = _LazyPass(self._kinematic_pass(scene, stance, cand, moving), scene.passes)
         scene.remember(stance, self)
 
     @property

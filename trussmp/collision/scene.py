@@ -10,7 +10,7 @@ import pinocchio as pin
 from ..errors import TrussmpError
 from ..robot.shapes import LinkShape
 from ..truss import Truss
-from .checker import StanceChecker
+from .checker import PassPool, StanceChecker
 from .kinematic import Chain, chain_from
 from .placement import RobotPlacement
 from .report import Contact
@@ -65,6 +65,8 @@ class Scene:
         self.fast_pass = True
         self._chains: dict[str, Chain | None] = {}
         self._prepared: dict[tuple, StanceChecker] = {}
+        #: the built one-call passes, bounded in number (memory)
+        self.passes = PassPool()
         log.debug("scene: %d static objects, %d robot shapes, %d self pairs, end zone %.3f m",
                   len(self.table), len(self.shapes), len(self.self_pairs), self.end_zone)
 
