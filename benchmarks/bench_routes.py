@@ -260,7 +260,7 @@ def main() -> None:
                      f"{' (cap)' if b['tied_routes'] >= tie_cap(b) else ''} |")
     lines += ["", "tied routes = the count the tie pass saw, capped at TIE_BREAK_MAX_WORK / route nodes + 1; at the "
               "cap (too many ties to rank by Eq. 20) the route is the one through the smallest-id tied "
-              "predecessors, so that row's overhead is the plateau drain, the recording and the counting alone."]
+              "predecessors, so that row's overhead is the plateau drain, the walk-back and the counting alone."]
     if args.sizes:
         lines += ["", f"Prisms run: {args.sizes} (BAYSxLEVELS); the others of the full list were left out of this run."]
     lines += ["", "## A seeded sweep on 1 and 2 worker processes", "",

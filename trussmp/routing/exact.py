@@ -15,7 +15,7 @@ Optimal routes are often not unique (the paper truss has two of exactly
 4509.902 mm from 9 to 21). The tie pass walks the shortest-path DAG back from the
 goal (the tied predecessors of ``v`` are the neighbours ``u`` with
 ``dist[u] + w(u, v) == dist[v]`` within rounding, read from the neighbours of the
-DAG's nodes afterwards; A* can record them as it relaxes instead, ``RECORD_TIES``) and
+DAG's nodes afterwards) and
 returns the tied route with the lowest Eq. 20 index (then the smallest node ids) —
 or, with too many ties to rank, the one through the smallest-id tied predecessors.
 The ranking lives in ``ties.py``. The DAG is the same whichever search filled
@@ -37,10 +37,6 @@ from .ties import TIE_BREAK_MAX_WORK, _best_tied, _tolerance
 __all__ = ["TIE_BREAK_MAX_WORK", "ExactOptions", "astar", "dijkstra"]
 
 _CHECK_EVERY = 4096
-#: A* records the tied predecessors while it relaxes instead of reading the tie DAG's neighbours
-#: afterwards; the same routes either way, but one more comparison per relaxation cost more than
-#: the walk-back saved on 20k-181k-node prisms (benchmarks/bench_routes.py), so it is off
-RECORD_TIES = False
 
 
 @dataclass(frozen=True)
@@ -75,14 +71,14 @@ def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = Tr
     """Heap search over nodes on the CSR arrays (A* with ``use_h``, else Dijkstra in Python).
 
     With ``rank_ties`` it drains the plateau f == best (so that every node of a tied
-    route is closed), records tied predecessors as it relaxes, and ranks the tied
+    route is closed), reads the tied predecessors back from the DAG and ranks the tied
     routes; without, it stops at the goal and returns the parent chain (kept for
     measuring what the ranking costs).
     """
-    found = _astar_search(query, use_h, rank_ties, rank_ties and RECORD_TIES)
+    found = _astar_search(query, use_h, rank_ties)
     if found is None:
         return _time_out(query, name, query.graph.n_nodes)
-    best, dist, closed, parent, cand, expansions = found
+    best, dist, closed, parent, expansions = found
     if expansions < 0:
         return _time_out(query, name, -expansions)
     goal = query.goal
@@ -93,22 +89,15 @@ def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = Tr
         while parent[route[-1]] >= 0:
             route.append(parent[route[-1]])
         return make_result(query, name, route[::-1], expansions=expansions)
-    route, n_tied = _best_tied(query, lambda nbrs: [dist[x] for x in nbrs], closed,
-                               _recorded_preds(query, dist, cand) if RECORD_TIES else None)
+    route, n_tied = _best_tied(query, lambda nbrs: [dist[x] for x in nbrs], closed)
     return make_result(query, name, route, expansions=expansions, extra={"tied_routes": n_tied})
 
 
-def _astar_search(query: RouteQuery, use_h: bool, drain: bool, record: bool | None = None):
-    """The heap search of ``_astar_nodes``: (best, dist, closed, parent, candidates, expansions).
+def _astar_search(query: RouteQuery, use_h: bool, drain: bool):
+    """The heap search of ``_astar_nodes``: (best, dist, closed, parent, expansions).
 
-    With ``drain`` it drains the plateau f == best (so that every tied route is closed);
-    with ``record`` (default: ``drain``) it also keeps, as candidates = (last, more),
-    (u, CSR position in u's row) of every relaxation u -> v that may tie with v's final
-    distance: v's latest improvement, the improvement it replaced when that was by no more
-    than the tie tolerance, and every relaxation that came within the tolerance of v's
-    distance at the time (v's distance only drops, so nothing that can tie is missed; the
-    exact test is left to ``_recorded_preds``). ``parent`` is kept only without ``record``:
-    the hot loop pays one extra comparison per relaxation. A time-out gives expansions < 0.
+    With ``drain`` it drains the plateau f == best (so that every tied route is closed).
+    A time-out gives expansions < 0.
     """
     g = query.graph
     indptr, indices, weights = g.indptr, g.indices, g.weights
@@ -119,17 +108,12 @@ def _astar_search(query: RouteQuery, use_h: bool, drain: bool, record: bool | No
     dist = [inf] * g.n_nodes  # flat lists: cheaper than dicts or numpy scalars in the loop
     dist[start] = 0.0
     parent = {start: -1}
-    last: dict[int, tuple[int, int]] = {}  # v -> (u, CSR position in u's row) of v's latest improvement
-    more: dict[int, list[tuple[int, int]]] = {}  # v -> other relaxations that came within the tolerance
-    cand = (last, more)
     closed = bytearray(g.n_nodes)
     heap = [(0.0 if h is None else float(h[start]), 0.0, start)]
     push, pop = heapq.heappush, heapq.heappop
     expansions = 0
     best = inf
     tol = _tolerance(query)
-    if record is None:
-        record = drain
     while heap:
         f, gu, u = pop(heap)
         if f > best + tol:
@@ -144,72 +128,18 @@ def _astar_search(query: RouteQuery, use_h: bool, drain: bool, record: bool | No
         closed[u] = 1
         expansions += 1
         if expansions % _CHECK_EVERY == 0 and query.out_of_time():
-            return best, dist, closed, parent, cand, -expansions
+            return best, dist, closed, parent, -expansions
         a, b = int(indptr[u]), int(indptr[u + 1])
         nb = indices[a:b]
         nds = [gu + 1.0] * (b - a) if unit else (gu + weights[a:b]).tolist()
         hs = h[nb].tolist() if h is not None else None
-        if record:
-            for k, v in enumerate(nb.tolist()):
-                nd = nds[k]
-                dv = dist[v]
-                if nd - dv > tol:  # the common case: no better, no tie
-                    continue
-                if nd < dv and not closed[v]:
-                    if nd >= dv - tol:  # a rounding-level improvement: the previous best may still tie
-                        more.setdefault(v, []).append(last[v])
-                    dist[v] = nd
-                    last[v] = (u, a + k)
-                    push(heap, (nd if hs is None else nd + hs[k], nd, v))
-                else:
-                    more.setdefault(v, []).append((u, a + k))
-        else:
-            for k, v in enumerate(nb.tolist()):
-                nd = nds[k]
-                if nd < dist[v] and not closed[v]:
-                    dist[v] = nd
-                    parent[v] = u
-                    push(heap, (nd if hs is None else nd + hs[k], nd, v))
-    return best, dist, closed, parent, cand, expansions
-
-
-def _recorded_preds(query: RouteQuery, dist: list[float], cand: tuple[dict, dict]):
-    """Tied predecessors of v from the search's recorded relaxations, judged exactly as the walk-back judges them.
-
-    Every recorded entry is a step from an expanded (closed) node; the graph is symmetric,
-    so its weight is the one the walk-back reads from v's row.
-    """
-    g = query.graph
-    weights = g.weights
-    unit = query.objective.kind == "steps"
-    tol = _tolerance(query)
-    last, more = cand
-
-    def preds(v: int, dcache: dict[int, float]) -> list[int]:
-        dv = dist[v]
-        first = last.get(v)
-        cands = more.get(v)
-        if cands is None:  # one candidate: the usual case
-            if first is None:
-                return []
-            u, pos = first
-            du = dist[u]
-            w = 1.0 if unit else float(weights[pos])
-            if du + w - dv <= tol and dv - du - w <= tol:
-                dcache[u] = du
-                return [u]
-            return []
-        out = []
-        for u, pos in ([first] if first else []) + cands:
-            du = dist[u]
-            w = 1.0 if unit else float(weights[pos])
-            if du + w - dv <= tol and dv - du - w <= tol:
-                out.append(u)
-                dcache[u] = du
-        out.sort()
-        return out
-
-    return preds
+        for k, v in enumerate(nb.tolist()):
+            nd = nds[k]
+            if nd < dist[v] and not closed[v]:
+                dist[v] = nd
+                parent[v] = u
+                push(heap, (nd if hs is None else nd + hs[k], nd, v))
+    return best, dist, closed, parent, expansions
 
 
 def _scipy_nodes(query: RouteQuery, name: str) -> RouteResult:

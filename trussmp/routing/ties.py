@@ -1,7 +1,7 @@
 """Ranking of equal-cost routes: the tied route with the lowest Eq. 20 index, then the smallest node ids.
 
 The tied routes form the shortest-path DAG back from the goal; ``_tie_dag_preds`` spans it
-(from predecessors the search recorded, or by reading each node's neighbours), ``_rank_dag``
+(by reading each node's neighbours), ``_rank_dag``
 counts its routes and lists (few) or ranks them by dynamic programming with bounds (many).
 """
 
@@ -30,20 +30,17 @@ def _tolerance(query: RouteQuery) -> float:
     return _TIE_RTOL * max(1.0, span / (g.reach_max if query.objective.kind == "steps" else 1.0))
 
 
-def _best_tied(query: RouteQuery, dist_of, closed: bytearray | None, recorded=None) -> tuple[list[int], int]:
+def _best_tied(query: RouteQuery, dist_of, closed: bytearray | None) -> tuple[list[int], int]:
     """The tied-optimal route with the lowest Eq. 20 index, and how many routes tie.
 
     ``dist_of(nodes)`` gives the search's distances of a list of node indices;
-    ``closed`` (or None: every node) marks the nodes whose distance is final;
-    ``recorded(v, distances)``, if given, lists v's tied predecessors (ascending) from the
-    search's own relaxations, and enters their distances, instead of reading v's
-    neighbours afterwards.
+    ``closed`` (or None: every node) marks the nodes whose distance is final.
     """
-    pcache = _tie_dag_preds(query, dist_of, closed, recorded)
+    pcache = _tie_dag_preds(query, dist_of, closed)
     return _rank_dag(query, pcache)
 
 
-def _tie_dag_preds(query: RouteQuery, dist_of, closed: bytearray | None, recorded=None):
+def _tie_dag_preds(query: RouteQuery, dist_of, closed: bytearray | None):
     """``preds(v)``: v's tied predecessors (ascending), cached; ``preds.dist`` holds the distances met."""
     g = query.graph
     indptr, indices, weights = g.indptr, g.indices, g.weights
@@ -61,9 +58,6 @@ def _tie_dag_preds(query: RouteQuery, dist_of, closed: bytearray | None, recorde
         if v == start:
             pcache[v] = []
             return []
-        if recorded is not None:
-            ps = pcache[v] = recorded(v, dcache)
-            return ps
         a, b = int(indptr[v]), int(indptr[v + 1])
         nb = indices[a:b].tolist()
         ds = dist_of(nb)
