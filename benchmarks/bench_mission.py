@@ -157,11 +157,14 @@ def table(rows_path: Path, md_path: Path) -> None:
         f"{_versions()}; {os.cpu_count()} cores.",
         "Cells: median (min-max) over the solved instances; ratio = sum of durations / lower bound (each",
         "robot's own optimum alone). Independent = every robot planned alone: instances where some pair",
-        "collides or shares a ball head. Prioritised = baseline, longest solo plan first.",
+        "collides or shares a ball head. Prioritised = baseline, longest solo plan first; when a robot",
+        "finds no plan, again with it promoted ahead of the robot it met (up to 8 orders). Plan by = how",
+        "many plans came from prioritised planning (within 1.05 x the lower bound, or CCBS found none",
+        "better) / from CCBS.",
         "",
-        "| nodes | robots | solved | ratio | makespan s | conflicts | plan s | plan CPU s | route s | motion s "
-        "| independent collides | prioritised solved | prioritised ratio | load |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| nodes | robots | solved | plan by PP/CCBS | ratio | makespan s | conflicts | plan s | plan CPU s "
+        "| route s | motion s | independent collides | prioritised solved | prioritised ratio | load |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for (bays, k), rs in sorted(groups.items()):
         ok = [r for r in rs if r["status"] == "FOUND"]
@@ -169,7 +172,9 @@ def table(rows_path: Path, md_path: Path) -> None:
         pp = [r for r in rs if r.get("prioritised")]
         pok = [r for r in pp if r["prioritised"].get("status") == "FOUND"]
         lines.append(
-            f"| {2 * (bays + 1) ** 2} | {k} | {len(ok)}/{len(rs)} | {_med([r['ratio'] for r in ok])} "
+            f"| {2 * (bays + 1) ** 2} | {k} | {len(ok)}/{len(rs)} "
+            f"| {sum(r.get('method') == 'prioritised' for r in ok)}/{sum(r.get('method') == 'ccbs' for r in ok)} "
+            f"| {_med([r['ratio'] for r in ok])} "
             f"| {_med([r['makespan_s'] for r in ok])} | {_med([r['conflicts'] for r in ok])} "
             f"| {_med([r['time_s'] for r in rs])} | {_med([r['cpu_s'] for r in rs if r.get('cpu_s') is not None])} "
             f"| {_med([r['route_s'] for r in rs if r.get('route_s') is not None])} "

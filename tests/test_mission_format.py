@@ -134,6 +134,32 @@ def test_duration_model_learns_by_class(paper_graph):
     assert n >= 1 and model.slot(k) >= 1e11
 
 
+def test_learnt_bans_spare_protected_swings(paper_graph):
+    """A swing of a route refined whole is never removed by a failure of its class or of a twin step,
+    only by its own failure; removing it through a class could cut a robot off from its goal."""
+    sp = StateSpace(paper_graph)
+    model = DurationModel(sp, np.radians(30.0))
+    cls = next(c for c in range(len(model._members)) if len(model._members[c]) >= 3)
+    k, keep, other = (int(m) for m in model._members[cls][:3])
+    model.protect([keep])
+    n = model.ban(k)
+    assert model.slot(k) >= 1e11 and model.slot(other) >= 1e11 and model.slot(keep) < 1e11
+    assert n == len(model._members[cls]) - 1
+    c, nn = int(sp.c[keep]), int(sp.n[keep])
+    model.ban_steps([(c, nn)])
+    assert model.slot(keep) < 1e11
+    model.ban_exact(keep)
+    assert model.slot(keep) >= 1e11 and keep not in model.protected
+
+
+def test_promoted_priority_order():
+    from trussmp.mission.ccbs import _promoted
+
+    assert _promoted([0, 1, 2, 3], 3, 1) == [0, 3, 1, 2]
+    assert _promoted([0, 1, 2, 3], 2, None) == [2, 0, 1, 3]
+    assert _promoted([0, 1, 2, 3], 0, 3) == [1, 2, 0, 3]
+
+
 def test_generated_truss_state_space_is_small_enough():
     g = tm.build_step_graph(tm.triangular_prism(10, 10, 2), 0.0, 1.41)
     sp = StateSpace(g)

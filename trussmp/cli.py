@@ -260,11 +260,8 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     from .mission.check import check_mission
 
     mission = load_mission(args.file)
-    o = mission.options
-    options = MissionOptions(method=args.method or o.get("method", "auto"),
-                             budget=args.budget or int(o.get("budget", 200)), horizon_s=o.get("horizon_s"),
-                             swing_checks=int(o.get("swing_checks", 2500)), max_rounds=int(o.get("max_rounds", 60)),
-                             baselines=not args.no_baselines)
+    options = MissionOptions.from_mission(mission.options, method=args.method, budget=args.budget,
+                                          baselines=not args.no_baselines)
     plan = plan_mission(mission, options, seed=args.seed)
     out = plan.to_dict()
     if not plan.found:

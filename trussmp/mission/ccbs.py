@@ -98,6 +98,7 @@ class SearchResult:
     placed: list[Placed] | None = None
     history: list[dict] = field(default_factory=list)
     message: str = ""
+    orders_tried: int = 1
 
 
 class Search:
@@ -146,9 +147,16 @@ class Search:
             if isinstance(ref, Failed):
                 truss = a.ctx.truss
                 h, g = truss.index(ref.holding), truss.index(ref.target)
-                k = next((sw.transition for sw in route.swings if sw.c == h and sw.n == g), None)
-                if k is not None and a.ctx.model.slot(k) < BANNED:
-                    n = a.ctx.model.ban(k)
+                pos = next((m for m, sw in enumerate(route.swings) if sw.c == h and sw.n == g), None)
+                model = a.ctx.model
+                k = route.swings[pos].transition if pos is not None else None
+                prev = route.swings[pos - 1].transition if pos else None
+                if k is not None and k in model.protected and prev is not None and prev not in model.protected:
+                    # a swing made before fails after another way in: that way in is what failed
+                    model.ban_exact(prev)
+                    self.stats.banned_steps.append(f"{ref.reason} (after the swing before it; that one banned)")
+                elif k is not None and model.slot(k) < BANNED:
+                    n = model.ban(k)
                     self.stats.banned_steps.append(f"{ref.reason} (and {n - 1} swings like it)")
                 ban_twins(a.ctx)
                 return ref
@@ -387,11 +395,12 @@ def _pop(open_list: list, w: float) -> Node:
 
 
 def ccbs(search: Search, budget: int, root_routes: list[TimedRoute] | None = None,
-         suboptimality: float = 1.0) -> SearchResult:
+         suboptimality: float = 1.0, upper: float = INF) -> SearchResult:
     """Conflict-based search; ``budget`` = constraint-tree nodes expanded. ``suboptimality`` w >= 1:
     focal search, the plan's sum of durations is within w x the least cost still open (under the
     duration model); w = 1 is best-first (optimal under the model, often far more expansions: every
-    node cheaper than the plan is expanded, and delays grow in small steps)."""
+    node cheaper than the plan is expanded, and delays grow in small steps). ``upper``: the cost of
+    a plan in hand; nodes that cost as much are dropped (status ``BOUND`` when none cheaper is left)."""
     n = len(search.agents)
     cons = [Constraints() for _ in range(n)]
     routes = root_routes
@@ -407,6 +416,7 @@ def ccbs(search: Search, budget: int, root_routes: list[TimedRoute] | None = Non
     counter = 0
     heap: list = [(root.cost, 0, counter, root)]
     last: Conflict | None = None
+    pruned = 0
     while heap:
         node = _pop(heap, suboptimality)
         verdict, info = _evaluate(search, node)
@@ -446,7 +456,12 @@ def ccbs(search: Search, budget: int, root_routes: list[TimedRoute] | None = Non
             child.recost()
             counter += 1
             search.stats.generated += 1
+            if child.cost >= upper - 1e-9:
+                pruned += 1
+                continue
             heap.append((child.cost, len(child.history), counter, child))
+    if pruned:
+        return SearchResult("BOUND", message=f"no plan cheaper than the one in hand ({pruned} branches cost as much)")
     msg = "every branch of the conflict search is infeasible: no conflict-free plan exists " \
           f"within the horizon of {search.horizon:.0f} s under these constraints"
     if last is not None:
@@ -465,9 +480,20 @@ def _conflict_text(search: Search, c: Conflict) -> str:
 
 
 # ---- prioritised planning --------------------------------------------------------------------
-def prioritised(search: Search, order: list[int], max_rounds: int = 60) -> SearchResult:
-    """Plan robots one by one in ``order``; each avoids the ones planned before it (ball heads at
-    route level, bodies and moving obstacles at motion level); no robot is ever replanned for a later one."""
+#: consecutive motion-level rounds in which a robot meets the same earlier robot before prioritised
+#: planning gives that order up (the earlier robot's motion sweeps where this one must be: only a
+#: new order helps)
+STALL_ROUNDS = 12
+
+
+@dataclass
+class _Attempt:
+    result: SearchResult
+    failed: int | None = None  # the robot that found no plan
+    blocker: int | None = None  # the earlier robot it last met
+
+
+def _prioritised_once(search: Search, order: list[int], max_rounds: int) -> _Attempt:
     n = len(search.agents)
     routes: list[TimedRoute | None] = [None] * n
     placed: list[Placed | None] = [None] * n
@@ -479,11 +505,13 @@ def prioritised(search: Search, order: list[int], max_rounds: int = 60) -> Searc
             for v, ivs in routes[j].occupancy().items():  # type: ignore[union-attr]
                 for a, b in ivs:
                     cons.forbid_node(v, a, b)
+        blocker: int | None = None
+        streak = 0
         for _ in range(max_rounds):
             r = search.plan_one(i, cons)
             if r is None:
-                return SearchResult("NO_PLAN", history=history,
-                                    message=f"prioritised planning: {search.last_reason}")
+                return _Attempt(SearchResult("NO_PLAN", history=history,
+                                             message=f"prioritised planning: {search.last_reason}"), i, blocker)
             out = search.realise(i, r)
             if not isinstance(out, Placed):
                 continue
@@ -495,17 +523,57 @@ def prioritised(search: Search, order: list[int], max_rounds: int = 60) -> Searc
             c = search.robot_conflict([*placed[:i], out, *placed[i + 1:]], [(i, j) for j in done])  # type: ignore
             if c is not None:
                 j = c.agents[1]
+                streak = streak + 1 if j == blocker else 1
+                blocker = j
                 desc = search.constraint_for(i, out, j, placed[j], c.t, cons)  # type: ignore[arg-type]
                 history.append(_describe(search, c) | {"constrained": search.agents[i].name, "constraint": desc})
+                if streak >= STALL_ROUNDS:
+                    return _Attempt(SearchResult(
+                        "BUDGET", history=history,
+                        message=f"prioritised planning: {search.agents[i].name} met {search.agents[j].name} in "
+                                f"{streak} rounds in a row"), i, j)
                 continue
             routes[i], placed[i] = r, out
             done.append(i)
             break
         else:
-            return SearchResult("BUDGET", history=history,
-                                message=f"prioritised planning: {search.agents[i].name} still conflicts after "
-                                        f"{max_rounds} rounds")
-    return SearchResult("FOUND", routes, placed, history)  # type: ignore[arg-type]
+            return _Attempt(SearchResult("BUDGET", history=history,
+                                         message=f"prioritised planning: {search.agents[i].name} still conflicts "
+                                                 f"after {max_rounds} rounds"), i, blocker)
+    return _Attempt(SearchResult("FOUND", routes, placed, history))  # type: ignore[arg-type]
+
+
+def _promoted(order: list[int], i: int, j: int | None) -> list[int]:
+    """``order`` with robot i moved just ahead of robot j (to the front when j is unknown)."""
+    rest = [k for k in order if k != i]
+    at = rest.index(j) if j is not None and j in rest else 0
+    return [*rest[:at], i, *rest[at:]]
+
+
+def prioritised(search: Search, order: list[int], max_rounds: int = 60, restarts: int = 0) -> SearchResult:
+    """Plan robots one by one in ``order``; each avoids the ones planned before it (ball heads at
+    route level, bodies and moving obstacles at motion level); no robot is ever replanned for a later one.
+
+    ``restarts``: when a robot finds no plan, start again with it promoted just ahead of the robot
+    it last met (to the front if none), at most this many times, never twice with one order
+    (a work budget: deterministic). The message of a failure names every order tried."""
+    tried = [list(order)]
+    att = _prioritised_once(search, list(order), max_rounds)
+    while att.result.status != "FOUND" and len(tried) <= restarts and att.failed is not None:
+        nxt = _promoted(tried[-1], att.failed, att.blocker)
+        if nxt in tried:
+            nxt = _promoted(tried[-1], att.failed, None)
+        if nxt in tried:
+            break
+        log.info("prioritised planning: %s; again with %s first", att.result.message,
+                 search.agents[att.failed].name)
+        tried.append(nxt)
+        att = _prioritised_once(search, nxt, max_rounds)
+    res = att.result
+    res.orders_tried = len(tried)
+    if res.status != "FOUND" and len(tried) > 1:
+        res.message += f" (after {len(tried)} priority orders)"
+    return res
 
 
 def refine_solo(search: Search, i: int, max_rounds: int = 60) -> tuple[TimedRoute, Placed] | str:

@@ -25,7 +25,7 @@ UNITS = {"m": 1.0, "mm": 1000.0}
 _TOP_KEYS = {"format", "truss", "seed", "robots", "obstacles", "units", "reach", "margin", "options", "name"}
 _ROBOT_KEYS = {"name", "robot", "start", "holding", "goal", "tasks"}  # tasks: trussmp.assembly.tasks
 _SHAPES = {"box": {"size"}, "sphere": {"radius"}, "cylinder": {"radius", "length"}}
-_OPTION_KEYS = {"method", "budget", "horizon_s", "swing_checks", "max_rounds", "suboptimality"}
+_OPTION_KEYS = {"method", "budget", "horizon_s", "swing_checks", "max_rounds", "suboptimality", "restarts"}
 
 
 class MissionFileError(TrussmpError):
@@ -299,6 +299,8 @@ def mission_from_dict(d: Any, where: str = "<mission>", base_dir: Path | None = 
     for key in ("budget", "swing_checks", "max_rounds"):
         if key in options and (_int(options[key], f"{where}: options.{key}") < 1):
             raise MissionFileError(f"{where}: options.{key}: expected an integer >= 1")
+    if "restarts" in options and _int(options["restarts"], f"{where}: options.restarts") < 0:
+        raise MissionFileError(f"{where}: options.restarts: expected an integer >= 0")
     if "suboptimality" in options and _num(options["suboptimality"], f"{where}: options.suboptimality") < 1:
         raise MissionFileError(f"{where}: options.suboptimality: expected a number >= 1")
     if options.get("horizon_s") is not None:

@@ -48,7 +48,8 @@ class MissionOptions:
     the refinement may try per swing while backtracking (``RefineOptions.retry_budget``). refine_backtrack:
     swings the refinement may back up (``RefineOptions.max_backtrack``); 0 by default: in a mission a
     route whose step fails costs a new route at route level, far less than backing up through it.
-    max_rounds: motion-level rounds per robot in prioritised and solo planning. baselines: also
+    max_rounds: motion-level rounds per robot in prioritised and solo planning. restarts: priority
+    orders prioritised planning may try after the first fails (the failing robot promoted). baselines: also
     run prioritised planning when CCBS alone is asked for. suboptimality: CCBS's focal bound w >= 1
     (its plan's sum of durations is within w x the least cost it still had open; 1: best-first)."""
 
@@ -62,12 +63,26 @@ class MissionOptions:
     baselines: bool = True
     resolution: float = 0.01
     suboptimality: float = 1.05
+    restarts: int = 8
+
+    @classmethod
+    def from_mission(cls, o: dict[str, Any], **given: Any) -> MissionOptions:
+        """The options of a mission file's ``options:`` block; ``given`` (not None) take precedence."""
+        d: dict[str, Any] = {"method": o.get("method", "auto"), "budget": int(o.get("budget", 200)),
+                             "horizon_s": o.get("horizon_s"), "swing_checks": int(o.get("swing_checks", 2500)),
+                             "max_rounds": int(o.get("max_rounds", 60)),
+                             "suboptimality": float(o.get("suboptimality", 1.05)),
+                             "restarts": int(o.get("restarts", 8))}
+        d |= {k: v for k, v in given.items() if v is not None}
+        return cls(**d)
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise QueryError(f"method: expected one of {', '.join(METHODS)}, got {self.method!r}")
         if self.budget < 1 or self.max_rounds < 1:
             raise QueryError("budget and max_rounds must be >= 1")
+        if self.restarts < 0:
+            raise QueryError("restarts must be >= 0")
         if not (self.suboptimality >= 1.0 and math.isfinite(self.suboptimality)):
             raise QueryError(f"suboptimality: expected a number >= 1, got {self.suboptimality!r}")
 
@@ -180,11 +195,7 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
         raise QueryError(f"robot {with_tasks[0][:40]!r} has a tasks: list; mission planning moves robots from start "
                          "to goal only (task lists are planned by `trussmp assemble`)")
     if options is None:
-        o = mission.options
-        options = MissionOptions(method=o.get("method", "auto"), budget=o.get("budget", 200),
-                                 horizon_s=o.get("horizon_s"), swing_checks=int(o.get("swing_checks", 2500)),
-                                 max_rounds=int(o.get("max_rounds", 60)),
-                                 suboptimality=float(o.get("suboptimality", 1.05)))
+        options = MissionOptions.from_mission(mission.options)
     seed = mission.seed if seed is None else seed
     truss = load_truss(mission.truss)
     if mission.static_obstacles:
@@ -241,11 +252,13 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
             plan.message = f"robot {agents[i].name!r} cannot reach its goal even alone: {out}"
             _finish(plan, search, t_start)
             return plan
+        _protect(agents[i], out[0])
         solo.append(out)
     # the durations may have been learnt after an early robot's solo plan: re-plan until stable
     for i in range(len(agents)):
         out = refine_solo(search, i, options.max_rounds)
         if not isinstance(out, str):
+            _protect(agents[i], out[0])
             solo[i] = out
     solo_t = [r.finish for r, _ in solo]
     search.horizon = options.horizon_s or (2 * max(solo_t) + sum(solo_t))
@@ -258,17 +271,21 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
     pp: SearchResult | None = None
     if options.method in ("auto", "prioritised") or options.baselines:
         t0 = time.perf_counter()
-        pp = prioritised(search, order, options.max_rounds)
+        pp = prioritised(search, order, options.max_rounds, options.restarts)
         pp_time = time.perf_counter() - t0
         plan.baselines["prioritised"] = _summary(pp, solo_t)
         plan.timings["prioritised"] = pp_time
         if pp.status == "FOUND" and options.method != "ccbs":
             best, method = pp, "prioritised"
-    lb = sum(solo_t)
+    # CCBS's plan is within w x the least cost it has open, which is at most the optimum: a
+    # prioritised plan within w x the sum of the solo optima (a lower bound of every plan) meets
+    # that bound already
+    lb = math.fsum(solo_t)
     if options.method == "ccbs" or (options.method == "auto" and
-                                    (best is None or _sum(best) > lb + 1e-6)):
+                                    (best is None or _sum(best) > options.suboptimality * lb + 1e-6)):
         t0 = time.perf_counter()
-        cb = ccbs(search, options.budget, [r for r, _ in solo], options.suboptimality)
+        cb = ccbs(search, options.budget, [r for r, _ in solo], options.suboptimality,
+                  _sum(best) if best is not None else math.inf)
         plan.timings["ccbs"] = time.perf_counter() - t0
         plan.stats["ccbs_status"] = cb.status
         if cb.status == "FOUND" and (best is None or _sum(cb) <= _sum(best) + 1e-9):
@@ -349,12 +366,17 @@ def _warm_start(a: Agent, truss: Truss, graph, max_replans: int = 25) -> None:
         return
 
 
+def _protect(a: Agent, route: Any) -> None:
+    """A robot's own plan was refined whole: no failure learnt elsewhere takes its swings away."""
+    a.ctx.model.protect([sw.transition for sw in route.swings])
+
+
 def _sum(r: SearchResult) -> float:
     return float(sum(x.finish for x in r.routes or []))
 
 
 def _summary(r: SearchResult, solo_t: list[float]) -> dict[str, Any]:
-    d: dict[str, Any] = {"status": r.status}
+    d: dict[str, Any] = {"status": r.status, "orders_tried": r.orders_tried}
     if r.status == "FOUND":
         fin = [x.finish for x in r.routes or []]
         d |= {"makespan_s": max(fin), "sum_of_durations_s": math.fsum(fin),

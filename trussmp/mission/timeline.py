@@ -139,6 +139,9 @@ class DurationModel:
         self._members = [order[bounds[i]:bounds[i + 1]] for i in range(len(bounds) - 1)]
         self.class_slot: dict[int, float] = {}
         self.banned_classes: set[int] = set()
+        #: swings of routes refined whole (each robot's own plan): proof that they can be made, so a
+        #: failure learnt elsewhere (a twin, a class) never removes them; only their own failure does
+        self.protected: set[int] = set()
 
     def slot(self, k: int) -> float:
         """Slot of transition ``k`` (seconds)."""
@@ -169,12 +172,17 @@ class DurationModel:
         self.slots[k] = value
         self._slots_l[k] = value
 
+    def protect(self, ks: list[int]) -> None:
+        """Swings ``ks`` were made in a refined route: learnt bans of twins and classes spare them."""
+        self.protected.update(int(k) for k in ks)
+
     def ban_step(self, c: int, n: int) -> None:
         """Step c -> n removed (as ``plan_motion`` removes a step it cannot refine): every swing along it."""
         sp = self.space
         for m in np.flatnonzero((sp.c == c) & (sp.n == n)).tolist():
-            self.overrides[m] = BANNED
-            self._set(m, BANNED)
+            if m not in self.protected:
+                self.overrides[m] = BANNED
+                self._set(m, BANNED)
         self.version += 1
 
     def ban_steps(self, pairs: list[tuple[int, int]]) -> int:
@@ -184,18 +192,28 @@ class DurationModel:
         sp = self.space
         nn = sp.graph.n_nodes
         codes = np.array([c * nn + n for c, n in pairs], dtype=np.int64)
-        hit = np.flatnonzero(np.isin(sp.c.astype(np.int64) * nn + sp.n, codes))
-        for m in hit.tolist():
+        hit = [m for m in np.flatnonzero(np.isin(sp.c.astype(np.int64) * nn + sp.n, codes)).tolist()
+               if m not in self.protected]
+        for m in hit:
             self.overrides[m] = BANNED
             self._set(m, BANNED)
         self.version += 1
         return len(hit)
 
+    def ban_exact(self, k: int) -> None:
+        """Swing ``k`` alone removed (its class untouched)."""
+        self.protected.discard(k)
+        self.overrides[k] = BANNED
+        self._set(k, BANNED)
+        self.version += 1
+
     def ban(self, k: int) -> int:
-        """The robot could not make swing ``k``: no swing of its class is tried again (returns how many)."""
+        """The robot could not make swing ``k``: it, and every swing of its class but the protected
+        ones, is not tried again (returns how many were banned)."""
         c = int(self.cls[k])
         self.banned_classes.add(c)
-        members = self._members[c].tolist()
+        members = [m for m in self._members[c].tolist() if m == k or m not in self.protected]
+        self.protected.discard(k)
         for m in members:
             self.overrides[m] = BANNED
             self._set(m, BANNED)
