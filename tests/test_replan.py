@@ -11,6 +11,7 @@ from trussmp.generators import triangular_prism
 from trussmp.motion import refine as refine_mod
 from trussmp.motion.context import StepMemory, node_signatures
 from trussmp.motion.refine import RefineOptions, plan_motion, refine_route, stow_candidates
+from trussmp.motion.swing import SwingResult
 from trussmp.obstacles import Sphere
 
 
@@ -238,3 +239,23 @@ def test_failed_grip_queries_are_not_solved_again(chord_truss, robot, monkeypatc
     assert mem.ik_failed
     refine_route(chord_truss, [4, 13], robot, rng=2, memory=mem)
     assert len(calls) == first  # every failed query was answered from memory
+
+
+def test_a_step_whose_swing_failed_in_full_gets_one_attempt_per_further_try(chord_truss, robot, monkeypatch):
+    """After one swing of a step spent every OMPL attempt, its other approaches and visits get one each."""
+    real = refine_mod.plan_swing
+    bad = 5
+    attempts: list[int] = []
+
+    def failing(checker, q0, q1, lo, hi, options):
+        if any(bad in set(nodes) for nodes in checker.stance.allowed.values()):
+            attempts.append(options.attempts)
+            return SwingResult(False, np.zeros((0, len(q0))), "failed", 0.0, message="forced")
+        return real(checker, q0, q1, lo, hi, options)
+
+    monkeypatch.setattr(refine_mod, "plan_swing", failing)
+    traj, fail = refine_route(chord_truss, [1, 2, 3, 4, 5], robot, rng=1)
+    assert traj is None and fail is not None and fail.target == bad
+    default = RefineOptions().swing.attempts
+    assert default > 1 and len(attempts) >= 2
+    assert attempts[0] == default and set(attempts[1:]) == {1}

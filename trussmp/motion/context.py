@@ -218,6 +218,8 @@ class StepMemory:
     coarse: bool = True
     #: grip IK queries that found no solution, by the holder-relative geometry (see ``refine``)
     ik_failed: set[tuple] = field(default_factory=set)
+    #: steps (holding, target node ids) where a swing failed with every OMPL attempt (see ``refine``)
+    swing_exhausted: set[tuple[int, int]] = field(default_factory=set)
     hits: int = 0
     misses: int = 0
     rejected: int = 0

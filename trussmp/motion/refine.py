@@ -7,7 +7,9 @@ node being left along its approach, a joint-space swing (direct, or OMPL), and t
 approach along the landing approach into the dock. Grips are chosen by a depth-first
 search with backtracking over approach candidates and IK branches, so consecutive
 grips are consistent for the chain; its retry budget is constant per swing, so a
-step that cannot be made costs the same on a long route as on a short one. When a
+step that cannot be made costs the same on a long route as on a short one; once one
+swing of a step has spent every OMPL attempt, each further approach or visit of that
+step gets a single attempt. When a
 step cannot be refined, :func:`plan_motion` removes it from the step graph and
 plans the route again (lazy replanning); it learns by local context
 (:mod:`trussmp.motion.context`): every step sharing the failed step's context is
@@ -26,7 +28,7 @@ import math
 import sys
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -158,6 +160,10 @@ class _Refiner:
         self.ik_failed: set[tuple] = memory.ik_failed if memory is not None else set()
         # per holding gripper: does a full-turn twist next to it spin the whole chain about its approach?
         self.holder_spins = {g: holder_spins(robot, g) for g in ("A", "B")}
+        # steps (holding, target) where a swing already failed with every OMPL attempt: the other
+        # approaches and visits of that step get one attempt each (a constant cost per failing step)
+        self.exhausted: set[tuple[int, int]] = memory.swing_exhausted if memory is not None else set()
+        self.one_attempt = replace(options.swing, attempts=1)
 
     def p(self, node: int) -> np.ndarray:
         return self.truss.xyz[self.truss.index(node)]
@@ -354,12 +360,13 @@ class _Refiner:
                         continue
                     tail = [pre[0], q_dock]
                 sw = plan_swing(checker, waypoints_head[-1], tail[0], self.robot.lower, self.robot.upper,
-                                self.opt.swing)
+                                self.one_attempt if (h_node, t_node) in self.exhausted else self.opt.swing)
                 if sw.timed_out:
                     self.failure = StepFailure(h_node, t_node, TIME_LIMIT,
                                                sw.message.removeprefix(f"{TIME_LIMIT_MESSAGE}: "))
                     raise _TimeLimitFired
                 if not sw.ok:
+                    self.exhausted.add((h_node, t_node))
                     self._fail(k, SWING_NOT_FOUND, sw.message)
                     continue
                 path = np.vstack([np.array(waypoints_head[:-1]).reshape(-1, self.robot.nq), sw.path,
