@@ -57,11 +57,11 @@ checks = _Total()
 truss = triangular_prism(n, 3, 2) if kind == "prism" else triangular_prism(n, 1, 2)
 goal = int(truss.node_ids[-1]) if kind == "prism" else n + 1
 robot = load_robot("default")
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 mp = plan_motion(truss, 1, goal, robot, rng=seed)
-dt = time.perf_counter() - t0
+dt, dc = time.perf_counter() - t0, time.process_time() - c0
 print(json.dumps({"status": str(mp.status), "steps": len(mp.route.nodes) - 1 if mp.found else None,
-                  "routes_tried": len(mp.routes_tried), "checks": checks[0], "time_s": dt,
+                  "routes_tried": len(mp.routes_tried), "checks": checks[0], "time_s": dt, "cpu_s": dc,
                   "failures": [str(f) for f in mp.failures][:6]}))
 """
 
@@ -82,10 +82,11 @@ def run_case(path: Path, kind: str, n: int, seed: int, timeout: float) -> dict:
                            env=env, timeout=timeout, cwd=path)
     except subprocess.TimeoutExpired:
         return {"status": f"STOPPED after {timeout:.0f} s (wall-clock stop fired)", "steps": None,
-                "routes_tried": None, "checks": None, "time_s": time.perf_counter() - t0, "failures": []}
+                "routes_tried": None, "checks": None, "time_s": time.perf_counter() - t0, "cpu_s": None,
+                "failures": []}
     if p.returncode != 0:
         return {"status": "ERROR " + p.stderr.strip().splitlines()[-1][:80], "steps": None, "routes_tried": None,
-                "checks": None, "time_s": None, "failures": []}
+                "checks": None, "time_s": None, "cpu_s": None, "failures": []}
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
@@ -104,6 +105,7 @@ def main() -> None:
     old = old_tree(args.old_rev)
     cases = [("prism", x) for x in args.xs] + [("chord", n) for n in args.chord]
     rows = []
+    load_start = os.getloadavg()[0]
     if args.keep:
         rows = [json.loads(line) for line in args.keep.read_text().splitlines() if line.startswith("{")]
         kept = sorted({tuple(r["case"].split()) for r in rows}, key=lambda c: (c[0] != "prism", int(c[1])))
@@ -120,8 +122,10 @@ def main() -> None:
                     continue
                 r = run_case(path, kind, n, seed, args.timeout)
                 row = {"case": f"{kind} {n}", "code": code, "seed": seed, **{k: r[k] for k in
-                       ("status", "steps", "routes_tried", "checks", "time_s")},
+                       ("status", "steps", "routes_tried", "checks", "time_s")}, "cpu_s": r.get("cpu_s"),
                        "s_per_step": (r["time_s"] / r["steps"]) if r["steps"] else None,
+                       "cpu_per_step": (r["cpu_s"] / r["steps"]) if r["steps"] and r.get("cpu_s") else None,
+                       "load": os.getloadavg()[0],
                        "failures": "; ".join(r["failures"])}
                 rows.append(row)
                 print(json.dumps(row), flush=True)
@@ -130,15 +134,19 @@ def main() -> None:
     L = ["# Long routes: replanning that learns", "",
          f"Command: `nice python benchmarks/bench_long.py {' '.join(sys.argv[1:])}`".rstrip() + ".",
          f"Machine: {machine()} (shared with other jobs and loaded during the run: absolute times are "
-         "inflated; compare new and old within a case). " + versions("numpy", "python-fcl", "ompl") + ".",
+         "inflated; compare new and old within a case). " + versions("numpy", "python-fcl", "ompl") + ". "
+         f"1-minute load average {load_start:.1f} at the start of this invocation, {os.getloadavg()[0]:.1f} at "
+         "the end (per row: `load` in long_routes.csv).",
          f"Old code: `git archive {args.old_rev}` (lazy replanning by node pair, grip budget 2.5 x route steps), "
          f"run for prism X <= {args.old_cap} and chords <= {args.old_chord_cap} only (it ran past 10 min at X = 25).",
          "prism X: `triangular_prism(X, 3, 2)`, node 1 -> the last node (far corner). chord N: "
          "`triangular_prism(N, 1, 2)`, node 1 -> node N + 1 along the bottom chord. Time: `plan_motion` wall "
          "time in a fresh process (step graph, scene, routes, refinement, timing; not imports). Checks: "
-         "collision validity checks.", "",
+         "collision validity checks. CPU: the child process's CPU time for the same span (less sensitive "
+         "to the other work on the machine).", "",
          "| case | code | seeds | found | steps | routes tried | checks (median) | time s median (min-max) "
-         "| s / route step median (min-max) |", "|---|---|---|---|---|---|---|---|---|"]
+         "| s / route step median (min-max) | CPU s / route step median (min-max) |",
+         "|---|---|---|---|---|---|---|---|---|---|"]
     for kind, n in cases:
         for code in ("new", "old"):
             rs = [r for r in rows if r["case"] == f"{kind} {n}" and r["code"] == code]
@@ -147,17 +155,20 @@ def main() -> None:
             ok = [r for r in rs if r["status"] == "FOUND"]
             found = f"{len(ok)}/{len(rs)}"
             if not ok:
-                L.append(f"| {kind} {n} | {code} | {len(rs)} | {found} | | | | {rs[0]['status']} | |")
+                L.append(f"| {kind} {n} | {code} | {len(rs)} | {found} | | | | {rs[0]['status']} | | |")
                 continue
             t = spread([r["time_s"] for r in ok])
             s = spread([r["s_per_step"] for r in ok])
+            cs = [r["cpu_per_step"] for r in ok if r.get("cpu_per_step")]
+            cpu = spread(cs) if cs else None
             c = spread([r["checks"] for r in ok])
             steps = sorted({r["steps"] for r in ok})
             rt = sorted({r["routes_tried"] for r in ok})
             L.append(f"| {kind} {n} | {code} | {len(rs)} | {found} | {'/'.join(map(str, steps))} | "
                      f"{'/'.join(map(str, rt))} | {c['median']:.0f} | "
                      f"{t['median']:.1f} ({t['min']:.1f}-{t['max']:.1f}) | "
-                     f"{s['median']:.3f} ({s['min']:.3f}-{s['max']:.3f}) |")
+                     f"{s['median']:.3f} ({s['min']:.3f}-{s['max']:.3f}) | "
+                     + (f"{cpu['median']:.3f} ({cpu['min']:.3f}-{cpu['max']:.3f}) |" if cpu else " |"))
     L += ["", "Failures learnt (first seed of each case, new code):", ""]
     for kind, n in cases:
         r = next((r for r in rows if r["case"] == f"{kind} {n}" and r["code"] == "new"), None)
