@@ -263,3 +263,40 @@ def test_ranking_dp_equals_listing_every_route(q, objective):
     finally:
         ties._ENUMERATE_MAX = saved
     assert dp.nodes == listed.nodes and dp.extra == listed.extra
+
+
+def enumerate_near_optimal(graph, s, g, rel=1e-9):
+    """Every route within ``rel`` of the shortest length, by scipy distance fields from both ends and a
+    depth-first listing over the steps that lie on such a route; ranked by route_metrics' Eq. 20, then ids."""
+    ds = scipy_dijkstra(graph.csr, indices=s)
+    dg = scipy_dijkstra(graph.csr, indices=g)
+    best = ds[g]
+    tol = rel * best
+    out, stack = [], [[s]]
+    while stack:
+        r = stack.pop()
+        u = r[-1]
+        if u == g:
+            out.append(r)
+            continue
+        a, b = graph.indptr[u], graph.indptr[u + 1]
+        for v, w in zip(graph.indices[a:b].tolist(), graph.weights[a:b].tolist()):
+            if abs(ds[u] + w + dg[v] - best) <= tol and ds[v] > ds[u]:
+                stack.append([*r, v])
+    ids = graph.truss.node_ids
+    return min(out, key=lambda r: (round(route_metrics(graph, r).index, 6), ids[r].tolist())), len(out)
+
+
+@pytest.mark.parametrize("bays", [20, 31])
+def test_ranked_ladder_of_ties_matches_enumeration(bays):
+    """Corner to corner on a two-level prism the tied routes form a ladder (one climb, anywhere along
+    the diagonal): more than the listing handles, so the bounded DP ranks them; brute force agrees."""
+    from trussmp.routing import ties
+
+    g = build_step_graph(triangular_prism(bays, bays, 2), 0, 1.41)
+    best, n = enumerate_near_optimal(g, 0, g.n_nodes - 1)
+    assert n > ties._ENUMERATE_MAX
+    for planner in ("astar", "dijkstra"):
+        r = plan_route(g, 1, g.n_nodes, planner)
+        assert r.extra["tied_routes"] == n
+        assert r.nodes == g.truss.node_ids[best].tolist()

@@ -89,7 +89,7 @@ def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = Tr
         while parent[route[-1]] >= 0:
             route.append(parent[route[-1]])
         return make_result(query, name, route[::-1], expansions=expansions)
-    route, n_tied = _best_tied(query, lambda nbrs: [dist[x] for x in nbrs], closed)
+    route, n_tied = _best_tied(query, dist, closed)
     return make_result(query, name, route, expansions=expansions, extra={"tied_routes": n_tied})
 
 
@@ -157,7 +157,7 @@ def _scipy_nodes(query: RouteQuery, name: str) -> RouteResult:
     expansions = int(np.count_nonzero(dist <= best + tol)) - 1  # the nodes a goal-stopping search settles
     if query.out_of_time():
         return _time_out(query, name, expansions, " (checked after the distance field)")
-    route, n_tied = _best_tied(query, lambda nbrs: dist[nbrs].tolist(), None)
+    route, n_tied = _best_tied(query, dist, None)
     return make_result(query, name, route, expansions=expansions, extra={"tied_routes": n_tied})
 
 

@@ -1,6 +1,6 @@
 """Ranking of equal-cost routes: the tied route with the lowest Eq. 20 index, then the smallest node ids.
 
-The tied routes form the shortest-path DAG back from the goal; ``_tie_dag_preds`` spans it
+The tied routes form the shortest-path DAG back from the goal; ``_tie_dag`` spans it
 (by reading each node's neighbours), ``_rank_dag``
 counts its routes and lists (few) or ranks them by dynamic programming with bounds (many).
 """
@@ -30,79 +30,89 @@ def _tolerance(query: RouteQuery) -> float:
     return _TIE_RTOL * max(1.0, span / (g.reach_max if query.objective.kind == "steps" else 1.0))
 
 
-def _best_tied(query: RouteQuery, dist_of, closed: bytearray | None) -> tuple[list[int], int]:
+def _best_tied(query: RouteQuery, dist: Any, closed: bytearray | None) -> tuple[list[int], int]:
     """The tied-optimal route with the lowest Eq. 20 index, and how many routes tie.
 
-    ``dist_of(nodes)`` gives the search's distances of a list of node indices;
+    ``dist`` holds the search's distances (a list or an array indexed by node);
     ``closed`` (or None: every node) marks the nodes whose distance is final.
     """
-    pcache = _tie_dag_preds(query, dist_of, closed)
-    return _rank_dag(query, pcache)
+    preds, dd = _tie_dag(query, dist, closed)
+    return _rank_dag(query, preds, dd)
 
 
-def _tie_dag_preds(query: RouteQuery, dist_of, closed: bytearray | None):
-    """``preds(v)``: v's tied predecessors (ascending), cached; ``preds.dist`` holds the distances met."""
+def _tie_dag(query: RouteQuery, dist: Any, closed: bytearray | None) -> tuple[dict[int, list[int]], dict[int, float]]:
+    """The tie DAG back from the goal: each of its nodes -> its tied predecessors (ascending), and its distance.
+
+    The tied predecessors of ``v`` are the neighbours ``u`` with ``dist[u] + w(u, v) == dist[v]``
+    within the tolerance, read from v's row of the CSR arrays (one pass, each DAG node once).
+    """
     g = query.graph
     indptr, indices, weights = g.indptr, g.indices, g.weights
     unit = query.objective.kind == "steps"
     tol = _tolerance(query)
-    start = query.start
-    dcache: dict[int, float] = {}
-    pcache: dict[int, list[int]] = {}
-
-    def preds(v: int) -> list[int]:
-        """Tied predecessors of v, ascending index."""
-        ps = pcache.get(v)
-        if ps is not None:
-            return ps
+    start, goal = query.start, query.goal
+    listed = isinstance(dist, list)
+    dd: dict[int, float] = {goal: float(dist[goal])}
+    preds: dict[int, list[int]] = {}
+    stack = [goal]
+    pop, push = stack.pop, stack.append
+    while stack:
+        v = pop()
         if v == start:
-            pcache[v] = []
-            return []
+            preds[v] = []
+            continue
         a, b = int(indptr[v]), int(indptr[v + 1])
-        nb = indices[a:b].tolist()
-        ds = dist_of(nb)
+        row = indices[a:b]
+        nb = row.tolist()
         ws = [1.0] * (b - a) if unit else weights[a:b].tolist()
-        dv = dcache[v]
+        dv = dd[v]
+        # du + w <= dv + 2 tol follows from the test below (the subtraction of near values is exact):
+        # one comparison rules out most neighbours
+        reach = dv + 2 * tol
         ps = []
-        for u, du, w in zip(nb, ds, ws):
-            if du + w - dv <= tol and dv - du - w <= tol and (closed is None or closed[u]):
-                ps.append(u)
-                dcache[u] = du
-        pcache[v] = ps  # nb is sorted, so is ps
-        return ps
+        if listed:
+            for u, w in zip(nb, ws):
+                du = dist[u]
+                if du + w <= reach and du + w - dv <= tol and dv - du - w <= tol and (closed is None or closed[u]):
+                    ps.append(u)  # nb is sorted, so is ps
+                    if u not in dd:
+                        dd[u] = du
+                        push(u)
+        else:
+            for u, du, w in zip(nb, dist[row].tolist(), ws):
+                if du + w - dv <= tol and dv - du - w <= tol and (closed is None or closed[u]):
+                    ps.append(u)
+                    if u not in dd:
+                        dd[u] = du
+                        push(u)
+        preds[v] = ps
+    return preds, dd
 
-    dcache[query.goal] = dist_of([query.goal])[0]
-    preds.dist = dcache  # type: ignore[attr-defined]
-    preds.cache = pcache  # type: ignore[attr-defined]
-    return preds
 
-
-def _rank_dag(query: RouteQuery, preds) -> tuple[list[int], int]:
-    """The ranking half of ``_best_tied``, over the DAG that ``preds`` spans back from the goal."""
+def _rank_dag(query: RouteQuery, preds: dict[int, list[int]], dd: dict[int, float]) -> tuple[list[int], int]:
+    """The ranking half of ``_best_tied``, over the DAG ``preds`` (node -> tied predecessors) back from the goal."""
     g = query.graph
     goal = query.goal
-    dcache, pcache = preds.dist, preds.cache
-    # nodes on some tied route, found backwards from the goal (iteratively: routes can be long)
-    seen = {goal}
-    stack = [goal]
-    while stack:
-        for p in preds(stack.pop()):
-            if p not in seen:
-                seen.add(p)
-                stack.append(p)
     # the first route: smallest-index tied predecessor at each node
     rev = [goal]
-    while ps := preds(rev[-1]):
+    while ps := preds[rev[-1]]:
         rev.append(ps[0])
     first = rev[::-1]
-    if all(len(pcache[v]) <= 1 for v in seen):  # the DAG is one path
+    if not any(len(ps) > 1 for ps in preds.values()):  # the DAG is one path
         return first, 1
     cap = TIE_BREAK_MAX_WORK // max(1, len(first)) + 1
     count: dict[int, int] = {}
-    order = sorted(seen, key=dcache.__getitem__)  # tied predecessors are strictly closer to the start
+    order = sorted(preds, key=dd.__getitem__)  # tied predecessors are strictly closer to the start
+    get = count.__getitem__
     for v in order:
-        ps = preds(v)
-        count[v] = 1 if not ps else min(cap, sum(count[p] for p in ps))
+        ps = preds[v]
+        if not ps:
+            count[v] = 1
+        elif len(ps) == 1:
+            count[v] = count[ps[0]]
+        else:
+            c = sum(map(get, ps))
+            count[v] = c if c < cap else cap
     total = count[goal]
     if total <= 1:
         return first, total
@@ -111,16 +121,16 @@ def _rank_dag(query: RouteQuery, preds) -> tuple[list[int], int]:
         # too many to rank: follow the smallest-id tied predecessor back from the goal,
         # which does not depend on the search order either
         rev = [goal]
-        while ps := preds(rev[-1]):
+        while ps := preds[rev[-1]]:
             rev.append(min(ps, key=lambda p: ids[p]))
         return rev[::-1], total
     best_length = math.fsum(math.dist(a, b) for a, b in zip(g.xyz[first[:-1]].tolist(), g.xyz[first[1:]].tolist()))
     if total <= _ENUMERATE_MAX:
         return _rank_enumerated(query, preds, best_length), total
-    return _rank_tied(query, preds, seen, order, best_length), total
+    return _rank_tied(query, preds, order, best_length), total
 
 
-def _rank_enumerated(query: RouteQuery, preds, best_length: float) -> list[int]:
+def _rank_enumerated(query: RouteQuery, preds: dict[int, list[int]], best_length: float) -> list[int]:
     """The few-ties case of ``_rank_tied``: list the tied routes and rank each by the same exact index."""
     g = query.graph
     wts = IndexWeights()
@@ -130,7 +140,7 @@ def _rank_enumerated(query: RouteQuery, preds, best_length: float) -> list[int]:
     partial = [[query.goal]]
     while partial:
         rev = partial.pop()
-        ps = preds(rev[-1])
+        ps = preds[rev[-1]]
         if not ps:
             routes.append(rev[::-1])
         partial.extend([*rev, p] for p in ps)
@@ -165,7 +175,7 @@ def _exact_scale(values: list[float]) -> int:
     return max((v.as_integer_ratio()[1] for v in values), default=1)
 
 
-def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_length: float) -> list[int]:
+def _rank_tied(query: RouteQuery, preds: dict[int, list[int]], order: list[int], best_length: float) -> list[int]:
     """The tied route with the lowest (Eq. 20 index, node ids), by dynamic programming over the DAG.
 
     Eq. 20 is I = i*L + j*h + k*T (L, h in mm). Along a route it depends only on the
@@ -183,38 +193,33 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
     wts = IndexWeights()
     with_length = query.objective.kind == "steps"
     cos_tol = query.objective.cos_tol - 1e-12
-    nodes = sorted(seen)
+    nodes = sorted(preds)
+    pos_list = g.xyz[nodes].tolist()
+    dz = _exact_scale([p[2] for p in pos_list])
     idmap = dict(zip(nodes, g.truss.node_ids[nodes].tolist()))
-    zs_list = g.xyz[nodes, 2].tolist()
-    dz = _exact_scale(zs_list)
-    zi = {v: int(z * dz) for v, z in zip(nodes, zs_list)}
+    pos = dict(zip(nodes, pos_list))
+    zi = {v: int(p[2] * dz) for v, p in zip(nodes, pos_list)}
     # the DAG's edges u -> v: (dx, dy, dz, sqrt(dx*dx + dy*dy + dz*dz)), each a correctly rounded
     # IEEE operation, so every length is bit-identical to route_metrics' array pass
-    pos = dict(zip(nodes, g.xyz[nodes].tolist()))
     ends = []
     seg: dict[tuple[int, int], tuple[float, float, float, float]] = {}
+    succ: dict[int, list[int]] = {v: [] for v in nodes}
     sqrt = math.sqrt
-    for v in nodes:
+    for v in nodes:  # v ascending, so every successor list is sorted
         xv, yv, zv = pos[v]
-        for u in preds(v):
+        for u in preds[v]:
             xu, yu, zu = pos[u]
             dx, dy, dzv = xv - xu, yv - yu, zv - zu
             seg[u, v] = (dx, dy, dzv, sqrt(dx * dx + dy * dy + dzv * dzv))
-            ends.append((u, v))
+            succ[u].append(v)
+            if with_length:
+                ends.append((u, v))
     if with_length:
         len_list = [seg[e][3] for e in ends]
         dl = _exact_scale(len_list)
         li = {e: int(x * dl) for e, x in zip(ends, len_list)}
     else:
         dl, li = 1, {}
-
-    def turned(a: int, b: int, c: int) -> bool:
-        s1, s2 = seg[a, b], seg[b, c]
-        return (s1[0] * s2[0] + s1[1] * s2[1] + s1[2] * s2[2]) / (s1[3] * s2[3]) < cos_tol
-
-    succ: dict[int, list[int]] = {v: [] for v in nodes}
-    for u, v in ends:  # v ascending, so every successor list is sorted
-        succ[u].append(v)
     s0 = query.start
 
     def index_of(n: int, s1: int, s2: int, sl: int, t: int) -> float:
@@ -238,7 +243,11 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
             route.append(pick)
             cands = succ[pick]
         zs = [zi[v] for v in route]
-        turns = sum(turned(a, b, c) for a, b, c in zip(route, route[1:], route[2:]))
+        turns = 0
+        for a, b, c in zip(route, route[1:], route[2:]):
+            sa, sb = seg[a, b], seg[b, c]
+            if (sa[0] * sb[0] + sa[1] * sb[1] + sa[2] * sb[2]) / (sa[3] * sb[3]) < cos_tol:
+                turns += 1
         sl = sum(li.get(e, 0) for e in zip(route, route[1:])) if with_length else 0
         upper = min(upper, index_of(len(zs), sum(zs), sum(z * z for z in zs), sl, turns))
     bound = upper + 10.0 ** (1 - _INDEX_DIGITS)  # a margin above the rounding of the comparison
@@ -272,6 +281,8 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
                     hi = zh
             more[u], less[u] = 1 + mo, 1 + int(le)
             zlo[u], zhi[u] = lo, hi
+    # what the DP reads of each node: its height (scaled) and square, id, completion sizes and heights
+    info = {v: (zi[v], zi[v] * zi[v], idmap[v], less[v], more[v], zlo.get(v, 0), zhi.get(v, 0)) for v in nodes}
 
     def sd_floor(n1: int, s1v: int, s2v: int, v: int) -> float:
         """Lowest height spread (scaled) any completion of a prefix ending at v can reach.
@@ -311,11 +322,9 @@ def _rank_tied(query: RouteQuery, preds, seen: set[int], order: list[int], best_
         items = list(here.items())
         for v in succ[u]:
             nxt = states[v]
-            zv, lv, idv = zi[v], li.get((u, v), 0), idmap[v]
-            zz = zv * zv
+            zv, zz, idv, lo_m, hi_m, zl_v, zh_v = info[v]
+            lv = li[u, v] if with_length else 0
             sb = seg[u, v]
-            lo_m, hi_m = less[v], more[v]
-            zl_v, zh_v = zlo.get(v, 0), zhi.get(v, 0)
             for (pu, n, s1, s2, sl), (t, prefix) in items:
                 tv = t
                 if pu >= 0:
