@@ -259,3 +259,35 @@ def test_a_step_whose_swing_failed_in_full_gets_one_attempt_per_further_try(chor
     default = RefineOptions().swing.attempts
     assert default > 1 and len(attempts) >= 2
     assert attempts[0] == default and set(attempts[1:]) == {1}
+
+
+def test_backing_up_counts_approaches_that_cannot_dock(chord_truss, robot, monkeypatch):
+    """Once a deeper swing failed, approaches without an IK solution cost retry budget like grip tries,
+    so backing up over many undockable approaches stays bounded."""
+    bogus = np.array([0.0, 0.6, 0.8])
+    real_lc, real_ik, real_sw = refine_mod.landing_candidates, refine_mod._Refiner.ik, refine_mod.plan_swing
+    tried: list[int] = []
+
+    def lc(truss, ha, h, t, tilts, *a, **kw):
+        out = real_lc(truss, ha, h, t, tilts, *a, **kw)
+        return out[:1] + [bogus.copy() for _ in range(20)] + out[1:] if t in (3, 4) else out
+
+    def ik(self, holder, base, target, approach, q0, n, restarts):
+        if np.array_equal(approach, bogus):
+            k = next(i for i, node in enumerate(self.route) if np.allclose(self.p(node), target))
+            tried.append(k < self.reached)  # backing up, or a first visit whose first approach failed
+            return []
+        return real_ik(self, holder, base, target, approach, q0, n, restarts)
+
+    def sw(checker, q0, q1, lo, hi, options):
+        if any(5 in set(nodes) for nodes in checker.stance.allowed.values()):
+            return SwingResult(False, np.zeros((0, len(q0))), "failed", 0.0, message="forced")
+        return real_sw(checker, q0, q1, lo, hi, options)
+
+    monkeypatch.setattr(refine_mod, "landing_candidates", lc)
+    monkeypatch.setattr(refine_mod._Refiner, "ik", ik)
+    monkeypatch.setattr(refine_mod, "plan_swing", sw)
+    opts = RefineOptions(learn=False, retry_budget=10, max_tries=2)  # budget left for backing up
+    traj, fail = refine_route(chord_truss, [1, 2, 3, 4, 5], robot, options=opts, rng=1)
+    assert traj is None and fail is not None and fail.target == 5
+    assert 0 < sum(tried) <= opts.retry_budget

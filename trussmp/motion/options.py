@@ -23,7 +23,8 @@ class RefineOptions:
     :func:`stow_candidates`). max_tries: grip choices tried per visit of a swing;
     retry_budget: grip choices the search may try after it last reached a swing it had
     not reached before (a constant per swing: the cost of a step that cannot be made
-    does not grow with the route); max_backtrack: swings the search may back up behind
+    does not grow with the route; while backing up from a deeper swing, an approach
+    without an IK solution counts as a choice too); max_backtrack: swings the search may back up behind
     the deepest swing reached before it reports that swing's failure. Both bound
     backtracking, which is otherwise exponential. learn: learn by local context
     (remove the twins of failed steps, replay swings on twins; see

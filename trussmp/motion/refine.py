@@ -337,9 +337,14 @@ class _Refiner:
             self._fail(k, NO_FREE_APPROACH, f"node {t_node}: {boxed_in(t_node)}")
             return None
         for a in cands:
+            backing_up = k < self.reached  # a deeper swing was reached (and failed) since this one
+            if backing_up and self.budget <= 0:
+                return None
             target = self.p(t_node)
             sols = self.ik(holder, base, target, a, q_prev, self.opt.ik_solutions, self.opt.ik_restarts)
             any_ik |= bool(sols)
+            if backing_up and not sols:  # an approach that cannot dock is a grip choice tried, too
+                self.budget -= 1
             for q_dock in sols:
                 if (tries >= self.opt.max_tries or self.budget <= 0
                         or self.reached - k > self.opt.max_backtrack):
