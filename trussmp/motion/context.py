@@ -311,6 +311,12 @@ class StepMemory:
         return [(int(a), int(b)) for a, b in ids]
 
 
+def round_bytes(v: np.ndarray | None, decimals: int) -> bytes:
+    """Bytes of ``v`` rounded to ``decimals`` (b"" for None): equal for equal rounded values."""
+    # + 0.0 turns -0.0 into 0.0, so that equal values give equal bytes
+    return b"" if v is None else (np.round(np.asarray(v, dtype=float), decimals) + 0.0).tobytes()
+
+
 def holder_spins(robot: Robot, holder: str) -> bool:
     """True if a full-turn twist next to the holding gripper spins the whole chain about its approach."""
     m = robot.free_twist_joints("B" if holder == "A" else "A")

@@ -16,6 +16,10 @@ NO_FREE_APPROACH = "no free approach"
 START_BLOCKED = "start grip blocked"
 #: the wall-clock safety stop of a swing fired: the plan stops (no load-dependent replanning)
 TIME_LIMIT = "time limit"
+#: failure reasons learnt by step class (the others by their exact local context)
+CLASS_REASONS = (IK_UNREACHABLE, GRIP_BLOCKED, SWING_NOT_FOUND)
+#: of two failures at the same swing the refinement reports the more specific (higher) one
+REASON_RANK = {IK_UNREACHABLE: 0, GRIP_BLOCKED: 1, SWING_NOT_FOUND: 2, NO_FREE_APPROACH: 3, START_BLOCKED: 4}
 
 
 @dataclass(frozen=True)

@@ -42,11 +42,13 @@ from ..routing.base import Objective, RouteResult
 from ..status import Status
 from ..steps import StepGraph, build_step_graph
 from ..truss import Truss
-from .context import StepMemory, grip_query_key, holder_spins
+from .context import StepMemory, grip_query_key, holder_spins, round_bytes
 from .failures import (
+    CLASS_REASONS,
     GRIP_BLOCKED,
     IK_UNREACHABLE,
     NO_FREE_APPROACH,
+    REASON_RANK,
     START_BLOCKED,
     SWING_NOT_FOUND,
     TIME_LIMIT,
@@ -69,8 +71,6 @@ from .timing import time_swing
 from .trajectory import Trajectory
 
 log = logging.getLogger(__name__)
-
-
 
 #: the one status enum of trussmp (a route never answers NO_MOTION)
 MotionStatus = Status
@@ -125,19 +125,11 @@ class _TimeLimitFired(Exception):
     """A swing's wall-clock safety stop fired: abandon the whole search."""
 
 
-#: failure reasons learnt by step class (the others by their exact local context)
-CLASS_REASONS = (IK_UNREACHABLE, GRIP_BLOCKED, SWING_NOT_FOUND)
-
 #: swings kept per local context (they differ by which side of a joint limit the state is on)
 MAX_SWING_VARIANTS = 4
 #: a replayed swing must put the free gripper this close (m, rad) to where the grip must be
 REPLAY_TOL_M = 1e-6
 REPLAY_TOL_RAD = 1e-5
-
-
-def _round_bytes(v: np.ndarray | None, decimals: int) -> bytes:
-    # + 0.0 turns -0.0 into 0.0, so that equal values give equal bytes
-    return b"" if v is None else (np.round(np.asarray(v, dtype=float), decimals) + 0.0).tobytes()
 
 
 class _Refiner:
@@ -170,9 +162,8 @@ class _Refiner:
 
     def _fail(self, k: int, reason: str, detail: str = "") -> None:
         # keep the failure of the deepest swing reached; at equal depth the most specific reason
-        rank = {IK_UNREACHABLE: 0, GRIP_BLOCKED: 1, SWING_NOT_FOUND: 2, NO_FREE_APPROACH: 3, START_BLOCKED: 4}
         if k > self.deepest or (k == self.deepest and self.failure is not None
-                                and rank[reason] > rank[self.failure.reason]):
+                                and REASON_RANK[reason] > REASON_RANK[self.failure.reason]):
             self.deepest = k
             self.failure = StepFailure(self.route[k - 1], self.route[k], reason, detail)
 
@@ -230,8 +221,8 @@ class _Refiner:
         frm = self.route[k - 2] if k >= 2 else None
         d_from = None if frm is None else self.p(frm) - self.p(h)
         shapes = self.robot.shape_placements(q_prev, holder, base)[:, :3, 3] - self.p(h)
-        return (self.memory.key(h, t), holder, _round_bytes(base[:3, 2], 6), _round_bytes(shapes, 4),
-                _round_bytes(d_from, 3), _round_bytes(left_approach, 6))
+        return (self.memory.key(h, t), holder, round_bytes(base[:3, 2], 6), round_bytes(shapes, 4),
+                round_bytes(d_from, 3), round_bytes(left_approach, 6))
 
     def _identity(self, k: int, holder: str, base: np.ndarray, q_prev: np.ndarray) -> tuple:
         """Exact identity of swing k's start (node ids and the state's bytes)."""
