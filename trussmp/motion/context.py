@@ -218,6 +218,8 @@ class StepMemory:
     coarse: bool = True
     #: grip IK queries that found no solution, by the holder-relative geometry (see ``refine``)
     ik_failed: set[tuple] = field(default_factory=set)
+    #: steps (holding, target node ids) where a swing failed with every OMPL attempt (see ``refine``)
+    swing_exhausted: set[tuple[int, int]] = field(default_factory=set)
     hits: int = 0
     misses: int = 0
     rejected: int = 0
@@ -307,6 +309,12 @@ class StepMemory:
             mask |= np.isin(keys[0], bad) | np.isin(keys[1], bad)
         ids = self.graph.truss.node_ids[self.graph.edges[mask]]
         return [(int(a), int(b)) for a, b in ids]
+
+
+def round_bytes(v: np.ndarray | None, decimals: int) -> bytes:
+    """Bytes of ``v`` rounded to ``decimals`` (b"" for None): equal for equal rounded values."""
+    # + 0.0 turns -0.0 into 0.0, so that equal values give equal bytes
+    return b"" if v is None else (np.round(np.asarray(v, dtype=float), decimals) + 0.0).tobytes()
 
 
 def holder_spins(robot: Robot, holder: str) -> bool:

@@ -7,7 +7,9 @@ node being left along its approach, a joint-space swing (direct, or OMPL), and t
 approach along the landing approach into the dock. Grips are chosen by a depth-first
 search with backtracking over approach candidates and IK branches, so consecutive
 grips are consistent for the chain; its retry budget is constant per swing, so a
-step that cannot be made costs the same on a long route as on a short one. When a
+step that cannot be made costs the same on a long route as on a short one; once one
+swing of a step has spent every OMPL attempt, each further approach or visit of that
+step gets a single attempt. When a
 step cannot be refined, :func:`plan_motion` removes it from the step graph and
 plans the route again (lazy replanning); it learns by local context
 (:mod:`trussmp.motion.context`): every step sharing the failed step's context is
@@ -26,7 +28,7 @@ import math
 import sys
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -40,11 +42,13 @@ from ..routing.base import Objective, RouteResult
 from ..status import Status
 from ..steps import StepGraph, build_step_graph
 from ..truss import Truss
-from .context import StepMemory, grip_query_key, holder_spins
+from .context import StepMemory, grip_query_key, holder_spins, round_bytes
 from .failures import (
+    CLASS_REASONS,
     GRIP_BLOCKED,
     IK_UNREACHABLE,
     NO_FREE_APPROACH,
+    REASON_RANK,
     START_BLOCKED,
     SWING_NOT_FOUND,
     TIME_LIMIT,
@@ -67,8 +71,6 @@ from .timing import time_swing
 from .trajectory import Trajectory
 
 log = logging.getLogger(__name__)
-
-
 
 #: the one status enum of trussmp (a route never answers NO_MOTION)
 MotionStatus = Status
@@ -123,19 +125,11 @@ class _TimeLimitFired(Exception):
     """A swing's wall-clock safety stop fired: abandon the whole search."""
 
 
-#: failure reasons learnt by step class (the others by their exact local context)
-CLASS_REASONS = (IK_UNREACHABLE, GRIP_BLOCKED, SWING_NOT_FOUND)
-
 #: swings kept per local context (they differ by which side of a joint limit the state is on)
 MAX_SWING_VARIANTS = 4
 #: a replayed swing must put the free gripper this close (m, rad) to where the grip must be
 REPLAY_TOL_M = 1e-6
 REPLAY_TOL_RAD = 1e-5
-
-
-def _round_bytes(v: np.ndarray | None, decimals: int) -> bytes:
-    # + 0.0 turns -0.0 into 0.0, so that equal values give equal bytes
-    return b"" if v is None else (np.round(np.asarray(v, dtype=float), decimals) + 0.0).tobytes()
 
 
 class _Refiner:
@@ -158,15 +152,18 @@ class _Refiner:
         self.ik_failed: set[tuple] = memory.ik_failed if memory is not None else set()
         # per holding gripper: does a full-turn twist next to it spin the whole chain about its approach?
         self.holder_spins = {g: holder_spins(robot, g) for g in ("A", "B")}
+        # steps (holding, target) where a swing already failed with every OMPL attempt: the other
+        # approaches and visits of that step get one attempt each (a constant cost per failing step)
+        self.exhausted: set[tuple[int, int]] = memory.swing_exhausted if memory is not None else set()
+        self.one_attempt = replace(options.swing, attempts=1)
 
     def p(self, node: int) -> np.ndarray:
         return self.truss.xyz[self.truss.index(node)]
 
     def _fail(self, k: int, reason: str, detail: str = "") -> None:
         # keep the failure of the deepest swing reached; at equal depth the most specific reason
-        rank = {IK_UNREACHABLE: 0, GRIP_BLOCKED: 1, SWING_NOT_FOUND: 2, NO_FREE_APPROACH: 3, START_BLOCKED: 4}
         if k > self.deepest or (k == self.deepest and self.failure is not None
-                                and rank[reason] > rank[self.failure.reason]):
+                                and REASON_RANK[reason] > REASON_RANK[self.failure.reason]):
             self.deepest = k
             self.failure = StepFailure(self.route[k - 1], self.route[k], reason, detail)
 
@@ -224,8 +221,8 @@ class _Refiner:
         frm = self.route[k - 2] if k >= 2 else None
         d_from = None if frm is None else self.p(frm) - self.p(h)
         shapes = self.robot.shape_placements(q_prev, holder, base)[:, :3, 3] - self.p(h)
-        return (self.memory.key(h, t), holder, _round_bytes(base[:3, 2], 6), _round_bytes(shapes, 4),
-                _round_bytes(d_from, 3), _round_bytes(left_approach, 6))
+        return (self.memory.key(h, t), holder, round_bytes(base[:3, 2], 6), round_bytes(shapes, 4),
+                round_bytes(d_from, 3), round_bytes(left_approach, 6))
 
     def _identity(self, k: int, holder: str, base: np.ndarray, q_prev: np.ndarray) -> tuple:
         """Exact identity of swing k's start (node ids and the state's bytes)."""
@@ -331,9 +328,14 @@ class _Refiner:
             self._fail(k, NO_FREE_APPROACH, f"node {t_node}: {boxed_in(t_node)}")
             return None
         for a in cands:
+            backing_up = k < self.reached  # a deeper swing was reached (and failed) since this one
+            if backing_up and self.budget <= 0:
+                return None
             target = self.p(t_node)
             sols = self.ik(holder, base, target, a, q_prev, self.opt.ik_solutions, self.opt.ik_restarts)
             any_ik |= bool(sols)
+            if backing_up and not sols:  # an approach that cannot dock is a grip choice tried, too
+                self.budget -= 1
             for q_dock in sols:
                 if (tries >= self.opt.max_tries or self.budget <= 0
                         or self.reached - k > self.opt.max_backtrack):
@@ -354,12 +356,13 @@ class _Refiner:
                         continue
                     tail = [pre[0], q_dock]
                 sw = plan_swing(checker, waypoints_head[-1], tail[0], self.robot.lower, self.robot.upper,
-                                self.opt.swing)
+                                self.one_attempt if (h_node, t_node) in self.exhausted else self.opt.swing)
                 if sw.timed_out:
                     self.failure = StepFailure(h_node, t_node, TIME_LIMIT,
                                                sw.message.removeprefix(f"{TIME_LIMIT_MESSAGE}: "))
                     raise _TimeLimitFired
                 if not sw.ok:
+                    self.exhausted.add((h_node, t_node))
                     self._fail(k, SWING_NOT_FOUND, sw.message)
                     continue
                 path = np.vstack([np.array(waypoints_head[:-1]).reshape(-1, self.robot.nq), sw.path,
