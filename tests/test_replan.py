@@ -189,6 +189,27 @@ def test_replay_reuses_swings_on_a_periodic_chord(robot):
     assert traj2 is not None and np.array_equal(traj.q, traj2.q)  # same seed, same plan
 
 
+def test_memory_keeps_few_checkers_and_plans_the_same(robot):
+    """Exact swings are replayed whether or not their stance checker was kept (the checkers hold
+    the collision objects, so a mission's memory keeps only the most recent ones)."""
+    from trussmp.collision import Scene
+
+    chord_truss = triangular_prism(12, 1, 2)
+    g = build_step_graph(chord_truss, 0.0, 1.41)
+    scene = Scene(chord_truss, robot)
+    route = list(range(1, 14))
+    plans = []
+    for keep in (64, 1):
+        mem = StepMemory(g, keep_checkers=keep)
+        traj, _ = refine_route(chord_truss, route, robot, scene, rng=1, memory=mem)
+        hits = mem.hits
+        again, _ = refine_route(chord_truss, route, robot, scene, rng=1, memory=mem)  # exact replays
+        assert len(mem.checkers) <= keep and mem.hits > hits
+        assert traj is not None and again is not None and np.array_equal(traj.q, again.q)
+        plans.append(again.q)
+    assert np.array_equal(plans[0], plans[1])
+
+
 def test_class_keys_are_invariant_under_the_lattice_symmetries():
     from trussmp.generators import cubic_lattice
 

@@ -26,8 +26,9 @@ from __future__ import annotations
 import hashlib
 import itertools
 import math
+from collections import OrderedDict
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -211,6 +212,10 @@ class StepMemory:
     #: is reused without re-validation only in that scene
     scene: object | None = None
     exact: dict[tuple, tuple] = field(default_factory=dict)
+    #: the stance checkers of the most recent exact swings (their collision objects are the bulk of
+    #: a memory: kept for at most ``keep_checkers`` swings, rebuilt when an older one is replayed)
+    checkers: OrderedDict[tuple, Any] = field(default_factory=OrderedDict)
+    keep_checkers: int = 64
     #: failure classes (coarse keys, :func:`step_class_keys`) learnt; the default way failures generalise
     failed_classes: set[int] = field(default_factory=set)
     class_order: list[int] = field(default_factory=list)
@@ -227,6 +232,24 @@ class StepMemory:
     _keys: tuple[np.ndarray, np.ndarray] | None = None
     _class_keys: tuple[np.ndarray, np.ndarray] | None = None
     _patterns: np.ndarray | None = None
+
+    def remember(self, ident: tuple, record: tuple, checker: Any) -> None:
+        """An exact swing (path, method, approach, docked q) and the checker it was validated with."""
+        self.exact[ident] = record
+        self.checkers[ident] = checker
+        self.checkers.move_to_end(ident)
+        while len(self.checkers) > self.keep_checkers:
+            self.checkers.popitem(last=False)
+
+    def recall(self, ident: tuple) -> tuple[tuple, Any] | None:
+        """The exact swing remembered for ``ident`` and its checker if still kept (else None)."""
+        rec = self.exact.get(ident)
+        if rec is None:
+            return None
+        chk = self.checkers.get(ident)
+        if chk is not None:
+            self.checkers.move_to_end(ident)
+        return rec, chk
 
     @property
     def patterns(self) -> np.ndarray:

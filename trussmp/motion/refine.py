@@ -240,12 +240,12 @@ class _Refiner:
         if key is None or self.memory is None:
             return None
         ident = self._identity(k, holder, base, q_prev)
-        same = self.memory.exact.get(ident) if self.memory.scene is self.scene else None
+        same = self.memory.recall(ident) if self.memory.scene is self.scene else None
         if same is not None:  # this very swing, validated in this very scene before: nothing to re-check
             self.memory.hits += 1
-            if same[4] is not None and not made:
-                made.append(same[4])
-            return same[:4]
+            if same[1] is not None and not made:
+                made.append(same[1])
+            return same[0]
         variants = self.memory.swings.get(key)
         if not variants:
             self.memory.misses += 1
@@ -265,7 +265,7 @@ class _Refiner:
                   and all(checker().is_motion_valid(path[i], path[i + 1]) for i in range(len(path) - 1)))
             if ok:
                 self.memory.hits += 1
-                self.memory.exact[ident] = (path, method, a, q_dock, checker())
+                self.memory.remember(ident, (path, method, a, q_dock), checker())
                 return path, method, a, q_dock
         self.memory.rejected += 1
         return None
@@ -370,8 +370,8 @@ class _Refiner:
                 rec = _Swing(k, holder, base, path, sw.method, sw.plan_time_s, a, q_dock, checker)
                 if ckey is not None and self.memory is not None:
                     if self.memory.scene is self.scene:
-                        self.memory.exact[self._identity(k, holder, base, q_prev)] = (path, sw.method, a, q_dock,
-                                                                                      checker)
+                        self.memory.remember(self._identity(k, holder, base, q_prev), (path, sw.method, a, q_dock),
+                                             checker)
                     variants = self.memory.swings.setdefault(ckey, [])
                     if len(variants) < MAX_SWING_VARIANTS:
                         variants.append((path.copy(), sw.method, np.array(a, dtype=float),
