@@ -215,12 +215,12 @@ def test_mission_file_robots_may_carry_task_lists():
         mission_from_dict(d)
 
 
-def test_mission_planning_refuses_task_lists_it_does_not_execute():
-    from trussmp.errors import QueryError
+def test_mission_planning_refuses_a_goal_next_to_a_task_list():
+    from trussmp.errors import TrussmpError
     from trussmp.mission import mission_from_dict, plan_mission
 
     d = {"format": "trussmp.mission/1", "truss": "paper",
          "robots": [{"name": "r1", "start": 9, "goal": 21, "tasks": [{"pick": 0.7, "depot": 9}, {"install": [9, 16]},
                                                                     {"release": True}]}]}
-    with pytest.raises(QueryError, match=r"robot 'r1' has a tasks: list"):
+    with pytest.raises(TrussmpError, match=r"robots.r1.goal: a robot with a task list stays on its start node 9"):
         plan_mission(mission_from_dict(d))

@@ -149,6 +149,10 @@ def read_plan_folder(path: str | os.PathLike) -> tuple[Path, Path, dict[str, Any
 def check_mission(path: str | Path, resolution: float = 0.01, grip_tol: float = 1e-3) -> MissionCheck:
     """Check the plan in folder ``path`` (or its ``mission.json``) independently; see the module docstring."""
     _mj, base, d, truss = read_plan_folder(path)
+    if "events" in d and "truss_after" in d:  # executed task lists: members held, handed over, installed
+        from ..assembly.taskfolder import check_task_folder
+
+        return check_task_folder(base)  # type: ignore[return-value]
     margin = float(d.get("margin_m", 0.005))
     out = MissionCheck()
     robots: list[_PinRobot] = []

@@ -25,7 +25,7 @@ UNITS = {"m": 1.0, "mm": 1000.0}
 _TOP_KEYS = {"format", "truss", "seed", "robots", "obstacles", "units", "reach", "margin", "options", "name"}
 _ROBOT_KEYS = {"name", "robot", "start", "holding", "goal", "tasks"}  # tasks: trussmp.assembly.tasks
 _SHAPES = {"box": {"size"}, "sphere": {"radius"}, "cylinder": {"radius", "length"}}
-_OPTION_KEYS = {"method", "budget", "horizon_s", "swing_checks", "max_rounds", "suboptimality"}
+_OPTION_KEYS = {"method", "budget", "horizon_s", "swing_checks", "max_rounds", "suboptimality", "handover_samples"}
 
 
 class MissionFileError(TrussmpError):
@@ -46,7 +46,8 @@ class RobotTask:
     start: int
     goal: int
     holding: str = "A"
-    n_tasks: int = 0  # length of the robot's validated ``tasks:`` list (executed by the assembly layer only)
+    n_tasks: int = 0  # length of the robot's validated ``tasks:`` list (executed by trussmp.assembly.execute)
+    tasks: tuple[Any, ...] = ()  # the parsed list (trussmp.assembly.tasks.Task)
 
 
 @dataclass(frozen=True)
@@ -160,7 +161,7 @@ def _robot(d: Any, where: str, base: Path) -> RobotTask:
     if not isinstance(d, dict):
         raise MissionFileError(f"{where}: expected an object, got {type(d).__name__}")
     _no_unknown(d, _ROBOT_KEYS, where)
-    for key in ("name", "start", "goal"):
+    for key in ("name", "start") + (() if "tasks" in d else ("goal",)):
         if key not in d:
             raise MissionFileError(f"{where}.{key}: missing field")
     name = d["name"]
@@ -174,15 +175,19 @@ def _robot(d: Any, where: str, base: Path) -> RobotTask:
     if holding not in ("A", "B"):
         raise MissionFileError(f"{where}.holding: expected 'A' or 'B', got {_short(holding)}")
     n_tasks = 0
+    parsed: tuple[Any, ...] = ()
     if "tasks" in d:  # ordered task lists (pick, handover, install, ...): validated by the assembly layer
         from ..assembly.tasks import parse_tasks
 
         try:
-            n_tasks = len(parse_tasks(d["tasks"], f"{where}.tasks"))
+            parsed = parse_tasks(d["tasks"], f"{where}.tasks")
         except TrussmpError as exc:
             raise MissionFileError(str(exc)) from None
-    return RobotTask(name, robot, _int(d["start"], f"{where}.start"), _int(d["goal"], f"{where}.goal"), holding,
-                     n_tasks)
+        n_tasks = len(parsed)
+    start = _int(d["start"], f"{where}.start")
+    # with a task list the robot ends where its tasks leave it: goal, if given, must say the same
+    goal = _int(d["goal"], f"{where}.goal") if "goal" in d else start
+    return RobotTask(name, robot, start, goal, holding, n_tasks, parsed)
 
 
 def _moving(d: dict, where: str, base: Path, per_m: float) -> MovingObstacle:
@@ -262,7 +267,7 @@ def mission_from_dict(d: Any, where: str = "<mission>", base_dir: Path | None = 
             if tag in seen:
                 raise MissionFileError(f"{where}: robots[{i}].{key}: {_short(value)} is also {seen[tag]}")
             seen[tag] = f"robots[{i}].{key}"
-        if r.start == r.goal:
+        if r.start == r.goal and not r.n_tasks:
             raise MissionFileError(f"{where}: robots[{i}].goal: equals its start node {r.start}")
     static, moving = [], []
     obstacles = d.get("obstacles", [])
@@ -296,7 +301,7 @@ def mission_from_dict(d: Any, where: str = "<mission>", base_dir: Path | None = 
     if "method" in options and options["method"] not in ("auto", "ccbs", "prioritised"):
         raise MissionFileError(f"{where}: options.method: expected auto, ccbs or prioritised, "
                                f"got {_short(options['method'])}")
-    for key in ("budget", "swing_checks", "max_rounds"):
+    for key in ("budget", "swing_checks", "max_rounds", "handover_samples"):
         if key in options and (_int(options[key], f"{where}: options.{key}") < 1):
             raise MissionFileError(f"{where}: options.{key}: expected an integer >= 1")
     if "suboptimality" in options and _num(options["suboptimality"], f"{where}: options.suboptimality") < 1:

@@ -175,10 +175,13 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
     t_start = time.perf_counter()
     if not isinstance(mission, Mission):
         mission = load_mission(mission)
-    with_tasks = [t.name for t in mission.robots if t.n_tasks]
-    if with_tasks:  # refused rather than silently planned as start -> goal moves
-        raise QueryError(f"robot {with_tasks[0][:40]!r} has a tasks: list; mission planning moves robots from start "
-                         "to goal only (task lists are planned by `trussmp assemble`)")
+    if any(t.n_tasks for t in mission.robots):  # pick, handover, install, release: the assembly layer
+        from ..assembly.execute import TaskOptions, plan_task_mission
+
+        mo = mission.options
+        topts = TaskOptions(handover_samples=int(mo.get("handover_samples", 60)),
+                            swing_checks=int(mo.get("swing_checks", 10000)))
+        return plan_task_mission(mission, mission.seed if seed is None else seed, topts)
     if options is None:
         o = mission.options
         options = MissionOptions(method=o.get("method", "auto"), budget=o.get("budget", 200),

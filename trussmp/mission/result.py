@@ -87,6 +87,8 @@ class MissionPlan:
     mission: Any = None
     truss: Any = None
     time_s: float = 0.0
+    #: executed task lists (trussmp.assembly.execute.TaskRun) when the robots carry tasks
+    execution: Any = None
 
     @property
     def found(self) -> bool:
@@ -114,6 +116,8 @@ class MissionPlan:
                   "sum_over_lower_bound": self.sum_of_durations / self.lower_bound if self.lower_bound else None,
                   "robots": [r.to_dict() for r in self.robots]}
         d |= {"conflicts": self.conflicts, "baselines": self.baselines, "stats": self.stats}
+        if self.execution is not None:
+            d |= self.execution.to_dict()
         if timings:
             d["timings_s"] = self.timings
         return d
@@ -132,6 +136,10 @@ class MissionPlan:
 
         if not self.found:
             raise ValueError("only a found plan can be saved")
+        if self.execution is not None:  # task lists: members, events, truss_after, held URDFs
+            from ..assembly.taskfolder import save_task_folder
+
+            return save_task_folder(self, out_dir)
         target = Path(out_dir).absolute()
         if target.exists() and (not target.is_dir() or (any(target.iterdir())
                                                         and not (target / "mission.json").is_file())):
