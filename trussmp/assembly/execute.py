@@ -30,10 +30,10 @@ from typing import Any
 
 import numpy as np
 
-from ..motion.swing import SwingOptions
+from ..motion.swing import SwingOptions, ompl_seeded
 from ..robot import load_robot
 from ..truss import Truss, load_truss
-from .member import Depot, check_handover
+from .member import Depot, Member, MemberError, check_handover, check_holdable
 from .payload import HeldMember, HoldingRobot
 from .scenes import Motion, Pose, member_obstacle, plan_motion, scene_for, shape_obstacles, with_strut
 from .schedule import MemberLife, Step, schedule
@@ -146,8 +146,9 @@ def _reach(robot: Any) -> float:
 
 class Executor:
     def __init__(self, truss: Truss, actors: dict[str, Actor], lives: dict[str, Life], depots: dict[str, Any],
-                 margin: float, swing: SwingOptions) -> None:
+                 margin: float, swing: SwingOptions, seed: int) -> None:
         self.truss, self.actors, self.lives, self.margin, self.swing = truss, actors, lives, margin, swing
+        self.rng = np.random.default_rng(seed)
         self.q = {n: np.asarray(a.q_stow, float) for n, a in actors.items()}
         self.holding: dict[str, HeldMember | None] = {n: None for n in actors}
         self.racked = dict(depots)  # member name -> (member, pose) still in its rack
@@ -181,7 +182,8 @@ class Executor:
              skip_rack: str | None = None) -> tuple[float, float]:
         p = self.pose(n)
         scene = scene_for(truss or self.truss, p.robot, self.obstacles(n, skip_member, skip_rack), self.margin)
-        mo, why = plan_motion(scene, p, np.asarray(q_goal, float), kind, self.swing, straight, path)
+        with ompl_seeded(int(self.rng.integers(1, 2**31 - 1))):  # each motion its own seed: same plan, same bytes
+            mo, why = plan_motion(scene, p, np.asarray(q_goal, float), kind, self.swing, straight, path)
         if mo is None:
             raise MotionFailed(f"robot {n!r}, {label}: no collision-free {kind} ({why})", self.member)
         return self._append(n, mo, label)
@@ -351,12 +353,20 @@ def plan_task_mission(mission: Any, seed: int, options: TaskOptions | None = Non
                                      f"node {r.start}; leave goal out")
     tasks = {r.name: r.tasks for r in mission.robots}
     xyz = {int(n): truss.xyz[i] for i, n in enumerate(truss.node_ids.tolist())}
-    check_task_lists(tasks, xyz, {})
     robots = {}
     for r in mission.robots:
         truss.index(r.start, f"robot {r.name[:30]!r} start")
         robots[r.name] = load_robot(r.robot)
     actors = {r.name: Actor(r.name, robots[r.name], r.holding, r.start) for r in mission.robots}
+    for r in mission.robots:  # a member the picking gripper cannot hold, before anything else
+        for i, t in enumerate(r.tasks):
+            if t.kind == "pick" and not isinstance(t.member, str):
+                try:
+                    check_holdable(Member("member", float(t.member), radius=truss.strut_radius,
+                                          seat_radius=truss.node_radius), robots[r.name].spec, actors[r.name].free)
+                except MemberError as exc:
+                    raise AssemblyInputError(f"robots.{r.name[:30]}.tasks[{i}].pick: {exc}") from None
+    check_task_lists(tasks, xyz, {})
     order = [r.name for r in sorted(mission.robots, key=lambda r: (r.start, r.name))]
     steps, lives = schedule(tasks, order, truss, {n: rb.spec for n, rb in robots.items()},
                             {n: a.free for n, a in actors.items()}, {n: a.node for n, a in actors.items()})
@@ -390,7 +400,8 @@ def plan_task_mission(mission: Any, seed: int, options: TaskOptions | None = Non
                 if a.q_stow is None:
                     raise Unsolvable(f"robot {a.name!r}: no collision-free stowed pose on node {a.node}")
             depots = {n: (lf.member, lf.depot_pose) for n, lf in solved.items()}
-            ex = Executor(truss, actors, solved, depots, mission.margin, SwingOptions(max_checks=o.swing_checks))
+            ex = Executor(truss, actors, solved, depots, mission.margin, SwingOptions(max_checks=o.swing_checks),
+                          seed + 1000 * attempts)
             for st in steps:
                 ex.run(st)
             break

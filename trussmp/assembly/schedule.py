@@ -54,10 +54,15 @@ def schedule(tasks: dict[str, tuple[Task, ...]], order: list[str], truss: Any, s
     lives: dict[str, MemberLife] = {}
     steps: list[Step] = []
     for r, ts in tasks.items():
+        held = False
         for i, t in enumerate(ts):
+            if t.kind == "move" and held:
+                raise AssemblyInputError(f"{_where(r, i)}.move: the robot holds a member, and a biped steps with "
+                                         "both grippers")
             if t.kind == "move":
                 raise AssemblyInputError(f"{_where(r, i)}.move: route moves are not executed together with arm "
                                          "tasks (a robot carries out its arm tasks where it starts)")
+            held = {"pick": True, "handover": not held, "release": False}.get(t.kind, held)
 
     def ready(r: str) -> bool:
         t = tasks[r][ptr[r]]
