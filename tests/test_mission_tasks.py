@@ -1,0 +1,155 @@
+"""Mission task lists executed: the seed's Sec. 5 as pick -> handover -> install -> release on the paper truss."""
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from trussmp.truss import load_truss, models_dir
+
+MISSION = models_dir() / "sec5_mission.yaml"
+
+
+@pytest.fixture(scope="module")
+def sec5_run(tmp_path_factory):
+    from trussmp.mission import plan_mission
+
+    plan = plan_mission(MISSION)
+    assert plan.found, plan.message
+    out = tmp_path_factory.mktemp("tasks") / "sec5"
+    plan.save(out)
+    return plan, out
+
+
+def _mission(tmp_path: Path, **changes) -> Path:
+    d = yaml.safe_load(MISSION.read_text())
+    for robot, tasks in changes.items():
+        next(r for r in d["robots"] if r["name"] == robot)["tasks"] = tasks
+    for f in ("sec5_truss.json", "transfer_robot.yaml", "assembly_robot.yaml", "transfer_robot.urdf",
+              "assembly_robot.urdf"):
+        shutil.copy(models_dir() / f, tmp_path / f)
+    p = tmp_path / "m.yaml"
+    p.write_text(yaml.safe_dump(d))
+    return p
+
+
+def test_sec5_tasks_plan_and_pass_the_independent_check(sec5_run):
+    from trussmp.mission.check import check_mission
+
+    _plan, out = sec5_run
+    check = check_mission(out)
+    assert check.ok, check.summary()
+    assert check.handovers and check.handovers[0][0] < 1e-3 and check.handovers[0][1] < 1.0
+    assert check.seats and max(check.seats) < 1e-3
+    doc = json.loads((out / "mission.json").read_text())
+    kinds = [(e["event"], e.get("robot", e.get("giver"))) for e in doc["events"]]
+    assert kinds == [("grasp", "transfer"), ("handover", "transfer"), ("release", "transfer"),
+                     ("install", "assembly"), ("release", "assembly")]
+    times = [e["t"] for e in doc["events"]]
+    assert times == sorted(times) and times[0] > 0
+    # the installed member is a strut of truss_after, not of the truss planned on
+    after, before = load_truss(out / "truss_after.json"), load_truss(out / "truss.json")
+    has = [any({int(a), int(b)} == {20, 13} for a, b in t.struts.tolist()) for t in (before, after)]
+    assert has == [False, True]
+    # payload windows: the transfer robot holds from the grasp to the handover, the assembly robot to its release
+    for name, t0, t1 in (("transfer", times[0], times[1]), ("assembly", times[1], times[4])):
+        tj = json.loads((out / name / "trajectory.json").read_text())
+        (pl,) = tj["payloads"]
+        assert pl["t_start"] == pytest.approx(t0) and pl["t_end"] == pytest.approx(t1)
+        assert (out / name / pl["robot_urdf"]).is_file()
+        # one clock for both robots, the robot still while the other moves
+        assert len(tj["samples"]) == len(json.loads((out / "transfer" / "trajectory.json").read_text())["samples"])
+    assert doc["lives"]["m1"]["stroke"] in ("straight", "pivot")
+
+
+def test_the_check_fails_on_a_tampered_seat(sec5_run, tmp_path):
+    from trussmp.mission.check import check_mission
+
+    _, out = sec5_run
+    bad = tmp_path / "bad"
+    shutil.copytree(out, bad)
+    doc = json.loads((bad / "mission.json").read_text())
+    t_install = next(e["t"] for e in doc["events"] if e["event"] == "install")
+    p = bad / "assembly" / "trajectory.json"
+    tj = json.loads(p.read_text())
+    for s in tj["samples"]:  # the arm 0.05 rad off from the install on: the member no longer on its ball heads
+        if s["t"] >= t_install - 1e-9:
+            s["q"][1] += 0.05
+    p.write_text(json.dumps(tj))
+    check = check_mission(bad)
+    assert not check.ok
+    assert "install at" in check.summary() and "mm off their ball heads" in check.summary()
+
+
+def test_unreachable_depot_is_a_status_and_nothing_is_written(tmp_path, capsys):
+    from trussmp.cli import main
+
+    m = _mission(tmp_path, transfer=[{"pick": 0.99144, "depot": 1}, {"handover": "assembly"}])
+    out = tmp_path / "out"
+    assert main(["mission", str(m), "--out", str(out)]) == 3
+    msg = capsys.readouterr().out
+    assert "depot at node 1" in msg and "beyond its reach" in msg
+    assert not out.exists()
+
+
+def test_member_longer_than_the_gripper_holds_is_bad_input(tmp_path, capsys):
+    from trussmp.cli import main
+
+    m = _mission(tmp_path, transfer=[{"pick": 1.3, "depot": 4}, {"handover": "assembly"}])
+    out = tmp_path / "out"
+    assert main(["mission", str(m), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "robots.transfer.tasks[0].pick" in err and "longer than gripper B" in err and "\n" not in err
+    assert not out.exists()
+
+
+def test_a_move_while_holding_is_refused(tmp_path, capsys):
+    from trussmp.cli import main
+
+    m = _mission(tmp_path, transfer=[{"pick": 0.99144, "depot": 4}, {"move": 7}, {"handover": "assembly"}])
+    assert main(["mission", str(m), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "tasks[1].move: the robot holds a member, and a biped steps with both grippers" in err
+
+
+def test_handover_search_budget_counts_samples(tmp_path):
+    """With no sample to spend the handover search finds nothing: a status naming the budget."""
+    from trussmp.mission import load_mission, plan_mission
+
+    d = yaml.safe_load(MISSION.read_text())
+    d["options"]["handover_samples"] = 1
+    m = _mission(tmp_path)
+    m.write_text(yaml.safe_dump(d))
+    plan = plan_mission(load_mission(m))
+    assert not plan.found
+    assert plan.message == "handover of m1: no pose both robots reach without collision in 1 samples"
+
+
+def test_straight_stroke_tracks_the_member_along_a_line():
+    """For a chain that can translate the member (the 5-joint transfer robot), the insertion stroke keeps the
+    member's axis and moves its centre along one straight line, 0.2 m long."""
+    from trussmp.assembly.member import Member
+    from trussmp.assembly.payload import HeldMember, HoldingRobot
+    from trussmp.assembly.sites import Actor, SiteSearch
+    from trussmp.robot import load_robot
+
+    truss = load_truss(models_dir() / "sec5_truss.json")
+    rt = load_robot(models_dir() / "transfer_robot.yaml")
+    actors = {"t": Actor("t", rt, "A", 8)}
+    s = SiteSearch(truss, actors, {"t": truss.xyz[truss.index(8)]}, 0.005, np.random.default_rng(3))
+    m = Member("m", 0.99144, radius=truss.strut_radius, seat_radius=truss.node_radius)
+    cand = next((c for c in s.installs(m, "t", (20, 13)) if c[4] == "straight"), None)
+    assert cand is not None
+    base, _q_seat, g, path, _kind, _ = cand
+    held = HoldingRobot(rt, HeldMember(m, g))
+    P = np.array([held.member_pose(q, "A", base) for q in path])
+    c = P[:, :3, 3]
+    d = c[-1] - c[0]
+    assert np.linalg.norm(d) == pytest.approx(0.2, abs=1e-3)
+    off = c - c[0] - np.outer((c - c[0]) @ d / (d @ d), d)
+    assert np.abs(off).max() < 1e-3
+    assert np.abs(np.cross(P[:, :3, 0], P[-1, :3, 0])).max() < 1e-3
+    assert m.seat_error(P[-1], truss.xyz[truss.index(20)], truss.xyz[truss.index(13)]) < 1e-3
