@@ -111,7 +111,8 @@ class TaskRun:
         """Fields added to mission.json: members, events, the task lists' solved lives, truss_after."""
         lives = {}
         for n, lf in self.lives.items():
-            lives[n] = {"picker": lf.picker, "depot": lf.depot, "grasp_pick": lf.grasp_pick.to_json(),
+            lives[n] = {"picker": lf.picker, "depot": lf.depot, "rack_pose": np.asarray(lf.depot_pose).tolist(),
+                        "grasp_pick": lf.grasp_pick.to_json(),
                         "handovers": [{"giver": h.giver, "taker": h.taker, "grasp_giver": h.grasp_giver.to_json(),
                                        "grasp_taker": h.grasp_taker.to_json()} for h in lf.handovers],
                         "installer": lf.installer, "nodes": list(lf.ends), "stroke": lf.stroke_kind,

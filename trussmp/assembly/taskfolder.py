@@ -11,7 +11,9 @@ Layout (a mission plan folder, ``trussmp.mission-plan/1``, plus the task fields)
 
 The check (:func:`check_task_folder`) reads only these files. Each robot: every sample and the
 segments between (0.01 rad) with Pinocchio + coal against the truss as built at that time (the
-URDF holding the member while a ``payloads`` record says so). A member becomes a strut for the
+URDF holding the member while a ``payloads`` record says so), a member still in its rack (its tube at
+the rack pose of mission.json) an obstacle until the picker's gripper starts its straight approach
+onto it (for the other robots, until the grasp). A member becomes a strut for the
 installer when its gripper has backed off the member (``clear_s`` of its release) and for every other
 robot at the install. Every pair of robots at every common sample time and between them (no joint
 moving more than 0.01 rad), the held member links included; the one contact allowed is the
@@ -114,6 +116,24 @@ def _struts_in_time(doc: dict[str, Any], name: str) -> list[tuple[float, tuple[i
     return sorted(out)
 
 
+def _racked_until(doc: dict[str, Any], name: str) -> dict[str, float]:
+    """Member -> the time until which it lies in its rack for this robot (the picker: until its gripper
+    starts the straight approach onto it; everyone else: until the grasp)."""
+    out = {}
+    for e in doc["events"]:
+        if e["event"] == "grasp":
+            out[e["member"]] = float(e["approach_s"][0]) if e["robot"] == name else float(e["t"])
+    return out
+
+
+def _rack_obstacle(m: dict[str, Any], pose: Any) -> Any:
+    from ..obstacles import Cylinder
+
+    P = np.asarray(pose, float)
+    h = float(m["length"]) / 2 - float(m["seat_radius"]) - float(m["connector_length"])
+    return Cylinder(f"rack:{m['name']}", P[:3, 3] - h * P[:3, 0], P[:3, 3] + h * P[:3, 0], float(m["radius"]))
+
+
 def _check_robot(base: Path, rd: dict[str, Any], doc: dict[str, Any], before: Truss, margin: float) -> list[str]:
     from ..verify.files import file_stances, payload_runs, verify_configurations
     from ..verify.verifier import Verifier
@@ -126,14 +146,24 @@ def _check_robot(base: Path, rd: dict[str, Any], doc: dict[str, Any], before: Tr
     stances = file_stances(d, str(tj))
     runs = payload_runs(d, tj.parent, len(Q), str(tj))
     struts = _struts_in_time(doc, rd["name"])
-    level = np.array([sum(1 for ts, _ in struts if tt >= ts - 1e-9) for tt in t])
+    racks = _racked_until(doc, rd["name"])
+    level = [(sum(1 for ts, _ in struts if tt >= ts - 1e-9), frozenset(m for m, t1 in racks.items() if tt < t1 - 1e-9))
+             for tt in t]
     urdf_of = np.empty(len(Q), dtype=object)
     for i0, i1, u in runs:
         urdf_of[i0:i1] = [u] * (i1 - i0)
     default = tj.parent / d["robot_urdf"]
-    trusses = [before]
+    built = [before]
     for _, (a, b) in struts:
-        trusses.append(with_strut(trusses[-1], a, b))
+        built.append(with_strut(built[-1], a, b))
+    members = {m["name"]: m for m in doc["members"]}
+
+    def truss_at(key: tuple[int, frozenset]) -> Truss:
+        tr = built[key[0]]
+        if not key[1]:
+            return tr
+        return tr.with_obstacles(tuple(_rack_obstacle(members[m], doc["lives"][m]["rack_pose"])
+                                       for m in sorted(key[1])))
     out: list[str] = []
     i0 = 0
     while i0 < len(Q):
@@ -141,7 +171,7 @@ def _check_robot(base: Path, rd: dict[str, Any], doc: dict[str, Any], before: Tr
         while i1 < len(Q) and level[i1] == level[i0] and urdf_of[i1] == urdf_of[i0]:
             i1 += 1
         j1 = min(i1 + 1, len(Q))
-        tr = trusses[int(level[i0])]
+        tr = truss_at(level[i0])
         v = Verifier(tr, urdf_of[i0] or default, margin, joint_names=names)
         found = verify_configurations(tr, None, Q[i0:j1], stances[i0:j1], resolution=0.01, verifier=v)
         out += [str(dataclasses.replace(f, index=f.index + i0)) for f in found if f.index + i0 < i1 or j1 == i1]
