@@ -363,10 +363,11 @@ def plan_task_mission(mission: Any, seed: int, options: TaskOptions | None = Non
         for i, t in enumerate(r.tasks):
             if t.kind == "pick" and not isinstance(t.member, str):
                 try:
-                    check_holdable(Member("member", float(t.member), radius=truss.strut_radius,
+                    check_holdable(Member("m", float(t.member), radius=truss.strut_radius,
                                           seat_radius=truss.node_radius), robots[r.name].spec, actors[r.name].free)
                 except MemberError as exc:
-                    raise AssemblyInputError(f"robots.{r.name[:30]}.tasks[{i}].pick: {exc}") from None
+                    why = str(exc).removeprefix("member m: ")
+                    raise AssemblyInputError(f"robots.{r.name[:30]}.tasks[{i}].pick: the member's {why}") from None
     check_task_lists(tasks, xyz, {})
     order = [r.name for r in sorted(mission.robots, key=lambda r: (r.start, r.name))]
     steps, lives = schedule(tasks, order, truss, {n: rb.spec for n, rb in robots.items()},
