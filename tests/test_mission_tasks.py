@@ -84,6 +84,24 @@ def test_the_check_fails_on_a_tampered_seat(sec5_run, tmp_path):
     assert "install at" in check.summary() and "mm off their ball heads" in check.summary()
 
 
+def test_the_robot_robot_check_sees_held_members(sec5_run, tmp_path):
+    """A giver that kept its member after the handover would carry it through the taker's gripper: caught."""
+    from trussmp.mission.check import check_mission
+
+    _, out = sec5_run
+    bad = tmp_path / "bad"
+    shutil.copytree(out, bad)
+    doc = json.loads((bad / "mission.json").read_text())
+    ho = next(e for e in doc["events"] if e["event"] == "handover")
+    p = bad / "transfer" / "trajectory.json"
+    tj = json.loads(p.read_text())
+    tj["payloads"][0]["t_end"] = ho["giver_away_s"][1] + 1.0
+    p.write_text(json.dumps(tj))
+    check = check_mission(bad)
+    assert not check.ok
+    assert check.collisions and "transfer member_m1 <-> assembly grip_b" in check.collisions[0]
+
+
 def test_unreachable_depot_is_a_status_and_nothing_is_written(tmp_path, capsys):
     from trussmp.cli import main
 
