@@ -1,7 +1,7 @@
 """Execute a mission's task lists: pick, handover, install and release as collision-checked joint motions.
 
-``plan_task_mission(mission)`` (what :func:`trussmp.plan_mission` calls for a mission whose robots carry
-``tasks:``):
+The executor of :func:`trussmp.assembly.taskplan.plan_task_mission` (what :func:`trussmp.plan_mission` calls
+for a mission whose robots carry ``tasks:``):
 
 1. the order of the steps and each member's life (:mod:`trussmp.assembly.schedule`);
 2. each life solved backwards, install -> handovers -> pick (:mod:`trussmp.assembly.sites`); a robot's
@@ -23,23 +23,18 @@ every later motion is checked against. A release opens, backs off and swings to 
 from __future__ import annotations
 
 import logging
-import math
-import time
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from ..motion.swing import SwingOptions, ompl_seeded
-from ..robot import load_robot
-from ..truss import Truss, load_truss
-from .member import Depot, Member, MemberError, check_handover, check_holdable
+from ..truss import Truss
+from .member import Depot, check_handover
 from .payload import HeldMember, HoldingRobot
 from .scenes import Motion, Pose, member_obstacle, plan_motion, scene_for, shape_obstacles, with_strut
-from .schedule import MemberLife, Step, schedule
+from .schedule import MemberLife, Step
 from .sites import Actor, Life, SiteSearch
-from .stock import AssemblyInputError
-from .tasks import check_task_lists
 
 log = logging.getLogger(__name__)
 
@@ -89,6 +84,10 @@ class Segment:
     t: np.ndarray  # absolute times, first = the clock when it starts
     q: np.ndarray
     method: str
+    #: per sample, for a walk (its stance changes at every swing); None: the robot's stance for the arm tasks
+    stance: list[str] | None = None
+    node: list[int] | None = None
+    base: np.ndarray | None = None
 
 
 @dataclass
@@ -106,6 +105,7 @@ class TaskRun:
     held: dict[str, dict[str, HeldMember]] = field(default_factory=dict)  # robot -> urdf name -> held
     makespan: float = 0.0
     stats: dict[str, Any] = field(default_factory=dict)
+    walks: dict[str, Any] = field(default_factory=dict)  # robot -> moves.Arrival
 
     def to_dict(self) -> dict[str, Any]:
         """Fields added to mission.json: members, events, the task lists' solved lives, truss_after."""
@@ -121,20 +121,41 @@ class TaskRun:
                 "lives": lives, "truss_after": "truss_after.json",
                 "bases": {n: np.asarray(a.base).tolist() for n, a in self.actors.items()}}
 
-    def joint_tracks(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """The common clock and every robot's joints on it (a robot holds still while another moves)."""
-        cur = {n: np.asarray(a.q_stow, float) for n, a in self.actors.items()}
+    def tracks(self) -> tuple[np.ndarray, dict[str, dict[str, Any]]]:
+        """The common clock and every robot's joints, stance, stance node and base pose on it (a robot
+        holds still while another moves)."""
+        cur: dict[str, tuple[np.ndarray, str, int, np.ndarray]] = {}
+        for n, a in self.actors.items():
+            w = self.walks.get(n)
+            assert a.q_stow is not None and a.base is not None
+            cur[n] = (w.traj.q[0], w.traj.stance[0], int(w.traj.stance_node[0]), w.traj.base_pose[0]) \
+                if w is not None else (a.q_stow, a.stance, a.node, a.base)
         ts: list[np.ndarray] = [np.array([0.0])]
-        qs: dict[str, list[np.ndarray]] = {n: [cur[n][None]] for n in cur}
+        out: dict[str, dict[str, Any]] = {n: {"q": [c[0][None]], "stance": [c[1]], "node": [c[2]],
+                                              "base": [c[3][None]]} for n, c in cur.items()}
         for s in self.segments:
             k = len(s.t) - 1
             if k <= 0:
                 continue
             ts.append(s.t[1:])
-            for n in cur:
-                qs[n].append(s.q[1:] if n == s.robot else np.repeat(cur[n][None], k, 0))
-            cur[s.robot] = s.q[-1]
-        return np.concatenate(ts), {n: np.concatenate(v) for n, v in qs.items()}
+            for n, c in cur.items():
+                if n == s.robot:
+                    a = self.actors[n]
+                    st = s.stance[1:] if s.stance is not None else [a.stance] * k
+                    nd = s.node[1:] if s.node is not None else [a.node] * k
+                    bs = s.base[1:] if s.base is not None else np.repeat(np.asarray(a.base)[None], k, 0)
+                    out[n]["q"].append(s.q[1:])
+                    out[n]["stance"] += list(st)
+                    out[n]["node"] += [int(x) for x in nd]
+                    out[n]["base"].append(bs)
+                    cur[n] = (s.q[-1], st[-1], int(nd[-1]), bs[-1])
+                else:
+                    out[n]["q"].append(np.repeat(c[0][None], k, 0))
+                    out[n]["stance"] += [c[1]] * k
+                    out[n]["node"] += [c[2]] * k
+                    out[n]["base"].append(np.repeat(c[3][None], k, 0))
+        return np.concatenate(ts), {n: {"q": np.concatenate(d["q"]), "stance": d["stance"], "node": d["node"],
+                                        "base": np.concatenate(d["base"])} for n, d in out.items()}
 
 
 def _depot_pose(truss: Truss, node: int, offset: tuple[float, float, float]) -> np.ndarray:
@@ -160,12 +181,14 @@ class Executor:
         self.held: dict[str, dict[str, HeldMember]] = {n: {} for n in actors}
         self._since: dict[str, float] = {}
         self.member = ""
+        self.leaving: dict[str, int] = {}  # robot -> node its free gripper still touches (after a walk)
 
     def pose(self, n: str) -> Pose:
         a, h = self.actors[n], self.holding[n]
         rob = a.robot if h is None else HoldingRobot(a.robot, h)
         assert a.base is not None
-        return Pose(n, rob, a.stance, a.node, a.base, self.q[n], None if h is None else h.member.name)
+        allowed = {a.free: {self.leaving[n]}} if n in self.leaving else {}
+        return Pose(n, rob, a.stance, a.node, a.base, self.q[n], None if h is None else h.member.name, allowed)
 
     def obstacles(self, n: str, skip_member: str | None = None, skip_rack: str | None = None) -> list:
         out: list = []
@@ -190,6 +213,7 @@ class Executor:
         return self._append(n, mo, label)
 
     def _append(self, n: str, mo: Motion, label: str) -> tuple[float, float]:
+        self.leaving.pop(n, None)
         t0 = self.clock
         self.segments.append(Segment(n, mo.kind, label, t0 + mo.t, mo.q, mo.method))
         self.clock = t0 + float(mo.t[-1])
@@ -282,7 +306,7 @@ def _gripper_link(a: Actor) -> str:
     return a.robot.cell_names[0 if a.free == "A" else -1]
 
 
-def _lives(search: SiteSearch, life: MemberLife, actors: dict[str, Actor], depot_pose: np.ndarray):
+def lives_of(search: SiteSearch, life: MemberLife, actors: dict[str, Actor], depot_pose: np.ndarray):
     """Candidate solved lives of one member, best first (the bases they choose set in ``actors`` while
     each is current); raises :class:`Unsolvable` with the reason once none is left."""
     m = life.member
@@ -334,129 +358,4 @@ def _lives(search: SiteSearch, life: MemberLife, actors: dict[str, Actor], depot
                      f"poses, {search.samples} handover samples tried)")
 
 
-def plan_task_mission(mission: Any, seed: int, options: TaskOptions | None = None) -> Any:
-    """Plan a mission whose robots carry task lists; returns a :class:`~trussmp.mission.result.MissionPlan`
-    (``FOUND`` with ``execution`` set, or ``NO_MOTION`` with the reason). Bad input raises."""
-    from ..mission.result import MissionPlan, MissionStatus, RobotPlan
-
-    t_start = time.perf_counter()
-    o = options or TaskOptions()
-    truss = load_truss(mission.truss)
-    if mission.static_obstacles:
-        truss = truss.with_obstacles(tuple(truss.obstacles) + tuple(mission.static_obstacles))
-    if mission.moving_obstacles:
-        raise AssemblyInputError("obstacles: moving obstacles are not modelled together with task lists")
-    for r in mission.robots:
-        if not r.n_tasks:
-            raise AssemblyInputError(f"robots.{r.name[:30]}: in a mission with task lists every robot carries one")
-        if r.goal != r.start:
-            raise AssemblyInputError(f"robots.{r.name[:30]}.goal: a robot with a task list stays on its start "
-                                     f"node {r.start}; leave goal out")
-    tasks = {r.name: r.tasks for r in mission.robots}
-    xyz = {int(n): truss.xyz[i] for i, n in enumerate(truss.node_ids.tolist())}
-    robots = {}
-    for r in mission.robots:
-        truss.index(r.start, f"robot {r.name[:30]!r} start")
-        robots[r.name] = load_robot(r.robot)
-    actors = {r.name: Actor(r.name, robots[r.name], r.holding, r.start) for r in mission.robots}
-    for r in mission.robots:  # a member the picking gripper cannot hold, before anything else
-        for i, t in enumerate(r.tasks):
-            if t.kind == "pick" and not isinstance(t.member, str):
-                try:
-                    check_holdable(Member("m", float(t.member), radius=truss.strut_radius,
-                                          seat_radius=truss.node_radius), robots[r.name].spec, actors[r.name].free)
-                except MemberError as exc:
-                    why = str(exc).removeprefix("member m: ")
-                    raise AssemblyInputError(f"robots.{r.name[:30]}.tasks[{i}].pick: the member's {why}") from None
-    check_task_lists(tasks, xyz, {})
-    order = [r.name for r in sorted(mission.robots, key=lambda r: (r.start, r.name))]
-    steps, lives = schedule(tasks, order, truss, {n: rb.spec for n, rb in robots.items()},
-                            {n: a.free for n, a in actors.items()}, {n: a.node for n, a in actors.items()})
-    plan = MissionPlan(MissionStatus.NO_MOTION, mission=mission, truss=truss, method="tasks")
-    rng = np.random.default_rng(seed)
-    stands = {n: xyz[a.node] for n, a in actors.items()}
-    solved: dict[str, Life] = {}
-    gens: dict[str, Any] = {}
-    after: dict[str, dict[str, Any]] = {}  # bases right after each life was chosen
-    names = list(lives)
-    attempts = 0
-    while True:
-        try:
-            current = truss
-            for name in names:
-                life = lives[name]
-                if name not in solved:
-                    if name not in gens:
-                        search = SiteSearch(current, actors, stands, mission.margin, rng, o.handover_samples)
-                        gens[name] = _lives(search, life, actors, _depot_pose(truss, life.depot, o.depot_offset))
-                    try:
-                        solved[name] = next(gens[name])
-                    except StopIteration:
-                        raise Unsolvable(f"member {name}: no site left after {attempts} failed motion plans") from None
-                    after[name] = {n: a.base for n, a in actors.items()}
-                assert life.ends is not None
-                current = with_strut(current, *life.ends)
-            _place_idle(actors, truss, xyz)
-            for a in actors.values():
-                a.q_stow = SiteSearch(truss, actors, stands, mission.margin, rng)._stow(a, a.base)  # type: ignore
-                if a.q_stow is None:
-                    raise Unsolvable(f"robot {a.name!r}: no collision-free stowed pose on node {a.node}")
-            depots = {n: (lf.member, lf.depot_pose) for n, lf in solved.items()}
-            ex = Executor(truss, actors, solved, depots, mission.margin, SwingOptions(max_checks=o.swing_checks),
-                          seed + 1000 * attempts)
-            for st in steps:
-                ex.run(st)
-            break
-        except MotionFailed as exc:
-            attempts += 1
-            log.info("site candidate %d: %s", attempts, exc)
-            if attempts >= o.site_attempts:
-                plan.message = f"{exc} (after {attempts} site candidates)"
-                plan.time_s = time.perf_counter() - t_start
-                return plan
-            k = names.index(exc.member)  # this life takes its next candidate, later lives start again
-            for n in names[k:]:
-                solved.pop(n, None)
-                if n != exc.member:
-                    gens.pop(n, None)
-            for n, b in after[exc.member].items():
-                actors[n].base = b
-        except Unsolvable as exc:
-            plan.message = str(exc)
-            plan.time_s = time.perf_counter() - t_start
-            return plan
-    run = TaskRun(truss, ex.truss, actors, robots, solved, ex.segments, ex.events, ex.payloads, ex.held, ex.clock)
-    run.events.sort(key=lambda e: (e["t"], ["grasp", "handover", "install", "release"].index(e["event"])))
-    t, Q = run.joint_tracks()
-    plan.status = MissionStatus.FOUND
-    plan.execution = run
-    for r in mission.robots:
-        segs = [s for s in run.segments if s.robot == r.name and len(s.t) > 1]
-        moving = math.fsum(float(s.t[-1] - s.t[0]) for s in segs)
-        first = float(segs[0].t[0]) if segs else 0.0
-        last = float(segs[-1].t[-1]) if segs else 0.0
-        traj = task_trajectory(run, r.name, t, Q[r.name])
-        plan.robots.append(RobotPlan(r.name, r.start, r.start, [r.start], first, last, max(0.0, last - moving),
-                                     [r.start], moving, traj, robots[r.name]))
-    plan.stats = {"handover_samples": {n: lf.samples for n, lf in solved.items()}, "motions": len(run.segments),
-                  "ompl_motions": sum(1 for s in run.segments if s.method not in ("direct", "straight"))}
-    plan.time_s = time.perf_counter() - t_start
-    plan.timings = {"total": plan.time_s}
-    return plan
-
-
-def task_trajectory(run: TaskRun, name: str, t: np.ndarray, q: np.ndarray) -> Any:
-    from ..motion.trajectory import Trajectory
-
-    a = run.actors[name]
-    assert a.base is not None
-    n = len(t)
-    motions = [{"kind": s.kind, "task": s.label, "t_start": float(s.t[0]), "t_end": float(s.t[-1]),
-                "method": s.method} for s in run.segments if s.robot == name and len(s.t) > 1]
-    return Trajectory(list(a.robot.joint_names), t, q, [a.stance] * n, [a.node] * n, np.repeat(a.base[None], n, 0),
-                      grips=[{"node": a.node, "gripper": a.stance, "approach": a.base[:3, 2].tolist(), "t": 0.0}],
-                      route=[a.node], meta={"timing": "quintic rest to rest", "payloads": run.payloads[name],
-                                            "arm_motions": motions})
-
-
-__all__ = ["TaskOptions", "TaskRun", "Unsolvable", "plan_task_mission"]
+__all__ = ["Executor", "MotionFailed", "Segment", "TaskOptions", "TaskRun", "Unsolvable", "lives_of"]

@@ -121,15 +121,15 @@ class _Placed:
         self.traj = traj
         self.u = UrdfRobot(urdf, 0.0, joint_names=traj.joint_names)
 
-    def objects(self, q: np.ndarray, base: np.ndarray) -> list[Any]:
+    def objects(self, q: np.ndarray, base: np.ndarray, stance: str = "A") -> list[Any]:
         import coal
 
         from ..verify.urdf_robot import frame
 
-        self.u.place(q, frame(base[:3, :3], base[:3, 3]), "A", range(len(self.u.objs)))
+        self.u.place(q, frame(base[:3, :3], base[:3, 3]), stance, range(len(self.u.objs)))
         return [coal.CollisionObject(o.collisionGeometry(), o.getTransform()) for o in self.u.objs]
 
-    def link_pose(self, q: np.ndarray, base: np.ndarray, link: str) -> np.ndarray:
+    def link_pose(self, q: np.ndarray, base: np.ndarray, link: str, stance: str = "A") -> np.ndarray:
         import pinocchio as pin
 
         from ..verify.urdf_robot import frame
@@ -138,7 +138,7 @@ class _Placed:
         qp = u.q0.copy()
         qp[u.q_index] = q
         pin.forwardKinematics(u.model, u.data, qp)
-        dock = pin.updateFramePlacement(u.model, u.data, u.dock["A"])
+        dock = pin.updateFramePlacement(u.model, u.data, u.dock[stance])
         qp[:7] = pin.SE3ToXYZQUAT(frame(base[:3, :3], base[:3, 3]) * dock.inverse())
         pin.framesForwardKinematics(u.model, u.data, qp)
         return u.data.oMf[u.model.getFrameId(link)].homogeneous.copy()

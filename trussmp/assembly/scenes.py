@@ -37,7 +37,7 @@ class Pose:
     base: np.ndarray
     q: np.ndarray
     member: str | None = None  # name of the member it holds
-    skip: set[str] = field(default_factory=set)
+    allowed: dict[str, set[int]] = field(default_factory=dict)  # nodes a gripper may touch (one it lets go of)
 
 
 def shape_obstacles(pose: Pose, skip_member: bool = False, skip_cells: tuple[str, ...] = ()) -> list[Obstacle]:
@@ -105,7 +105,7 @@ def plan_motion(scene: Scene, pose: Pose, q_goal: np.ndarray, kind: str, options
     search; ``path``: that fixed joint polyline instead (from ``pose.q`` to ``q_goal``).
     """
     r = pose.robot
-    checker = scene.checker(Stance(pose.stance, pose.node, pose.base))
+    checker = scene.checker(Stance(pose.stance, pose.node, pose.base, pose.allowed))
     if straight or path is not None:
         P = np.stack([pose.q, q_goal]) if path is None else np.asarray(path, float)
         ok = all(checker.is_valid(q) for q in P) and \

@@ -2,7 +2,8 @@
 
 Robots run their tasks in list order on one clock; a task waits for its ``after`` dependency, a
 handover for its partner to reach the matching handover (the robot holding the member gives it).
-Arm motions are planned one at a time (the other robots docked and still), so the order is a
+Leading ``move`` tasks are walked first (:mod:`trussmp.assembly.moves`); a move after an arm task
+is refused. Arm motions are planned one at a time (the other robots docked and still), so the order is a
 sequence of steps: the runnable task of the first robot in canonical order (start node, then
 name) goes next. A set of lists in which no task can run is bad input (they wait on each other).
 """
@@ -37,6 +38,17 @@ class MemberLife:
     ends: tuple[int, int] | None = None
 
 
+def leading_moves(ts: tuple[Task, ...]) -> list[int]:
+    """The nodes of the ``move`` tasks a list starts with."""
+    out = []
+    for t in ts:
+        if t.kind != "move":
+            break
+        assert t.node is not None
+        out.append(t.node)
+    return out
+
+
 def _where(r: str, i: int) -> str:
     return f"robots.{r[:30]}.tasks[{i}]"
 
@@ -49,20 +61,26 @@ def schedule(tasks: dict[str, tuple[Task, ...]], order: list[str], truss: Any, s
     gripper ``free[name]`` can hold); ``stands``: the node each robot stands on.
     """
     ptr = {r: 0 for r in tasks}
-    done: set[tuple[str, int]] = set()
+    done: set[tuple[str, int]] = set()  # tasks carried out
     holding: dict[str, str | None] = {r: None for r in tasks}
     lives: dict[str, MemberLife] = {}
     steps: list[Step] = []
     for r, ts in tasks.items():
         held = False
+        lead = leading_moves(ts)
         for i, t in enumerate(ts):
             if t.kind == "move" and held:
                 raise AssemblyInputError(f"{_where(r, i)}.move: the robot holds a member, and a biped steps with "
                                          "both grippers")
-            if t.kind == "move":
-                raise AssemblyInputError(f"{_where(r, i)}.move: route moves are not executed together with arm "
-                                         "tasks (a robot carries out its arm tasks where it starts)")
+            if t.kind == "move" and i >= len(lead):
+                raise AssemblyInputError(f"{_where(r, i)}.move: route moves are executed only before a robot's "
+                                         "arm tasks")
+            if t.kind == "move" and t.after is not None:
+                raise AssemblyInputError(f"{_where(r, i)}.after: moves run before every arm task and wait for none")
             held = {"pick": True, "handover": not held, "release": False}.get(t.kind, held)
+        for i in range(len(lead)):  # walked before the arm tasks (trussmp.assembly.moves)
+            done.add((r, i))
+        ptr[r] = len(lead)
 
     def ready(r: str) -> bool:
         t = tasks[r][ptr[r]]

@@ -179,6 +179,29 @@ def _check_robot(base: Path, rd: dict[str, Any], doc: dict[str, Any], before: Tr
     return out
 
 
+def _ball_heads(out: TaskCheck, names: list[str], ts: np.ndarray, trajs: dict[str, Any], placed: dict[str, Any],
+                q_at: Any, truss: Truss, tol: float = 1e-3) -> None:
+    """No ball head gripped by two robots at one sample time: the holding gripper's node, and the free
+    gripper's docking frame within ``tol`` of a ball centre (forward kinematics of the URDF)."""
+    for tt in ts:
+        grips: dict[str, set[int]] = {}
+        for n in names:
+            q, B, g = q_at(n, float(tt))
+            k = int(np.clip(np.searchsorted(trajs[n].t, tt, side="right") - 1, 0, len(trajs[n].t) - 1))
+            s = {int(trajs[n].stance_node[k])}
+            p = placed[n].link_pose(q, B, "dock_b" if g == "A" else "dock_a", g)[:3, 3]
+            d = np.linalg.norm(truss.xyz - p, axis=1)
+            if float(d.min()) <= tol:
+                s.add(int(truss.node_ids[int(np.argmin(d))]))
+            grips[n] = s
+        for i, a in enumerate(names):
+            for b in names[i + 1:]:
+                both = grips[a] & grips[b]
+                if both:
+                    out.ball_heads.append(f"{a} and {b} both grip ball head {min(both)} at t = {tt:.3f} s")
+                    return
+
+
 def check_task_folder(path: str | Path) -> TaskCheck:
     """Check a task-list mission folder from its files alone (see the module docstring)."""
     import coal
@@ -208,13 +231,14 @@ def check_task_folder(path: str | Path) -> TaskCheck:
     names = list(trajs)
     ts = np.unique(np.concatenate([trajs[n].t for n in names]))
 
-    def q_at(n: str, tt: float) -> tuple[np.ndarray, np.ndarray]:
+    def q_at(n: str, tt: float) -> tuple[np.ndarray, np.ndarray, str]:
+        """Joints (linear between samples of one stance), base pose and stance at time ``tt``."""
         tr = trajs[n]
         k = int(np.clip(np.searchsorted(tr.t, tt, side="right") - 1, 0, len(tr.t) - 1))
-        if k + 1 < len(tr.t) and tr.t[k + 1] > tr.t[k]:
+        if k + 1 < len(tr.t) and tr.t[k + 1] > tr.t[k] and tr.stance[k + 1] == tr.stance[k]:
             f = (tt - tr.t[k]) / (tr.t[k + 1] - tr.t[k])
-            return tr.q[k] + min(1.0, max(0.0, f)) * (tr.q[k + 1] - tr.q[k]), tr.base_pose[k]
-        return tr.q[k], tr.base_pose[k]
+            return tr.q[k] + min(1.0, max(0.0, f)) * (tr.q[k + 1] - tr.q[k]), tr.base_pose[k], tr.stance[k]
+        return tr.q[k], tr.base_pose[k], tr.stance[k]
 
     def model(n: str, tt: float) -> tuple[Any, str | None]:
         for t0, t1, m, pl in held[n]:
@@ -238,8 +262,8 @@ def check_task_folder(path: str | Path) -> TaskCheck:
         placed = {}
         for n in names:
             pl, m = model(n, tt)
-            q, B = q_at(n, tt)
-            objs = pl.objects(q, B)
+            q, B, g = q_at(n, tt)
+            objs = pl.objects(q, B, g)
             placed[n] = (pl, m, objs)
         for x in range(len(names)):
             for y in range(x + 1, len(names)):
@@ -264,9 +288,7 @@ def check_task_folder(path: str | Path) -> TaskCheck:
                         break
                 if hit and len(out.collisions) < 5:
                     out.collisions.append(hit)
-        stands = [int(trajs[n].stance_node[0]) for n in names]
-        if len(set(stands)) < len(stands) and not out.ball_heads:
-            out.ball_heads.append(f"two robots stand on one ball head at t = {tt:.3f} s")
+    _ball_heads(out, names, ts, trajs, empty, q_at, before)
     members = {m["name"]: m for m in doc["members"]}
     for e in doc["events"]:
         tt = float(e["t"])
@@ -278,8 +300,8 @@ def check_task_folder(path: str | Path) -> TaskCheck:
                 if pl is None:
                     out.robot_errors.append(f"handover at {tt:.3f} s: {n} holds no {e['member']} then")
                     break
-                q, B = q_at(n, tt)
-                P.append(pl.link_pose(q, B, link))
+                q, B, g = q_at(n, tt)
+                P.append(pl.link_pose(q, B, link, g))
             if len(P) == 2:
                 d, ang = pose_difference(P[0], P[1])
                 out.handovers.append((d, ang))
@@ -292,8 +314,8 @@ def check_task_folder(path: str | Path) -> TaskCheck:
             if pl is None:
                 out.robot_errors.append(f"install at {tt:.3f} s: {n} holds no {e['member']} then")
                 continue
-            q, B = q_at(n, tt)
-            M = pl.link_pose(q, B, f"member_{e['member']}")
+            q, B, g = q_at(n, tt)
+            M = pl.link_pose(q, B, f"member_{e['member']}", g)
             h = float(members[e["member"]]["length"]) / 2
             ends = [M[:3, 3] - h * M[:3, 0], M[:3, 3] + h * M[:3, 0]]
             nodes = [after.xyz[after.index(int(x), "install")] for x in e["nodes"]]

@@ -176,7 +176,8 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
     if not isinstance(mission, Mission):
         mission = load_mission(mission)
     if any(t.n_tasks for t in mission.robots):  # pick, handover, install, release: the assembly layer
-        from ..assembly.execute import TaskOptions, plan_task_mission
+        from ..assembly.execute import TaskOptions
+        from ..assembly.taskplan import plan_task_mission
 
         mo = mission.options
         topts = TaskOptions(handover_samples=int(mo.get("handover_samples", 60)),

@@ -1,0 +1,255 @@
+"""``plan_task_mission``: a mission whose robots carry task lists, planned into joint motions on one clock.
+
+What :func:`trussmp.plan_mission` calls when a robot has ``tasks:`` (docs/assembly.md, "Task lists
+executed"): validation (one-line errors), the order of the steps and the members' lives
+(:mod:`~trussmp.assembly.schedule`), the walk of the robot that moves first (:mod:`~trussmp.assembly.moves`),
+each life solved backwards (:mod:`~trussmp.assembly.sites`) and the steps played
+(:mod:`~trussmp.assembly.execute`), trying the next solved site when a motion is not found.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from ..motion.swing import SwingOptions
+from ..robot import load_robot
+from ..truss import Truss, load_truss
+from .execute import (
+    Executor,
+    MotionFailed,
+    Segment,
+    TaskOptions,
+    TaskRun,
+    Unsolvable,
+    _depot_pose,
+    _place_idle,
+    lives_of,
+)
+from .member import Member, MemberError, check_holdable
+from .moves import Arrival, plan_walk
+from .scenes import Pose, with_strut
+from .schedule import leading_moves, schedule
+from .sites import Actor, Life, SiteSearch
+from .stock import AssemblyInputError
+from .tasks import check_task_lists
+
+log = logging.getLogger(__name__)
+
+
+def _validate(mission: Any, truss: Truss, robots: dict[str, Any], actors: dict[str, Actor]) -> None:
+    if mission.moving_obstacles:
+        raise AssemblyInputError("obstacles: moving obstacles are not modelled together with task lists")
+    for r in mission.robots:
+        if not r.n_tasks:
+            raise AssemblyInputError(f"robots.{r.name[:30]}: in a mission with task lists every robot carries one")
+        if r.goal != r.start:
+            raise AssemblyInputError(f"robots.{r.name[:30]}.goal: a robot with a task list stays on its start "
+                                     f"node {r.start}; leave goal out")
+        for i, t in enumerate(r.tasks):  # a member the picking gripper cannot hold, before anything else
+            if t.kind == "pick" and not isinstance(t.member, str):
+                try:
+                    check_holdable(Member("m", float(t.member), radius=truss.strut_radius,
+                                          seat_radius=truss.node_radius), robots[r.name].spec, actors[r.name].free)
+                except MemberError as exc:
+                    why = str(exc).removeprefix("member m: ")
+                    raise AssemblyInputError(f"robots.{r.name[:30]}.tasks[{i}].pick: the member's {why}") from None
+
+
+def _first_sites(lives: dict[str, Any], truss: Truss, actors: dict[str, Actor], stands: dict[str, np.ndarray],
+                 margin: float, rng: np.random.Generator, o: TaskOptions) -> None:
+    """Solve every life once (first candidates): the bases of the robots that stay where they start."""
+    current = truss
+    for life in lives.values():
+        search = SiteSearch(current, actors, stands, margin, rng, o.handover_samples)
+        next(lives_of(search, life, actors, _depot_pose(truss, life.depot, o.depot_offset)))
+        current = with_strut(current, *life.ends)
+
+
+def plan_task_mission(mission: Any, seed: int, options: TaskOptions | None = None) -> Any:
+    """Plan a mission whose robots carry task lists; returns a :class:`~trussmp.mission.result.MissionPlan`
+    (``FOUND`` with ``execution`` set, or ``NO_MOTION`` with the reason). Bad input raises."""
+    from ..mission.result import MissionPlan, MissionStatus
+
+    t_start = time.perf_counter()
+    o = options or TaskOptions()
+    truss = load_truss(mission.truss)
+    if mission.static_obstacles:
+        truss = truss.with_obstacles(tuple(truss.obstacles) + tuple(mission.static_obstacles))
+    robots = {}
+    for r in mission.robots:
+        truss.index(r.start, f"robot {r.name[:30]!r} start")
+        robots[r.name] = load_robot(r.robot)
+    actors = {r.name: Actor(r.name, robots[r.name], r.holding, r.start) for r in mission.robots}
+    _validate(mission, truss, robots, actors)
+    tasks = {r.name: r.tasks for r in mission.robots}
+    xyz = {int(n): truss.xyz[i] for i, n in enumerate(truss.node_ids.tolist())}
+    check_task_lists(tasks, xyz, {})
+    lead = {n: leading_moves(ts) for n, ts in tasks.items()}
+    movers = [r.name for r in mission.robots if lead[r.name]]
+    if len(movers) > 1:
+        raise AssemblyInputError(f"robots.{movers[1][:30]}.tasks[0].move: only one robot moves before the arm tasks "
+                                 f"(robot {movers[0][:30]!r} does)")
+    final = {n: (lead[n][-1] if lead[n] else a.node) for n, a in actors.items()}
+    order = [r.name for r in sorted(mission.robots, key=lambda r: (r.start, r.name))]
+    steps, lives = schedule(tasks, order, truss, {n: rb.spec for n, rb in robots.items()},
+                            {n: a.free for n, a in actors.items()}, final)
+    plan = MissionPlan(MissionStatus.NO_MOTION, mission=mission, truss=truss, method="tasks")
+    rng = np.random.default_rng(seed)
+    stands = {n: xyz[v] for n, v in final.items()}
+    walk: Arrival | None = None
+    try:
+        if movers:
+            got = _walk(mission, truss, actors, movers[0], lead[movers[0]], lives, stands, rng, o, seed)
+            if isinstance(got, str):
+                raise Unsolvable(got)
+            walk = got
+        ex, solved = _execute(mission, truss, actors, lives, steps, stands, xyz, rng, o, seed, walk)
+    except Unsolvable as exc:
+        plan.message = str(exc)
+        plan.time_s = time.perf_counter() - t_start
+        return plan
+    run = TaskRun(truss, ex.truss, actors, robots, solved, ex.segments, ex.events, ex.payloads, ex.held, ex.clock)
+    if walk is not None:
+        run.walks[walk.name] = walk
+    run.events.sort(key=lambda e: (e["t"], ["grasp", "handover", "install", "release"].index(e["event"])))
+    _fill(plan, run, mission, robots)
+    plan.time_s = time.perf_counter() - t_start
+    plan.timings = {"total": plan.time_s}
+    return plan
+
+
+def _walk(mission: Any, truss: Truss, actors: dict[str, Actor], name: str, nodes: list[int], lives: dict[str, Any],
+          stands: dict[str, np.ndarray], rng: np.random.Generator, o: TaskOptions, seed: int) -> Arrival | str:
+    """The mover's walk: the others' bases from a first site solve (the mover standing where it goes),
+    then the walk past them; the mover then stands where it arrived, its base fixed."""
+    a = actors[name]
+    start = a.node
+    a.node = nodes[-1]
+    try:
+        _first_sites(lives, truss, actors, stands, mission.margin, rng, o)
+    finally:
+        a.node, a.base = start, None
+    _place_idle({n: b for n, b in actors.items() if n != name}, truss, {n: truss.xyz[i] for i, n in
+                                                                        enumerate(truss.node_ids.tolist())})
+    others = []
+    for n, b in actors.items():
+        if n != name:
+            assert b.base is not None
+            b.q_stow = SiteSearch(truss, actors, stands, mission.margin, rng)._stow(b, b.base)
+            if b.q_stow is None:
+                return f"robot {n!r}: no collision-free stowed pose on node {b.node}"
+            others.append(Pose(n, b.robot, b.stance, b.node, b.base, b.q_stow))
+    arr = plan_walk(truss, a, nodes, others, {b.node for b in actors.values() if b.name != name}, mission.reach,
+                    mission.margin, o.swing_checks, seed)
+    if isinstance(arr, str):
+        return arr
+    a.stance, a.node, a.base = arr.stance, arr.node, arr.base
+    return arr
+
+
+def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[str, Any], steps: list,
+             stands: dict[str, np.ndarray], xyz: dict[int, np.ndarray], rng: np.random.Generator, o: TaskOptions,
+             seed: int, walk: Arrival | None) -> tuple[Executor, dict[str, Life]]:
+    """Sites solved and steps played, the next site of a life tried when one of its motions is not found."""
+    solved: dict[str, Life] = {}
+    gens: dict[str, Any] = {}
+    after: dict[str, dict[str, Any]] = {}  # bases right after each life was chosen
+    names = list(lives)
+    attempts = 0
+    while True:
+        try:
+            current = truss
+            for name in names:
+                life = lives[name]
+                if name not in solved:
+                    if name not in gens:
+                        search = SiteSearch(current, actors, stands, mission.margin, rng, o.handover_samples)
+                        gens[name] = lives_of(search, life, actors, _depot_pose(truss, life.depot, o.depot_offset))
+                    try:
+                        solved[name] = next(gens[name])
+                    except StopIteration:
+                        raise Unsolvable(f"member {name}: no site left after {attempts} failed motion plans") from None
+                    after[name] = {n: a.base for n, a in actors.items()}
+                current = with_strut(current, *life.ends)
+            _place_idle(actors, truss, xyz)
+            for a in actors.values():
+                a.q_stow = SiteSearch(truss, actors, stands, mission.margin, rng)._stow(a, a.base)  # type: ignore
+                if a.q_stow is None:
+                    raise Unsolvable(f"robot {a.name!r}: no collision-free stowed pose on node {a.node}")
+            depots = {n: (lf.member, lf.depot_pose) for n, lf in solved.items()}
+            ex = Executor(truss, actors, solved, depots, mission.margin, SwingOptions(max_checks=o.swing_checks),
+                          seed + 1000 * attempts)
+            if walk is not None:
+                tr = walk.traj
+                ex.segments.append(Segment(walk.name, "walk", "moves", tr.t - tr.t[0], tr.q, "refined", list(tr.stance),
+                                           [int(v) for v in tr.stance_node], tr.base_pose))
+                ex.clock = float(tr.t[-1] - tr.t[0])
+                ex.q[walk.name] = walk.q.copy()
+                ex.leaving[walk.name] = walk.leaving
+            for st in steps:
+                ex.run(st)
+            return ex, solved
+        except MotionFailed as exc:
+            attempts += 1
+            log.info("site candidate %d: %s", attempts, exc)
+            if attempts >= o.site_attempts:
+                raise Unsolvable(f"{exc} (after {attempts} site candidates)") from None
+            k = names.index(exc.member)  # this life takes its next candidate, later lives start again
+            for n in names[k:]:
+                solved.pop(n, None)
+                if n != exc.member:
+                    gens.pop(n, None)
+            for n, b in after[exc.member].items():
+                actors[n].base = b
+
+
+def _fill(plan: Any, run: TaskRun, mission: Any, robots: dict[str, Any]) -> None:
+    from ..mission.result import MissionStatus, RobotPlan
+
+    t, tracks = run.tracks()
+    plan.status = MissionStatus.FOUND
+    plan.execution = run
+    for r in mission.robots:
+        segs = [s for s in run.segments if s.robot == r.name and len(s.t) > 1]
+        moving = math.fsum(float(s.t[-1] - s.t[0]) for s in segs)
+        first = float(segs[0].t[0]) if segs else 0.0
+        last = float(segs[-1].t[-1]) if segs else 0.0
+        traj = task_trajectory(run, r.name, t, tracks[r.name])
+        route = list(traj.route)
+        plan.robots.append(RobotPlan(r.name, r.start, route[-1], route, first, last, max(0.0, last - moving),
+                                     route, moving, traj, robots[r.name]))
+    plan.stats = {"handover_samples": {n: lf.samples for n, lf in run.lives.items()}, "motions": len(run.segments),
+                  "ompl_motions": sum(1 for s in run.segments if s.method not in ("direct", "straight"))}
+
+
+def task_trajectory(run: TaskRun, name: str, t: np.ndarray, track: dict[str, Any]) -> Any:
+    """One robot's ``trussmp.trajectory/1`` on the common clock (payloads and arm motions in its meta)."""
+    from ..motion.trajectory import Trajectory
+
+    a = run.actors[name]
+    assert a.base is not None
+    motions = [{"kind": s.kind, "task": s.label, "t_start": float(s.t[0]), "t_end": float(s.t[-1]),
+                "method": s.method} for s in run.segments if s.robot == name and len(s.t) > 1 and s.kind != "walk"]
+    w = run.walks.get(name)
+    swings: list[dict[str, Any]] = []
+    grips = [{"node": a.node, "gripper": a.stance, "approach": a.base[:3, 2].tolist(), "t": 0.0}]
+    route = [a.node]
+    if w is not None:
+        t_end = float(w.traj.t[-1] - w.traj.t[0])
+        swings = [dict(sw) for sw in w.traj.swings]
+        # the gripper that held the last node but one lets go of it with the first arm motion
+        swings.append({"index": len(swings) + 1, "stance": a.stance, "holding_node": a.node, "from_node": w.leaving,
+                       "to_node": w.leaving, "t_start": t_end, "t_end": t_end, "let_go": True})
+        grips = [dict(g) for g in w.traj.grips]
+        route = [int(v) for v in w.traj.route]
+    return Trajectory(list(a.robot.joint_names), t, track["q"], track["stance"], track["node"], track["base"],
+                      swings=swings, grips=grips, route=route,
+                      meta={"timing": "quintic rest to rest", "payloads": run.payloads[name], "arm_motions": motions})
+
+
+__all__ = ["plan_task_mission", "task_trajectory"]
