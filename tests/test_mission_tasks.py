@@ -63,6 +63,13 @@ def test_sec5_tasks_plan_and_pass_the_independent_check(sec5_run):
         # one clock for both robots, the robot still while the other moves
         assert len(tj["samples"]) == len(json.loads((out / "transfer" / "trajectory.json").read_text())["samples"])
     assert doc["lives"]["m1"]["stroke"] in ("straight", "pivot")
+    # the transfer robot walked 7 -> 8 first, then stands on 8 with the gripper that landed there
+    tj = json.loads((out / "transfer" / "trajectory.json").read_text())
+    assert tj["route"] == [7, 8] and doc["robots"][0]["route"] == [7, 8]
+    walk_end = tj["swings"][-1]["t_start"]
+    assert tj["swings"][-1]["from_node"] == 7 and walk_end < times[0]
+    after_walk = {(s["stance"], s["stance_node"]) for s in tj["samples"] if s["t"] > walk_end + 1e-9}
+    assert len(after_walk) == 1 and next(iter(after_walk))[1] == 8
 
 
 def test_the_check_fails_on_a_tampered_seat(sec5_run, tmp_path):
@@ -105,7 +112,7 @@ def test_the_robot_robot_check_sees_held_members(sec5_run, tmp_path):
 def test_unreachable_depot_is_a_status_and_nothing_is_written(tmp_path, capsys):
     from trussmp.cli import main
 
-    m = _mission(tmp_path, transfer=[{"pick": 0.99144, "depot": 1}, {"handover": "assembly"}])
+    m = _mission(tmp_path, transfer=[{"move": 8}, {"pick": 0.99144, "depot": 1}, {"handover": "assembly"}])
     out = tmp_path / "out"
     assert main(["mission", str(m), "--out", str(out)]) == 3
     msg = capsys.readouterr().out
@@ -171,3 +178,17 @@ def test_straight_stroke_tracks_the_member_along_a_line():
     assert np.abs(off).max() < 1e-3
     assert np.abs(np.cross(P[:, :3, 0], P[-1, :3, 0])).max() < 1e-3
     assert m.seat_error(P[-1], truss.xyz[truss.index(20)], truss.xyz[truss.index(13)]) < 1e-3
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"assembly": [{"handover": "transfer"}, {"install": [20, 13]}, {"release": True}, {"move": 11}]},
+     "robots.assembly.tasks[3].move: route moves are executed only before a robot's arm tasks"),
+    ({"assembly": [{"move": 11}, {"handover": "transfer"}, {"install": [20, 13]}, {"release": True}]},
+     "robots.assembly.tasks[0].move: only one robot moves before the arm tasks (robot 'transfer' does)"),
+])
+def test_moves_the_executor_does_not_carry_out_are_refused(tmp_path, capsys, changes, message):
+    from trussmp.cli import main
+
+    m = _mission(tmp_path, **changes)
+    assert main(["mission", str(m), "--out", str(tmp_path / "out")]) == 2
+    assert message in capsys.readouterr().err
