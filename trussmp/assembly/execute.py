@@ -3,7 +3,8 @@
 The executor of :func:`trussmp.assembly.taskplan.plan_task_mission` (what :func:`trussmp.plan_mission` calls
 for a mission whose robots carry ``tasks:``):
 
-1. the order of the steps and each member's life (:mod:`trussmp.assembly.schedule`);
+1. the order of the steps and each member's life (:mod:`trussmp.assembly.schedule`), the leading moves of
+   one robot walked first (:mod:`trussmp.assembly.moves`);
 2. each life solved backwards, install -> handovers -> pick (:mod:`trussmp.assembly.sites`); a robot's
    base orientation on its ball head is chosen by the first life that needs it and kept;
 3. the steps played one at a time on one clock (the other robots docked and still, obstacles of the
