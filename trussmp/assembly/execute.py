@@ -183,6 +183,7 @@ class Executor:
         self._since: dict[str, float] = {}
         self.member = ""
         self.leaving: dict[str, int] = {}  # robot -> node its free gripper still touches (after a walk)
+        self.before_install = truss  # the truss before the latest install (the release backs off in it)
 
     def pose(self, n: str) -> Pose:
         a, h = self.actors[n], self.holding[n]

@@ -103,8 +103,6 @@ class SiteSearch:
         self.truss, self.robots, self.xyz, self.margin, self.rng = truss, robots, node_xyz, margin, rng
         self.budget = handover_samples
         self.samples = 0
-        self.reason = ""
-        self._scenes: dict[tuple, Any] = {}
 
     # ---- checks ----------------------------------------------------------------------------
     def _valid(self, robot_like: Any, r: Actor, base: np.ndarray, q: np.ndarray, obstacles: list,
@@ -183,8 +181,7 @@ class SiteSearch:
                 else:
                     paths.append(np.array(track[::-1]))
         else:
-            far = m.length - 0.0
-            delta = 2.0 * math.asin(min(1.0, 0.5 * STROKE_M / far))
+            delta = 2.0 * math.asin(min(1.0, 0.5 * STROKE_M / m.length))  # the far end's chord: the stroke
             for sg in (1.0, -1.0):
                 q_pre = q_seat.copy()
                 q_pre[joint] += sg * delta
