@@ -192,3 +192,18 @@ def test_moves_the_executor_does_not_carry_out_are_refused(tmp_path, capsys, cha
     m = _mission(tmp_path, **changes)
     assert main(["mission", str(m), "--out", str(tmp_path / "out")]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_a_seat_taken_by_a_strut_blocks_the_insertion(tmp_path, capsys):
+    """On the full paper truss strut 20-13 is in place: every seat pose of the member meets it -> exit 3."""
+    from trussmp.cli import main
+
+    m = _mission(tmp_path)
+    d = yaml.safe_load(m.read_text())
+    d["truss"] = "paper"
+    m.write_text(yaml.safe_dump(d))
+    out = tmp_path / "out"
+    assert main(["mission", str(m), "--out", str(out)]) == 3
+    assert ("install of m1 between nodes 20 and 13: robot 'assembly' on node 12 finds no collision-free seat pose "
+            "with a clear insertion stroke") in capsys.readouterr().out
+    assert not out.exists()
