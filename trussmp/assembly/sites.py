@@ -8,7 +8,8 @@ backwards from the seat (docs/assembly.md, "Task lists"):
 1. **install**: the installer's grasp (``s`` candidates along the tube; the roll and spin come out
    of the solve) and, while still free, its base orientation are solved so that the member lies
    seated between the two ball heads. The insertion stroke: straight, 0.2 m along a sideways
-   direction (``insertion.lateral_candidates``), tracked by the pose solve at 1 cm steps; a chain
+   direction (``insertion.lateral_candidates``) whose swept slab clears what is in place (the FCL
+   test of ``insertion.member_sweep``), tracked by the pose solve at 1 cm steps; a chain
    that cannot translate the member (fewer joints than the five a tube's pose needs) instead seats
    it by turning one joint whose axis runs through one of the two ball centres (the seat solve
    with that pivot as extra equations), from 0.2 m (chord of the far end) back.
@@ -33,7 +34,7 @@ import numpy as np
 
 from ..collision import Stance
 from ..truss import Truss
-from .insertion import STROKE_M, lateral_candidates
+from .insertion import STROKE_M, InstalledScene, lateral_candidates, member_sweep
 from .member import Grasp, Member
 from .payload import HeldMember, HoldingRobot
 from .reach import backed_off, held_at, on_axis, solve_pose
@@ -113,6 +114,17 @@ class SiteSearch:
             return bool(ch.is_valid(q) and ch.is_valid(q2) and ch.is_motion_valid(q, q2, 0.01))
         return bool(ch.is_valid(q))
 
+    def _installed(self) -> InstalledScene:
+        """Struts, ball heads and obstacles in place, for the FCL test of a straight stroke's sweep."""
+        t = self.truss
+        sc = InstalledScene({int(n): t.xyz[i] for i, n in enumerate(t.node_ids.tolist())}, t.node_radius,
+                            t.strut_radius, tuple(t.obstacles))
+        for n in t.node_ids.tolist():
+            sc.add_node(int(n))
+        for u, v in t.struts.tolist():
+            sc.add_strut(int(u), int(v))
+        return sc
+
     def _stow(self, r: Actor, base: np.ndarray) -> np.ndarray | None:
         from ..motion.stow import stow_candidates
 
@@ -168,7 +180,13 @@ class SiteSearch:
         if kind == "straight":
             axis_in_dock = np.linalg.solve(D[:3, :3], S[:3, 0])
             a, b = (self.truss.xyz[self.truss.index(n)] for n in ends)
+            placed = self._installed()
             for w in lateral_candidates(a, b, self.xyz[r.name]):
+                # the stroke's swept slab against what is in place (insertion.py), before tracking it
+                sweep = member_sweep(a, b, m.radius, self.truss.node_radius, False, self.xyz[r.name],
+                                     connector=m.connector_length, direction=w)
+                if placed.first_hit(sweep, ends, False) is not None:
+                    continue
                 track = [q_seat]
                 n = math.ceil(STROKE_M / STROKE_STEP_M)
                 for k in range(1, n + 1):
