@@ -183,8 +183,8 @@ def test_straight_stroke_tracks_the_member_along_a_line():
 @pytest.mark.parametrize("changes, message", [
     ({"assembly": [{"handover": "transfer"}, {"install": [20, 13]}, {"release": True}, {"move": 11}]},
      "robots.assembly.tasks[3].move: route moves are executed only before a robot's arm tasks"),
-    ({"assembly": [{"move": 11}, {"handover": "transfer"}, {"install": [20, 13]}, {"release": True}]},
-     "robots.assembly.tasks[0].move: only one robot moves before the arm tasks (robot 'transfer' does)"),
+    ({"transfer": [{"move": 8, "after": ["assembly", 0]}, {"pick": 0.99144, "depot": 4}, {"handover": "assembly"}]},
+     "robots.transfer.tasks[0].after: moves run before every arm task and wait for none"),
 ])
 def test_moves_the_executor_does_not_carry_out_are_refused(tmp_path, capsys, changes, message):
     from trussmp.cli import main
@@ -207,3 +207,25 @@ def test_a_seat_taken_by_a_strut_blocks_the_insertion(tmp_path, capsys):
     assert ("install of m1 between nodes 20 and 13: robot 'assembly' on node 12 finds no collision-free seat pose "
             "with a clear insertion stroke") in capsys.readouterr().out
     assert not out.exists()
+
+
+def test_two_robots_walk_one_after_the_other(tmp_path):
+    """A third robot (the default biped) only walks 1 -> 2; it walks first (canonical order), the transfer
+    robot waits in the pose its own walk then starts from; the folder passes the check, ball heads included."""
+    from trussmp.mission import load_mission, plan_mission
+    from trussmp.mission.check import check_mission
+
+    m = _mission(tmp_path)
+    d = yaml.safe_load(m.read_text())
+    d["robots"].append({"name": "helper", "robot": "default", "start": 1, "tasks": [{"move": 2}]})
+    m.write_text(yaml.safe_dump(d))
+    plan = plan_mission(load_mission(m))
+    assert plan.found, plan.message
+    out = tmp_path / "out"
+    plan.save(out)
+    check = check_mission(out)
+    assert check.ok, check.summary()
+    doc = json.loads((out / "mission.json").read_text())
+    by = {r["name"]: r for r in doc["robots"]}
+    assert by["helper"]["route"] == [1, 2] and by["transfer"]["route"] == [7, 8]
+    assert by["transfer"]["start_s"] == pytest.approx(by["helper"]["end_s"])  # it waited for the helper's walk

@@ -2,7 +2,7 @@
 
 What :func:`trussmp.plan_mission` calls when a robot has ``tasks:`` (docs/assembly.md, "Task lists
 executed"): validation (one-line errors), the order of the steps and the members' lives
-(:mod:`~trussmp.assembly.schedule`), the walk of the robot that moves first (:mod:`~trussmp.assembly.moves`),
+(:mod:`~trussmp.assembly.schedule`), the walks of the robots that move first (:mod:`~trussmp.assembly.moves`),
 each life solved backwards (:mod:`~trussmp.assembly.sites`) and the steps played
 (:mod:`~trussmp.assembly.execute`), trying the next solved site when a motion is not found.
 """
@@ -90,10 +90,7 @@ def plan_task_mission(mission: Any, seed: int, options: TaskOptions | None = Non
     xyz = {int(n): truss.xyz[i] for i, n in enumerate(truss.node_ids.tolist())}
     check_task_lists(tasks, xyz, {})
     lead = {n: leading_moves(ts) for n, ts in tasks.items()}
-    movers = [r.name for r in mission.robots if lead[r.name]]
-    if len(movers) > 1:
-        raise AssemblyInputError(f"robots.{movers[1][:30]}.tasks[0].move: only one robot moves before the arm tasks "
-                                 f"(robot {movers[0][:30]!r} does)")
+    movers = [r.name for r in sorted(mission.robots, key=lambda r: (r.start, r.name)) if lead[r.name]]
     final = {n: (lead[n][-1] if lead[n] else a.node) for n, a in actors.items()}
     order = [r.name for r in sorted(mission.robots, key=lambda r: (r.start, r.name))]
     steps, lives = schedule(tasks, order, truss, {n: rb.spec for n, rb in robots.items()},
@@ -101,21 +98,20 @@ def plan_task_mission(mission: Any, seed: int, options: TaskOptions | None = Non
     plan = MissionPlan(MissionStatus.NO_MOTION, mission=mission, truss=truss, method="tasks")
     rng = np.random.default_rng(seed)
     stands = {n: xyz[v] for n, v in final.items()}
-    walk: Arrival | None = None
+    walks: list[Arrival] = []
     try:
         if movers:
-            got = _walk(mission, truss, actors, movers[0], lead[movers[0]], lives, stands, rng, o, seed)
+            got = _walks(mission, truss, actors, movers, lead, lives, stands, rng, o, seed)
             if isinstance(got, str):
                 raise Unsolvable(got)
-            walk = got
-        ex, solved = _execute(mission, truss, actors, lives, steps, stands, xyz, rng, o, seed, walk)
+            walks = got
+        ex, solved = _execute(mission, truss, actors, lives, steps, stands, xyz, rng, o, seed, walks)
     except Unsolvable as exc:
         plan.message = str(exc)
         plan.time_s = time.perf_counter() - t_start
         return plan
     run = TaskRun(truss, ex.truss, actors, robots, solved, ex.segments, ex.events, ex.payloads, ex.held, ex.clock)
-    if walk is not None:
-        run.walks[walk.name] = walk
+    run.walks = {w.name: w for w in walks}
     run.events.sort(key=lambda e: (e["t"], ["grasp", "handover", "install", "release"].index(e["event"])))
     _fill(plan, run, mission, robots)
     plan.time_s = time.perf_counter() - t_start
@@ -123,38 +119,81 @@ def plan_task_mission(mission: Any, seed: int, options: TaskOptions | None = Non
     return plan
 
 
-def _walk(mission: Any, truss: Truss, actors: dict[str, Actor], name: str, nodes: list[int], lives: dict[str, Any],
-          stands: dict[str, np.ndarray], rng: np.random.Generator, o: TaskOptions, seed: int) -> Arrival | str:
-    """The mover's walk: the others' bases from a first site solve (the mover standing where it goes),
-    then the walk past them; the mover then stands where it arrived, its base fixed."""
-    a = actors[name]
-    start = a.node
-    a.node = nodes[-1]
+def _start_pose(truss: Truss, a: Actor, obstacles_truss: Truss) -> tuple[np.ndarray, np.ndarray] | None:
+    """Where a robot that has still to walk waits: as the refinement starts it (first free start
+    approach, first collision-free stowed pose)."""
+    from ..collision import Scene, Stance
+    from ..motion.grips import grip_pose, start_candidates
+    from ..motion.stow import stow_candidates
+
+    scene = Scene(obstacles_truss, a.robot, 0.005)
+    for a0 in start_candidates(truss, a.node):
+        base = grip_pose(truss, a.node, a0)
+        st = Stance("A", a.node, base, {"B": set()})
+        for q in stow_candidates(a.robot):
+            if scene.is_valid(q, st):
+                return base, q
+    return None
+
+
+def _walks(mission: Any, truss: Truss, actors: dict[str, Actor], movers: list[str], lead: dict[str, list[int]],
+           lives: dict[str, Any], stands: dict[str, np.ndarray], rng: np.random.Generator, o: TaskOptions,
+           seed: int) -> list[Arrival] | str:
+    """The movers' walks, one after the other (canonical order). The others' bases come from a first site
+    solve with every mover standing where it goes; a mover still to walk waits in the pose its walk will
+    start from (checked when it walks); after its walk a mover stands where it arrived, its base fixed."""
+    starts = {n: actors[n].node for n in movers}
+    for n in movers:
+        actors[n].node = lead[n][-1]
     try:
         _first_sites(lives, truss, actors, stands, mission.margin, rng, o)
     finally:
-        a.node, a.base = start, None
-    _place_idle({n: b for n, b in actors.items() if n != name}, truss, {n: truss.xyz[i] for i, n in
-                                                                        enumerate(truss.node_ids.tolist())})
-    others = []
-    for n, b in actors.items():
-        if n != name:
-            assert b.base is not None
-            b.q_stow = SiteSearch(truss, actors, stands, mission.margin, rng)._stow(b, b.base)
-            if b.q_stow is None:
-                return f"robot {n!r}: no collision-free stowed pose on node {b.node}"
-            others.append(Pose(n, b.robot, b.stance, b.node, b.base, b.q_stow))
-    arr = plan_walk(truss, a, nodes, others, {b.node for b in actors.values() if b.name != name}, mission.reach,
-                    mission.margin, o.swing_checks, seed)
-    if isinstance(arr, str):
-        return arr
-    a.stance, a.node, a.base = arr.stance, arr.node, arr.base
-    return arr
+        for n in movers:
+            actors[n].node, actors[n].base = starts[n], None
+    still = {n: b for n, b in actors.items() if n not in movers}
+    _place_idle(still, truss, {n: truss.xyz[i] for i, n in enumerate(truss.node_ids.tolist())})
+    poses: dict[str, Pose] = {}
+    for n, b in still.items():
+        assert b.base is not None
+        b.q_stow = SiteSearch(truss, actors, stands, mission.margin, rng)._stow(b, b.base)
+        if b.q_stow is None:
+            return f"robot {n!r}: no collision-free stowed pose on node {b.node}"
+        poses[n] = Pose(n, b.robot, b.stance, b.node, b.base, b.q_stow)
+    waiting: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for n in movers:
+        sp = _start_pose(truss, actors[n], truss)
+        if sp is None:
+            return f"robot {n!r}: no collision-free start grip and stowed pose on node {actors[n].node}"
+        waiting[n] = sp
+        poses[n] = Pose(n, actors[n].robot, "A", actors[n].node, sp[0], sp[1])
+    out: list[Arrival] = []
+    taken = {b.node: {b.node} for b in actors.values()}
+    clock = 0.0
+    for n in movers:
+        a = actors[n]
+        others = [p for m, p in poses.items() if m != n]
+        blocked = set().union(*(v for m, v in taken.items() if m != a.node))
+        arr = plan_walk(truss, a, lead[n], others, blocked, mission.reach, mission.margin, o.swing_checks, seed,
+                        stow=waiting[n][1])
+        if isinstance(arr, str):
+            return arr
+        tr = arr.traj
+        if out and not (np.allclose(tr.base_pose[0], waiting[n][0], atol=1e-9)
+                        and np.allclose(tr.q[0], waiting[n][1])):
+            return f"robot {n!r}: its walk starts in another pose than the robots that walked before it avoided"
+        arr.t0 = clock
+        clock += float(tr.t[-1] - tr.t[0])
+        del taken[a.node]
+        taken[arr.node] = {arr.node, arr.leaving}
+        a.stance, a.node, a.base = arr.stance, arr.node, arr.base
+        poses[n] = Pose(n, a.robot, tr.stance[-1], int(tr.stance_node[-1]), tr.base_pose[-1], arr.q)
+        out.append(arr)
+    return out
 
 
 def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[str, Any], steps: list,
              stands: dict[str, np.ndarray], xyz: dict[int, np.ndarray], rng: np.random.Generator, o: TaskOptions,
-             seed: int, walk: Arrival | None) -> tuple[Executor, dict[str, Life]]:
+             seed: int, walks: list[Arrival]) -> tuple[Executor, dict[str, Life]]:
     """Sites solved and steps played, the next site of a life tried when one of its motions is not found."""
     solved: dict[str, Life] = {}
     gens: dict[str, Any] = {}
@@ -184,13 +223,13 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
             depots = {n: (lf.member, lf.depot_pose) for n, lf in solved.items()}
             ex = Executor(truss, actors, solved, depots, mission.margin, SwingOptions(max_checks=o.swing_checks),
                           seed + 1000 * attempts)
-            if walk is not None:
-                tr = walk.traj
-                ex.segments.append(Segment(walk.name, "walk", "moves", tr.t - tr.t[0], tr.q, "refined", list(tr.stance),
-                                           [int(v) for v in tr.stance_node], tr.base_pose))
-                ex.clock = float(tr.t[-1] - tr.t[0])
-                ex.q[walk.name] = walk.q.copy()
-                ex.leaving[walk.name] = walk.leaving
+            for w in walks:
+                tr = w.traj
+                ex.segments.append(Segment(w.name, "walk", "moves", tr.t - tr.t[0] + w.t0, tr.q, "refined",
+                                           list(tr.stance), [int(v) for v in tr.stance_node], tr.base_pose))
+                ex.clock = w.t0 + float(tr.t[-1] - tr.t[0])
+                ex.q[w.name] = w.q.copy()
+                ex.leaving[w.name] = w.leaving
             for st in steps:
                 ex.run(st)
             return ex, solved
@@ -240,12 +279,14 @@ def task_trajectory(run: TaskRun, name: str, t: np.ndarray, track: dict[str, Any
     grips = [{"node": a.node, "gripper": a.stance, "approach": a.base[:3, 2].tolist(), "t": 0.0}]
     route = [a.node]
     if w is not None:
-        t_end = float(w.traj.t[-1] - w.traj.t[0])
-        swings = [dict(sw) for sw in w.traj.swings]
+        dt = w.t0 - float(w.traj.t[0])
+        t_end = float(w.traj.t[-1]) + dt
+        swings = [dict(sw) | {"t_start": sw["t_start"] + dt, "t_end": sw["t_end"] + dt} for sw in w.traj.swings]
         # the gripper that held the last node but one lets go of it with the first arm motion
         swings.append({"index": len(swings) + 1, "stance": a.stance, "holding_node": a.node, "from_node": w.leaving,
                        "to_node": w.leaving, "t_start": t_end, "t_end": t_end, "let_go": True})
-        grips = [dict(g) for g in w.traj.grips]
+        grips = [dict(g) | {"t": g["t"] + dt} for g in w.traj.grips]
+        grips[0]["t"] = 0.0  # it held its start node from the start, waiting for its turn to walk
         route = [int(v) for v in w.traj.route]
     return Trajectory(list(a.robot.joint_names), t, track["q"], track["stance"], track["node"], track["base"],
                       swings=swings, grips=grips, route=route,
