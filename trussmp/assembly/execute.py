@@ -1,0 +1,363 @@
+"""Execute a mission's task lists: pick, handover, install and release as collision-checked joint motions.
+
+The executor of :func:`trussmp.assembly.taskplan.plan_task_mission` (what :func:`trussmp.plan_mission` calls
+for a mission whose robots carry ``tasks:``):
+
+1. the order of the steps and each member's life (:mod:`trussmp.assembly.schedule`), the leading moves of
+   one robot walked first (:mod:`trussmp.assembly.moves`);
+2. each life solved backwards, install -> handovers -> pick (:mod:`trussmp.assembly.sites`); a robot's
+   base orientation on its ball head is chosen by the first life that needs it and kept;
+3. the steps played one at a time on one clock (the other robots docked and still, obstacles of the
+   moving one together with the members they hold and the members still in their racks): every
+   motion a straight joint segment if it is free, else OMPL (:func:`trussmp.motion.swing.plan_swing`),
+   each re-validated at 0.01 rad, timed rest to rest (quintic) within the joint limits.
+
+A pick swings the free gripper to 0.1 m off its grasp on the racked member and comes in straight;
+closing makes the robot a :class:`~trussmp.assembly.HoldingRobot`. A handover: the giver swings the
+member to the handover pose, the taker swings to 0.1 m off its grasp and comes in, the two member
+poses are compared (:func:`check_handover`, 1 mm / 1 deg), the giver opens, backs off and swings back
+to its stowed pose. An install swings to the pre-insertion pose and strokes onto the seat (the
+member's ends on their ball centres within 1 mm); from then on the member is a strut of the truss
+every later motion is checked against. A release opens, backs off and swings to the stowed pose.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..motion.swing import SwingOptions, ompl_seeded
+from ..truss import Truss
+from .member import Depot, check_handover
+from .payload import HeldMember, HoldingRobot
+from .scenes import Motion, Pose, member_obstacle, plan_motion, scene_for, shape_obstacles, with_strut
+from .schedule import MemberLife, Step
+from .sites import Actor, Life, SiteSearch
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class TaskOptions:
+    """handover_samples: taker joint vectors the handover search may try per member (a work budget);
+    swing_checks: validity checks per OMPL attempt; site_attempts: solved sites
+    tried when a motion at one is not found; depot_offset: where a rack holds its member
+    (from the depot node's centre, m)."""
+
+    handover_samples: int = 60
+    swing_checks: int = 10000
+    depot_offset: tuple[float, float, float] = (0.0, 0.0, 0.3)
+    site_attempts: int = 8
+
+
+class Unsolvable(Exception):
+    """A task list that cannot be carried out (a status with this reason, never shown as an error)."""
+
+
+class MotionFailed(Unsolvable):
+    """No collision-free motion for a step of member ``member``'s life at the chosen site."""
+
+    def __init__(self, message: str, member: str) -> None:
+        super().__init__(message)
+        self.member = member
+
+
+def _place_idle(actors: dict[str, Actor], truss: Truss, xyz: dict[int, np.ndarray]) -> None:
+    """A robot no life placed: its gripper along the node's first free approach."""
+    from ..geometry import rot_z_to
+    from ..motion.grips import start_candidates
+
+    for a in actors.values():
+        if a.base is None:
+            a.base = np.eye(4)
+            a.base[:3, :3] = rot_z_to(np.asarray(start_candidates(truss, a.node)[0], float))
+            a.base[:3, 3] = xyz[a.node]
+
+
+@dataclass
+class Segment:
+    robot: str
+    kind: str
+    label: str
+    t: np.ndarray  # absolute times, first = the clock when it starts
+    q: np.ndarray
+    method: str
+    #: per sample, for a walk (its stance changes at every swing); None: the robot's stance for the arm tasks
+    stance: list[str] | None = None
+    node: list[int] | None = None
+    base: np.ndarray | None = None
+
+
+@dataclass
+class TaskRun:
+    """The executed task lists: the robots' bases and motions on one clock, events, payloads."""
+
+    truss: Truss
+    truss_after: Truss
+    actors: dict[str, Actor]
+    robots: dict[str, Any]
+    lives: dict[str, Life]
+    segments: list[Segment] = field(default_factory=list)
+    events: list[dict[str, Any]] = field(default_factory=list)
+    payloads: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+    held: dict[str, dict[str, HeldMember]] = field(default_factory=dict)  # robot -> urdf name -> held
+    makespan: float = 0.0
+    stats: dict[str, Any] = field(default_factory=dict)
+    walks: dict[str, Any] = field(default_factory=dict)  # robot -> moves.Arrival
+
+    def to_dict(self) -> dict[str, Any]:
+        """Fields added to mission.json: members, events, the task lists' solved lives, truss_after."""
+        lives = {}
+        for n, lf in self.lives.items():
+            lives[n] = {"picker": lf.picker, "depot": lf.depot, "rack_pose": np.asarray(lf.depot_pose).tolist(),
+                        "grasp_pick": lf.grasp_pick.to_json(),
+                        "handovers": [{"giver": h.giver, "taker": h.taker, "grasp_giver": h.grasp_giver.to_json(),
+                                       "grasp_taker": h.grasp_taker.to_json()} for h in lf.handovers],
+                        "installer": lf.installer, "nodes": list(lf.ends), "stroke": lf.stroke_kind,
+                        "handover_samples": lf.samples}
+        return {"members": [lf.member.to_json() for lf in self.lives.values()], "events": self.events,
+                "lives": lives, "truss_after": "truss_after.json",
+                "bases": {n: np.asarray(a.base).tolist() for n, a in self.actors.items()}}
+
+    def tracks(self) -> tuple[np.ndarray, dict[str, dict[str, Any]]]:
+        """The common clock and every robot's joints, stance, stance node and base pose on it (a robot
+        holds still while another moves)."""
+        cur: dict[str, tuple[np.ndarray, str, int, np.ndarray]] = {}
+        for n, a in self.actors.items():
+            w = self.walks.get(n)
+            assert a.q_stow is not None and a.base is not None
+            cur[n] = (w.traj.q[0], w.traj.stance[0], int(w.traj.stance_node[0]), w.traj.base_pose[0]) \
+                if w is not None else (a.q_stow, a.stance, a.node, a.base)
+        ts: list[np.ndarray] = [np.array([0.0])]
+        out: dict[str, dict[str, Any]] = {n: {"q": [c[0][None]], "stance": [c[1]], "node": [c[2]],
+                                              "base": [c[3][None]]} for n, c in cur.items()}
+        for s in self.segments:
+            k = len(s.t) - 1
+            if k <= 0:
+                continue
+            ts.append(s.t[1:])
+            for n, c in cur.items():
+                if n == s.robot:
+                    a = self.actors[n]
+                    st = s.stance[1:] if s.stance is not None else [a.stance] * k
+                    nd = s.node[1:] if s.node is not None else [a.node] * k
+                    bs = s.base[1:] if s.base is not None else np.repeat(np.asarray(a.base)[None], k, 0)
+                    out[n]["q"].append(s.q[1:])
+                    out[n]["stance"] += list(st)
+                    out[n]["node"] += [int(x) for x in nd]
+                    out[n]["base"].append(bs)
+                    cur[n] = (s.q[-1], st[-1], int(nd[-1]), bs[-1])
+                else:
+                    out[n]["q"].append(np.repeat(c[0][None], k, 0))
+                    out[n]["stance"] += [c[1]] * k
+                    out[n]["node"] += [c[2]] * k
+                    out[n]["base"].append(np.repeat(c[3][None], k, 0))
+        return np.concatenate(ts), {n: {"q": np.concatenate(d["q"]), "stance": d["stance"], "node": d["node"],
+                                        "base": np.concatenate(d["base"])} for n, d in out.items()}
+
+
+def _depot_pose(truss: Truss, node: int, offset: tuple[float, float, float]) -> np.ndarray:
+    return Depot(f"rack_{node}", node=node, offset=offset).member_pose(truss)
+
+
+def _reach(robot: Any) -> float:
+    return float(np.linalg.norm(robot.relative_dock(np.zeros(robot.nq), "A")[:3, 3]))
+
+
+class Executor:
+    def __init__(self, truss: Truss, actors: dict[str, Actor], lives: dict[str, Life], depots: dict[str, Any],
+                 margin: float, swing: SwingOptions, seed: int) -> None:
+        self.truss, self.actors, self.lives, self.margin, self.swing = truss, actors, lives, margin, swing
+        self.rng = np.random.default_rng(seed)
+        self.q = {n: np.asarray(a.q_stow, float) for n, a in actors.items()}
+        self.holding: dict[str, HeldMember | None] = {n: None for n in actors}
+        self.racked = dict(depots)  # member name -> (member, pose) still in its rack
+        self.clock = 0.0
+        self.segments: list[Segment] = []
+        self.events: list[dict[str, Any]] = []
+        self.payloads: dict[str, list[dict[str, Any]]] = {n: [] for n in actors}
+        self.held: dict[str, dict[str, HeldMember]] = {n: {} for n in actors}
+        self._since: dict[str, float] = {}
+        self.member = ""
+        self.leaving: dict[str, int] = {}  # robot -> node its free gripper still touches (after a walk)
+        self.before_install = truss  # the truss before the latest install (the release backs off in it)
+
+    def pose(self, n: str) -> Pose:
+        a, h = self.actors[n], self.holding[n]
+        rob = a.robot if h is None else HoldingRobot(a.robot, h)
+        assert a.base is not None
+        allowed = {a.free: {self.leaving[n]}} if n in self.leaving else {}
+        return Pose(n, rob, a.stance, a.node, a.base, self.q[n], None if h is None else h.member.name, allowed)
+
+    def obstacles(self, n: str, skip_member: str | None = None, skip_rack: str | None = None) -> list:
+        out: list = []
+        for o in self.actors:
+            if o != n:
+                out += shape_obstacles(self.pose(o), skip_member=self.holding[o] is not None
+                                       and self.holding[o].member.name == skip_member)  # type: ignore[union-attr]
+        for name, (m, P) in sorted(self.racked.items()):
+            if name != skip_rack:
+                out.append(member_obstacle(m, P, f"rack:{name}"))
+        return out
+
+    def move(self, n: str, q_goal: np.ndarray, kind: str, label: str, straight: bool = False,
+             path: np.ndarray | None = None, truss: Truss | None = None, skip_member: str | None = None,
+             skip_rack: str | None = None) -> tuple[float, float]:
+        p = self.pose(n)
+        scene = scene_for(truss or self.truss, p.robot, self.obstacles(n, skip_member, skip_rack), self.margin)
+        with ompl_seeded(int(self.rng.integers(1, 2**31 - 1))):  # each motion its own seed: same plan, same bytes
+            mo, why = plan_motion(scene, p, np.asarray(q_goal, float), kind, self.swing, straight, path)
+        if mo is None:
+            raise MotionFailed(f"robot {n!r}, {label}: no collision-free {kind} ({why})", self.member)
+        return self._append(n, mo, label)
+
+    def _append(self, n: str, mo: Motion, label: str) -> tuple[float, float]:
+        self.leaving.pop(n, None)
+        t0 = self.clock
+        self.segments.append(Segment(n, mo.kind, label, t0 + mo.t, mo.q, mo.method))
+        self.clock = t0 + float(mo.t[-1])
+        self.q[n] = mo.q[-1].copy()
+        return t0, self.clock
+
+    def _stow(self, n: str) -> np.ndarray:
+        q = self.actors[n].q_stow
+        assert q is not None
+        return q
+
+    def take(self, n: str, held: HeldMember) -> None:
+        self.holding[n] = held
+        self._since[n] = self.clock
+
+    def let_go(self, n: str) -> None:
+        h = self.holding[n]
+        assert h is not None
+        a = self.actors[n]
+        urdf = f"{a.robot.name}__{h.member.name}.urdf"
+        self.held[n][urdf] = h
+        self.payloads[n].append({"member": h.member.name, "gripper": h.grasp.gripper, "t_start": self._since[n],
+                                 "t_end": self.clock, "grasp": h.grasp.to_json(), "robot_urdf": urdf})
+        self.holding[n] = None
+
+    # ---- the steps ---------------------------------------------------------------------------------
+    def run(self, step: Step) -> None:
+        life = self.lives[step.member]
+        self.member = step.member
+        m = life.member
+        n = step.robot
+        label = f"task {step.index} ({step.kind} {m.name})"
+        if step.kind == "pick":
+            self.move(n, life.q_pick_pre, "swing", label)
+            t_a, _ = self.move(n, life.q_pick, "approach", label, straight=True, skip_rack=m.name)
+            del self.racked[m.name]
+            self.take(n, HeldMember(m, life.grasp_pick))
+            self.events.append({"t": self.clock, "event": "grasp", "robot": n, "member": m.name,
+                                "depot": life.depot, "approach_s": [t_a, self.clock],
+                                "gripper_link": _gripper_link(self.actors[n])})
+        elif step.kind == "handover":
+            ho = next(h for h in life.handovers if h.giver == n and h.taker == step.other)
+            tk = ho.taker
+            self.move(n, ho.q_giver, "swing", label)
+            self.move(tk, ho.q_taker_pre, "swing", f"task {step.other_index} (handover {m.name})")
+            t_a, t_h = self.move(tk, ho.q_taker, "approach", f"task {step.other_index} (handover {m.name})",
+                                 straight=True, skip_member=m.name)
+            pg = HoldingRobot(self.actors[n].robot, HeldMember(m, ho.grasp_giver))
+            pt = HoldingRobot(self.actors[tk].robot, HeldMember(m, ho.grasp_taker))
+            d, ang = check_handover(m, pg.member_pose(self.q[n], self.actors[n].stance, self.actors[n].base),
+                                    pt.member_pose(self.q[tk], self.actors[tk].stance, self.actors[tk].base))
+            self.take(tk, HeldMember(m, ho.grasp_taker))
+            self.let_go(n)
+            self.move(n, ho.q_giver_away, "retreat", label, straight=True, skip_member=m.name)
+            t_r = self.clock
+            self.move(n, self._stow(n), "swing", label)
+            self.events.append({"t": t_h, "event": "handover", "member": m.name, "giver": n, "taker": tk,
+                                "pose_difference_mm": 1000 * d, "pose_difference_deg": ang,
+                                "taker_approach_s": [t_a, t_h], "giver_away_s": [t_h, t_r],
+                                "giver_gripper_link": _gripper_link(self.actors[n]),
+                                "taker_gripper_link": _gripper_link(self.actors[tk])})
+            self.events.append({"t": t_h, "event": "release", "robot": n, "member": m.name})
+        elif step.kind == "install":
+            self.move(n, life.stroke[0], "swing", label)
+            self.move(n, life.stroke[-1], "stroke", label, path=life.stroke)
+            h = self.holding[n]
+            assert h is not None and life.ends is not None
+            a, b = (self.truss.xyz[self.truss.index(x)] for x in life.ends)
+            P = HoldingRobot(self.actors[n].robot, h).member_pose(self.q[n], self.actors[n].stance,
+                                                                 self.actors[n].base)
+            err = m.seat_error(P, a, b)
+            if err > 1e-3:
+                raise MotionFailed(f"robot {n!r}, {label}: the member seats {1000 * err:.2f} mm off its ball heads",
+                                   m.name)
+            self.before_install = self.truss
+            self.truss = with_strut(self.truss, *life.ends)
+            self.events.append({"t": self.clock, "event": "install", "robot": n, "member": m.name,
+                                "nodes": list(life.ends), "stroke": life.stroke_kind, "seat_error_mm": 1000 * err})
+        else:  # release
+            self.let_go(n)
+            t0 = self.clock
+            self.move(n, life.q_away, "retreat", label, straight=True, truss=self.before_install)
+            t_c = self.clock
+            self.move(n, self._stow(n), "swing", label)
+            self.events.append({"t": t0, "event": "release", "robot": n, "member": m.name, "clear_s": t_c,
+                                "gripper_link": _gripper_link(self.actors[n])})
+
+
+def _gripper_link(a: Actor) -> str:
+    return a.robot.cell_names[0 if a.free == "A" else -1]
+
+
+def lives_of(search: SiteSearch, life: MemberLife, actors: dict[str, Actor], depot_pose: np.ndarray):
+    """Candidate solved lives of one member, best first (the bases they choose set in ``actors`` while
+    each is current); raises :class:`Unsolvable` with the reason once none is left."""
+    m = life.member
+    assert life.installer is not None and life.ends is not None
+    picker = actors[life.picker]
+    d = float(np.linalg.norm(depot_pose[:3, 3] - search.xyz[life.picker])) - m.length / 2
+    if d > _reach(picker.robot):
+        raise Unsolvable(f"depot at node {life.depot}: member {m.name} is {d:.2f} m or more from robot "
+                         f"{life.picker!r} on node {picker.node}, beyond its reach {_reach(picker.robot):.2f} m")
+    count = {"install": 0, "handover": 0}
+
+    def back(k: int, holder: str, grasp: Any):
+        if k < 0:
+            yield from (([], pk) for pk in search.picks(m, holder, depot_pose, actors[holder].base, grasp))
+            return
+        giver, taker = life.handovers[k]
+        for ho, base_g in search.handovers(m, giver, taker, actors[taker].base, grasp):  # type: ignore[arg-type]
+            count["handover"] += 1
+            saved = actors[giver].base
+            actors[giver].base = base_g
+            for sub in back(k - 1, giver, ho.grasp_giver):
+                yield sub[0] + [ho], sub[1]
+            actors[giver].base = saved
+
+    seat = m.seated_pose(*(search.truss.xyz[search.truss.index(x)] for x in life.ends))
+    for base_i, _q_seat, g_i, stroke, kind, q_away in search.installs(m, life.installer, life.ends):
+        count["install"] += 1
+        saved = {n: a.base for n, a in actors.items()}
+        actors[life.installer].base = base_i
+        for hos, (base_p, q_pick, q_pre, g_p, _M) in back(len(life.handovers) - 1, life.installer, g_i):
+            keep = actors[life.picker].base
+            actors[life.picker].base = base_p
+            yield Life(m, life.picker, depot_pose, q_pick, q_pre, g_p, hos, life.installer, life.ends, seat,
+                       stroke, kind, q_away, samples=search.samples, depot=life.depot)
+            actors[life.picker].base = keep
+        for n, b in saved.items():
+            actors[n].base = b
+        if search.samples >= search.budget or count["install"] >= 6:
+            break
+    if count["install"] == 0:
+        raise Unsolvable(f"install of {m.name} between nodes {life.ends[0]} and {life.ends[1]}: robot "
+                         f"{life.installer!r} on node {actors[life.installer].node} finds no collision-free seat "
+                         "pose with a clear insertion stroke")
+    if life.handovers and count["handover"] == 0:
+        raise Unsolvable(f"handover of {m.name}: no pose both robots reach without collision in "
+                         f"{search.samples} samples")
+    raise Unsolvable(f"pick of {m.name} at the depot on node {life.depot}: robot {life.picker!r} reaches no "
+                     f"grasp the later tasks need ({count['install']} seat poses, {count['handover']} handover "
+                     f"poses, {search.samples} handover samples tried)")
+
+
+__all__ = ["Executor", "MotionFailed", "Segment", "TaskOptions", "TaskRun", "Unsolvable", "lives_of"]
