@@ -229,3 +229,36 @@ def test_two_robots_walk_one_after_the_other(tmp_path):
     by = {r["name"]: r for r in doc["robots"]}
     assert by["helper"]["route"] == [1, 2] and by["transfer"]["route"] == [7, 8]
     assert by["transfer"]["start_s"] == pytest.approx(by["helper"]["end_s"])  # it waited for the helper's walk
+
+
+def test_mission_viewer_shows_the_member_carried_and_seated(sec5_run):
+    """``trussmp view`` of a task folder (the mission viewer) draws the member: it moves while held
+    and ends with its connectors on the two ball heads of its install event."""
+    import umsgpack
+
+    from trussmp.assembly.member import member_from_json
+    from trussmp.assembly.view import _Z_TO_X
+    from trussmp.mission.view import mission_scene
+
+    plan, out = sec5_run
+    doc = json.loads((out / "mission.json").read_text())
+    vis = mission_scene(out, fps=5.0)
+    msgs = [umsgpack.unpackb(m) for m in vis.window.messages()]
+    anim = next(m for m in msgs if m["type"] == "set_animation")["animations"]
+    clips = {a["path"]: a["clip"] for a in anim}
+    name = doc["members"][0]["name"]
+    clip = clips[f"/meshcat/trussmp/members/{name}"]
+    tracks = {tr["name"]: tr["keys"] for tr in clip["tracks"]}
+    pos = np.array([k["value"] for k in tracks[".position"]])
+    assert np.ptp(pos, axis=0).max() > 0.1  # carried: it moves
+    from scipy.spatial.transform import Rotation
+
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_quat(tracks[".quaternion"][-1]["value"]).as_matrix()
+    T[:3, 3] = pos[-1]
+    member = member_from_json(doc["members"][0])
+    ev = next(e for e in doc["events"] if e["event"] == "install")
+    after = load_truss(out / "truss_after.json")
+    balls = after.xyz[after.indices(ev["nodes"])]
+    ends = member.ends(T @ np.linalg.inv(_Z_TO_X))
+    assert max(np.linalg.norm(e - b) for e, b in zip(ends, balls, strict=True)) < 1e-3

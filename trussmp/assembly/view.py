@@ -1,4 +1,5 @@
-"""Preview of an assembly output folder (``trussmp.assembly-plan/1``): the robots on the common clock,
+"""Preview of an assembly output folder (``trussmp.assembly-plan/1``, or a mission plan whose robots
+carried task lists): the robots on the common clock,
 each member attached to its holding gripper during a payload interval, seated between its ball
 heads from its install event on, and the new struts of ``truss_after.json`` from then on.
 
@@ -51,8 +52,12 @@ def read_assembly_folder(path: str | os.PathLike) -> tuple[Path, dict[str, Any]]
         d = json.loads(mj.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
         raise MemberError(f"{mj}: cannot read the assembly plan ({str(exc)[:60]})") from None
-    if not isinstance(d, dict) or d.get("format") != FORMAT:
-        raise MemberError(f"{mj}: format: expected {FORMAT!r}")
+    from ..mission.result import PLAN_FORMAT
+
+    # a mission plan whose robots carried task lists has the same members, events and payloads
+    if not isinstance(d, dict) or not (d.get("format") == FORMAT or (d.get("format") == PLAN_FORMAT
+                                                                     and "members" in d)):
+        raise MemberError(f"{mj}: format: expected {FORMAT!r} or a mission plan with members")
     for key in ("truss", "robots", "members", "events"):
         if key not in d:
             raise MemberError(f"{mj}: {key}: missing")
