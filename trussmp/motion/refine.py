@@ -61,7 +61,8 @@ from .grips import (
     start_candidates,
 )
 from .options import RefineOptions
-from .stow import stow_candidates
+from .release import can_retreat
+from .stow import start_poses, stow_candidates  # noqa: F401  (re-exported)
 from .swing import TIME_LIMIT_MESSAGE, ompl_seeded, plan_swing
 from .timing import time_swing
 from .trajectory import Trajectory
@@ -158,6 +159,8 @@ class _Refiner:
         self.ik_failed: set[tuple] = memory.ik_failed if memory is not None else set()
         # per holding gripper: does a full-turn twist next to it spin the whole chain about its approach?
         self.holder_spins = {g: holder_spins(robot, g) for g in ("A", "B")}
+        # the retreat checked at each dock draws its IK seeds from here, so the search's own draws stay as they were
+        self.release_rng = np.random.default_rng(0)
 
     def p(self, node: int) -> np.ndarray:
         return self.truss.xyz[self.truss.index(node)]
@@ -183,14 +186,19 @@ class _Refiner:
             self.ik_failed.add(key)
         return [s.q for s in sols]
 
-    def stow_pose(self, stance: Stance) -> np.ndarray | None:
+    def releasable(self, holder: str, base: np.ndarray, q_dock: np.ndarray, node: int) -> bool:
+        """Docked with ``q_dock``, can the holder let go of ``node`` (the next swing's retreat)?"""
+        new = _other(holder)
+        return can_retreat(self.robot, new, self.robot.dock_pose(q_dock, holder, base), q_dock, self.p(node),
+                           base[:3, 2], self.opt.retreat, self.opt.retreat_max_jump, self.opt.retreat_ik_restarts,
+                           self.release_rng, self.ik_failed, self.holder_spins[new])
+
+    def stow_poses(self, stance: Stance) -> list[np.ndarray]:
         if self.opt.stow is not None:
             q = np.asarray(self.opt.stow, dtype=float)
-            return q if self.scene.is_valid(q, stance) else None
-        for qa in stow_candidates(self.robot):
-            if self.scene.is_valid(qa, stance):
-                return qa
-        return None
+            return [q] if self.scene.is_valid(q, stance) else []
+        return start_poses(self.robot, lambda q: self.scene.is_valid(q, stance), "A", stance.base_pose,
+                           self.p(self.route[1]), seed=self.route[0])
 
     def run(self) -> list[_Swing] | None:
         n0 = self.route[0]
@@ -202,12 +210,10 @@ class _Refiner:
         for a0 in starts:
             base = grip_pose(self.truss, n0, a0)
             stance = Stance("A", n0, base, {"B": set()})
-            stow = self.stow_pose(stance)
-            if stow is None:
-                continue
-            out = self._swing(1, "A", base, stow, None, [])
-            if out is not None:
-                return out
+            for stow in self.stow_poses(stance):
+                out = self._swing(1, "A", base, stow, None, [])
+                if out is not None:
+                    return out
         if self.failure is None:
             self.failure = StepFailure(n0, self.route[1], START_BLOCKED,
                                        f"no collision-free start grip and stowed pose on node {n0}")
@@ -341,6 +347,9 @@ class _Refiner:
                 if not checker.is_valid(q_dock):
                     self._fail(k, GRIP_BLOCKED, f"docked on node {t_node} the robot collides: "
                                + "; ".join(str(c) for c in checker.report(q_dock)[:2]))
+                    continue
+                if k + 1 < len(route) and not self.releasable(holder, base, q_dock, h_node):
+                    self._fail(k + 1, SWING_NOT_FOUND, f"cannot retreat from node {h_node}")
                     continue
                 tries += 1
                 self.budget -= 1
