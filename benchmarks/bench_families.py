@@ -1,7 +1,8 @@
 """Truss families x shipped robots: how often a plan is found, and what it costs.
 
 Run: python benchmarks/bench_families.py [--pairs N] [--sizes small,large] [--robots biped,7dof]
-                                        [--families cubic,octet,mast,ring] [--tag NAME]
+                                        [--families cubic,octet,mast,ring,prism] [--tag NAME]
+                                        [--max-replans N] [--precheck] [--only 0,3,7]
 Writes benchmarks/results/families_TAG.csv (one row per query) and families_TAG.md.
 
 For each family at each size and each robot: the far-corner pair (node 1 -> the last
@@ -65,6 +66,10 @@ def main() -> None:
     ap.add_argument("--tag", default="all")
     ap.add_argument("--max-replans", type=int, default=RefineOptions().max_replans,
                     help="route replans per query before giving up (default: the planner's)")
+    ap.add_argument("--precheck", action="store_true",
+                    help="RefineOptions(precheck=True): screen each route step's class for a docked pose first")
+    ap.add_argument("--only", default="",
+                    help="comma-separated pair indices to run (0 = corner), e.g. to split a row over invocations")
     args = ap.parse_args()
     rows = []
     csv_path, md_path = RESULTS / f"families_{args.tag}.csv", RESULTS / f"families_{args.tag}.md"
@@ -75,13 +80,17 @@ def main() -> None:
             for rname in args.robots.split(","):
                 robot = load_robot(ROBOTS[rname])
                 for i, (a, b) in enumerate(qs):
+                    if args.only and str(i) not in args.only.split(","):
+                        continue
                     t0 = time.perf_counter()
-                    mp = plan_motion(truss, a, b, robot, rng=i, options=RefineOptions(max_replans=args.max_replans))
+                    mp = plan_motion(truss, a, b, robot, rng=i, options=RefineOptions(max_replans=args.max_replans,
+                                                                                 precheck=args.precheck))
                     wall = time.perf_counter() - t0
                     ok = None
                     if mp.found:
                         ok = check_trajectory(mp.trajectory, truss, robot).ok
-                    row = {"family": fam, "size": size, "truss": truss.name, "nodes": truss.n_nodes, "robot": rname,
+                    row = {"family": fam, "precheck": args.precheck, "size": size, "truss": truss.name,
+                           "nodes": truss.n_nodes, "robot": rname,
                            "pair": "corner" if i == 0 else f"random{i}", "start": a, "goal": b,
                            "status": str(mp.status), "verified": ok, "routes_tried": len(mp.routes_tried),
                            "swings": len(mp.route.nodes) - 1 if mp.found else "",
@@ -109,7 +118,8 @@ def report(rows: list[dict], args: argparse.Namespace) -> str:
              f"Machine: {machine()} (shared with other jobs; times are loaded wall-clock).",
              f"Versions: {versions('numpy', 'pin', 'ompl')}.",
              f"Command: `python benchmarks/bench_families.py --pairs {args.pairs} --sizes {args.sizes} "
-             f"--robots {args.robots} --families {args.families} --max-replans {args.max_replans} "
+             f"--robots {args.robots} --families {args.families} --max-replans {args.max_replans}"
+             f"{' --precheck' if args.precheck else ''}{f' --only {args.only}' if args.only else ''} "
              f"--tag {args.tag}`; random pairs from numpy seed 0 "
              "per truss, plan seed = pair index; every found plan checked by check_trajectory.", "",
              "| family | truss (nodes) | robot | pairs | found | verified | routes tried (median) | "

@@ -61,14 +61,13 @@ from .grips import (
     start_candidates,
 )
 from .options import RefineOptions
-from .release import can_retreat
-from .stow import start_poses, stow_candidates  # noqa: F401  (re-exported)
-from .swing import TIME_LIMIT_MESSAGE, ompl_seeded, plan_swing
+from .release import releasable
+from .stow import first_free_stow, stow_candidates
+from .swing import TIME_LIMIT_MESSAGE, SwingResult, ompl_seeded, plan_swing
 from .timing import time_swing
 from .trajectory import Trajectory
 
 log = logging.getLogger(__name__)
-
 
 
 #: the one status enum of trussmp (a route never answers NO_MOTION)
@@ -159,8 +158,8 @@ class _Refiner:
         self.ik_failed: set[tuple] = memory.ik_failed if memory is not None else set()
         # per holding gripper: does a full-turn twist next to it spin the whole chain about its approach?
         self.holder_spins = {g: holder_spins(robot, g) for g in ("A", "B")}
-        # the retreat checked at each dock draws its IK seeds from here, so the search's own draws stay as they were
-        self.release_rng = np.random.default_rng(0)
+        # IK seeds of the retreat checks at docks (the search's own draws stay as they were); see run
+        self.release_rng, self.start_at_approach = np.random.default_rng(0), False
 
     def p(self, node: int) -> np.ndarray:
         return self.truss.xyz[self.truss.index(node)]
@@ -186,19 +185,11 @@ class _Refiner:
             self.ik_failed.add(key)
         return [s.q for s in sols]
 
-    def releasable(self, holder: str, base: np.ndarray, q_dock: np.ndarray, node: int) -> bool:
-        """Docked with ``q_dock``, can the holder let go of ``node`` (the next swing's retreat)?"""
-        new = _other(holder)
-        return can_retreat(self.robot, new, self.robot.dock_pose(q_dock, holder, base), q_dock, self.p(node),
-                           base[:3, 2], self.opt.retreat, self.opt.retreat_max_jump, self.opt.retreat_ik_restarts,
-                           self.release_rng, self.ik_failed, self.holder_spins[new])
-
-    def stow_poses(self, stance: Stance) -> list[np.ndarray]:
+    def stow_pose(self, stance: Stance) -> np.ndarray | None:
         if self.opt.stow is not None:
             q = np.asarray(self.opt.stow, dtype=float)
-            return [q] if self.scene.is_valid(q, stance) else []
-        return start_poses(self.robot, lambda q: self.scene.is_valid(q, stance), "A", stance.base_pose,
-                           self.p(self.route[1]), seed=self.route[0])
+            return q if self.scene.is_valid(q, stance) else None
+        return first_free_stow(self.robot, lambda q: self.scene.is_valid(q, stance))
 
     def run(self) -> list[_Swing] | None:
         n0 = self.route[0]
@@ -207,11 +198,14 @@ class _Refiner:
             self.failure = StepFailure(n0, self.route[1], START_BLOCKED, f"{NO_FREE_APPROACH} at node {n0}: "
                                        f"{boxed_in(n0)}")
             return None
-        for a0 in starts:
-            base = grip_pose(self.truss, n0, a0)
-            stance = Stance("A", n0, base, {"B": set()})
-            for stow in self.stow_poses(stance):
-                out = self._swing(1, "A", base, stow, None, [])
+        for mode in (False, True) if self.opt.retreat > 0 and self.opt.stow is None else (False,):
+            if mode and self.deepest > 1:  # the first swing was made from a fold: no approach start then
+                break
+            self.start_at_approach, self.reached = mode, 0
+            for a0 in starts:
+                base = grip_pose(self.truss, n0, a0)
+                stow = stow_candidates(self.robot)[0] if mode else self.stow_pose(Stance("A", n0, base, {"B": set()}))
+                out = None if stow is None else self._swing(1, "A", base, stow, None, [])
                 if out is not None:
                     return out
         if self.failure is None:
@@ -301,7 +295,7 @@ class _Refiner:
             return made[0]
 
         holding_approach = base[:3, 2]
-        ckey = self._cache_key(k, holder, base, q_prev, left_approach)
+        ckey = None if k == 1 and self.start_at_approach else self._cache_key(k, holder, base, q_prev, left_approach)
         replay = self._replay(ckey, k, holder, base, q_prev, lazy_checker, made)
         if replay is not None:
             path, method, a, q_dock = replay
@@ -348,7 +342,7 @@ class _Refiner:
                     self._fail(k, GRIP_BLOCKED, f"docked on node {t_node} the robot collides: "
                                + "; ".join(str(c) for c in checker.report(q_dock)[:2]))
                     continue
-                if k + 1 < len(route) and not self.releasable(holder, base, q_dock, h_node):
+                if k + 1 < len(route) and not releasable(self, holder, base, q_dock, h_node):
                     self._fail(k + 1, SWING_NOT_FOUND, f"cannot retreat from node {h_node}")
                     continue
                 tries += 1
@@ -362,8 +356,9 @@ class _Refiner:
                         self._fail(k, GRIP_BLOCKED, f"no clear approach into node {t_node}")
                         continue
                     tail = [pre[0], q_dock]
-                sw = plan_swing(checker, waypoints_head[-1], tail[0], self.robot.lower, self.robot.upper,
-                                self.opt.swing)
+                sw = (SwingResult(True, np.array(tail[:1]), "start at the approach", 0.0) if k == 1
+                      and self.start_at_approach and len(tail) == 2 else plan_swing(
+                          checker, waypoints_head[-1], tail[0], self.robot.lower, self.robot.upper, self.opt.swing))
                 if sw.timed_out:
                     self.failure = StepFailure(h_node, t_node, TIME_LIMIT,
                                                sw.message.removeprefix(f"{TIME_LIMIT_MESSAGE}: "))

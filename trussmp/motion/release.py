@@ -11,6 +11,8 @@ spending its retry budget backing out of it.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..robot import Robot
@@ -38,3 +40,12 @@ def can_retreat(robot: Robot, holder: str, base: np.ndarray, q: np.ndarray, node
         failed.add(key)
         return False
     return bool(np.abs(sols[0].q - q).max() <= max_jump)
+
+
+def releasable(ref: Any, holder: str, base: np.ndarray, q_dock: np.ndarray, node: int) -> bool:
+    """For the grip search ``ref`` (holding with ``holder`` at ``base`` on ``node``, just docked the other
+    gripper with ``q_dock``): can the holder then back off ``node`` along its approach?"""
+    new = "B" if holder == "A" else "A"
+    return can_retreat(ref.robot, new, ref.robot.dock_pose(q_dock, holder, base), q_dock, ref.p(node), base[:3, 2],
+                       ref.opt.retreat, ref.opt.retreat_max_jump, ref.opt.retreat_ik_restarts, ref.release_rng,
+                       ref.ik_failed, ref.holder_spins[new])

@@ -53,31 +53,7 @@ def stow_candidates(robot: Robot) -> list[np.ndarray]:
     return unique
 
 
-#: random joint vectors drawn for the free gripper's start pose when no folded pose is free
-START_SAMPLES = 96
-#: sampled start poses returned (nearest the first target first)
-START_KEEP = 3
 
-
-def start_poses(robot: Robot, is_valid: Callable[[np.ndarray], bool], stance: str, base: np.ndarray,
-                target: np.ndarray | None, seed: int, samples: int = START_SAMPLES,
-                keep: int = START_KEEP) -> list[np.ndarray]:
-    """Collision-free start poses of the free gripper, holding with ``stance`` at ``base``.
-
-    The first free folded pose of :func:`stow_candidates` when there is one (one pose:
-    the seed's trusses start folded). Otherwise, between dense struts (an interior node
-    of an octet lattice has 12), ``samples`` joint vectors drawn uniformly within the
-    joint limits from ``seed``: the free ones, those whose free gripper is nearest
-    ``target`` (the first node to dock on) first, at most ``keep``. Empty: no free pose
-    was found. Deterministic for a given ``seed``.
-    """
-    for q in stow_candidates(robot):
-        if is_valid(q):
-            return [q]
-    rng = np.random.default_rng(seed)
-    found = [q for q in (robot.random_q(rng) for _ in range(samples)) if is_valid(q)]
-    if target is not None:
-        p = np.asarray(target, dtype=float)
-        dist = [float(np.linalg.norm(robot.dock_pose(q, stance, base)[:3, 3] - p)) for q in found]
-        found = [found[i] for i in np.argsort(dist, kind="stable")]
-    return found[:keep]
+def first_free_stow(robot: Robot, is_valid: Callable[[np.ndarray], bool]) -> np.ndarray | None:
+    """The first of :func:`stow_candidates` that ``is_valid`` accepts, or None."""
+    return next((q for q in stow_candidates(robot) if is_valid(q)), None)
