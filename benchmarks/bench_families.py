@@ -17,6 +17,7 @@ the geometric reason (no free approach, out of reach, blocked swing).
 from __future__ import annotations
 
 import argparse
+import csv
 import statistics
 import sys
 import time
@@ -70,9 +71,16 @@ def main() -> None:
                     help="RefineOptions(precheck=True): screen each route step's class for a docked pose first")
     ap.add_argument("--only", default="",
                     help="comma-separated pair indices to run (0 = corner), e.g. to split a row over invocations")
+    ap.add_argument("--merge", default="",
+                    help="comma-separated tags: join their CSVs into families_TAG.csv/.md (no planning)")
     args = ap.parse_args()
     rows = []
     csv_path, md_path = RESULTS / f"families_{args.tag}.csv", RESULTS / f"families_{args.tag}.md"
+    if args.merge:
+        rows = [r for t in args.merge.split(",") for r in read_rows(RESULTS / f"families_{t}.csv")]
+        write_csv(csv_path, rows)
+        atomic_write(md_path, report(rows, args))
+        return
     for fam in args.families.split(","):
         for size in args.sizes.split(","):
             truss = SIZES[fam][0 if size == "small" else 1]()
@@ -104,6 +112,19 @@ def main() -> None:
                     atomic_write(md_path, report(rows, args))
 
 
+def read_rows(path: Path) -> list[dict]:
+    """Rows of a results CSV with the numbers and flags the report reads turned back into values."""
+    with path.open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    for r in rows:
+        r["plan_time_s"] = float(r["plan_time_s"])
+        r["routes_tried"] = int(r["routes_tried"])
+        r["duration_s"] = float(r["duration_s"]) if r["duration_s"] else ""
+        r["verified"] = {"True": True, "False": False}.get(r["verified"])
+        r.setdefault("precheck", "False")
+    return rows
+
+
 def reason_counts(mp) -> dict[str, int]:
     """How many steps failed for each reason (out of reach split from the other IK failures)."""
     out: dict[str, int] = {}
@@ -117,17 +138,22 @@ def report(rows: list[dict], args: argparse.Namespace) -> str:
     lines = [f"# Truss families x robots ({args.tag})", "",
              f"Machine: {machine()} (shared with other jobs; times are loaded wall-clock).",
              f"Versions: {versions('numpy', 'pin', 'ompl')}.",
-             f"Command: `python benchmarks/bench_families.py --pairs {args.pairs} --sizes {args.sizes} "
+             (f"Joined by `python benchmarks/bench_families.py --merge {args.merge} --tag {args.tag}` from "
+              f"{', '.join(f'families_{t}.csv' for t in args.merge.split(','))} (each `.md` beside it names the "
+              "command that made it)" if args.merge else
+              f"Command: `python benchmarks/bench_families.py --pairs {args.pairs} --sizes {args.sizes} "
              f"--robots {args.robots} --families {args.families} --max-replans {args.max_replans}"
-             f"{' --precheck' if args.precheck else ''}{f' --only {args.only}' if args.only else ''} "
-             f"--tag {args.tag}`; random pairs from numpy seed 0 "
+             f"{' --precheck' if args.precheck else ''}{f' --only {args.only}' if args.only else ''}"
+             f" --tag {args.tag}`") + "; random pairs from numpy seed 0 "
              "per truss, plan seed = pair index; every found plan checked by check_trajectory.", "",
              "| family | truss (nodes) | robot | pairs | found | verified | routes tried (median) | "
              "plan time s (median [q1, q3]) | trajectory s (median) | corner pair |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     groups: dict[tuple, list[dict]] = {}
     for r in rows:
-        groups.setdefault((r["family"], r["truss"], r["nodes"], r["robot"]), []).append(r)
+        pre = str(r.get("precheck", False)) == "True"
+        groups.setdefault((r["family"], r["truss"], r["nodes"], r["robot"] + (" +precheck" if pre else "")),
+                          []).append(r)
     for (fam, name, n, robot), rs in groups.items():
         found = [r for r in rs if r["status"] == "FOUND"]
         ver = sum(1 for r in found if r["verified"])
