@@ -2,7 +2,8 @@
 
 Run: python benchmarks/bench_families.py [--pairs N] [--sizes small,large] [--robots biped,7dof]
                                         [--families cubic,octet,mast,ring,prism] [--tag NAME]
-                                        [--max-replans N] [--precheck] [--only 0,3,7]
+                                        [--max-replans N] [--precheck] [--reach-max M] [--only 0,3,7]
+                                        [--merge TAG,TAG]
 Writes benchmarks/results/families_TAG.csv (one row per query) and families_TAG.md.
 
 For each family at each size and each robot: the far-corner pair (node 1 -> the last
@@ -71,6 +72,9 @@ def main() -> None:
                     help="RefineOptions(precheck=True): screen each route step's class for a docked pose first")
     ap.add_argument("--only", default="",
                     help="comma-separated pair indices to run (0 = corner), e.g. to split a row over invocations")
+    ap.add_argument("--reach-max", type=float, default=None,
+                    help="longest step (m) of the step graph (default: the robot's own reach), e.g. 1.1 on a "
+                         "1 m cubic lattice for edge steps only")
     ap.add_argument("--merge", default="",
                     help="comma-separated tags: join their CSVs into families_TAG.csv/.md (no planning)")
     args = ap.parse_args()
@@ -91,14 +95,15 @@ def main() -> None:
                     if args.only and str(i) not in args.only.split(","):
                         continue
                     t0 = time.perf_counter()
-                    mp = plan_motion(truss, a, b, robot, rng=i, options=RefineOptions(max_replans=args.max_replans,
-                                                                                 precheck=args.precheck))
+                    reach = None if args.reach_max is None else (0.0, args.reach_max)
+                    opts = RefineOptions(max_replans=args.max_replans, precheck=args.precheck)
+                    mp = plan_motion(truss, a, b, robot, rng=i, reach=reach, options=opts)
                     wall = time.perf_counter() - t0
                     ok = None
                     if mp.found:
                         ok = check_trajectory(mp.trajectory, truss, robot).ok
-                    row = {"family": fam, "precheck": args.precheck, "size": size, "truss": truss.name,
-                           "nodes": truss.n_nodes, "robot": rname,
+                    row = {"family": fam, "precheck": args.precheck, "reach_max": args.reach_max or "", "size": size,
+                           "truss": truss.name, "nodes": truss.n_nodes, "robot": rname,
                            "pair": "corner" if i == 0 else f"random{i}", "start": a, "goal": b,
                            "status": str(mp.status), "verified": ok, "routes_tried": len(mp.routes_tried),
                            "swings": len(mp.route.nodes) - 1 if mp.found else "",
@@ -122,6 +127,7 @@ def read_rows(path: Path) -> list[dict]:
         r["duration_s"] = float(r["duration_s"]) if r["duration_s"] else ""
         r["verified"] = {"True": True, "False": False}.get(r["verified"])
         r.setdefault("precheck", "False")
+        r.setdefault("reach_max", "")
     return rows
 
 
@@ -144,6 +150,7 @@ def report(rows: list[dict], args: argparse.Namespace) -> str:
               f"Command: `python benchmarks/bench_families.py --pairs {args.pairs} --sizes {args.sizes} "
              f"--robots {args.robots} --families {args.families} --max-replans {args.max_replans}"
              f"{' --precheck' if args.precheck else ''}{f' --only {args.only}' if args.only else ''}"
+             f"{f' --reach-max {args.reach_max:g}' if args.reach_max is not None else ''}"
              f" --tag {args.tag}`") + "; random pairs from numpy seed 0 "
              "per truss, plan seed = pair index; every found plan checked by check_trajectory.", "",
              "| family | truss (nodes) | robot | pairs | found | verified | routes tried (median) | "
@@ -152,7 +159,8 @@ def report(rows: list[dict], args: argparse.Namespace) -> str:
     groups: dict[tuple, list[dict]] = {}
     for r in rows:
         pre = str(r.get("precheck", False)) == "True"
-        groups.setdefault((r["family"], r["truss"], r["nodes"], r["robot"] + (" +precheck" if pre else "")),
+        reach = f" reach {r['reach_max']} m" if r.get("reach_max") else ""
+        groups.setdefault((r["family"], r["truss"], r["nodes"], r["robot"] + (" +precheck" if pre else "") + reach),
                           []).append(r)
     for (fam, name, n, robot), rs in groups.items():
         found = [r for r in rs if r["status"] == "FOUND"]
