@@ -30,6 +30,8 @@ def test_interior_octet_start_plans_from_the_approach(seven):
     assert fail is None and traj is not None
     assert traj.swings[0]["method"] == "start at the approach"
     assert check_trajectory(traj, truss, seven).ok
+    again, _ = refine_route(truss, [62, 58], seven, scene, RefineOptions(), rng=1)  # same seed, same bytes
+    assert again is not None and again.q.tobytes() == traj.q.tobytes() and again.t.tobytes() == traj.t.tobytes()
     # the fixed folded start alone (the old behaviour) cannot make this first swing
     folded, why = refine_route(truss, [62, 58], seven, scene, RefineOptions(stow=(0.0,) * 7), rng=1)
     assert folded is None and why is not None
