@@ -51,3 +51,19 @@ def test_a_gripper_next_to_a_pitch_at_its_limit_cannot_back_off(robot):
     failed: set[tuple] = set()
     assert retreat([0, 20, -40, 20, 0], failed) and not failed
     assert not retreat([0, 89.9, -100, 10, 0], failed) and len(failed) == 1
+
+
+def test_plan_command_takes_the_step_precheck(tmp_path, capsys):
+    """Mast goal 56 from 94: the biped docks on it when it lands with approaches from which the next step
+    docks (the precheck's hints); without --precheck it gives up after 25 replans (seed 7)."""
+    import json
+
+    from trussmp.cli import main
+
+    truss = tmp_path / "mast.json"
+    assert main(["truss", "generate", "mast", "--param", "levels=25", "--param", "sides=4", "-o", str(truss)]) == 0
+    capsys.readouterr()
+    code = main(["plan", "--truss", str(truss), "--start", "94", "--goal", "56", "--precheck", "--seed", "7",
+                 "--json", "--out", str(tmp_path / "p")])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and out["status"] == "FOUND" and out["route"][-1] == 56 and out["verified"]
