@@ -202,3 +202,22 @@ def test_cli_timing_option(tmp_path, capsys):
     assert 30.0 < d["duration_s"] < 45.0
     code = main(["plan", "--truss", "paper", "--start", "9", "--goal", "21", "--timing", "fast"])
     assert code == 2 and "--timing" in capsys.readouterr().err
+
+
+def test_blend_whose_sampled_segments_fail_is_timed_on_the_polyline():
+    """A segment test that rejects the blended corner's samples: that piece is timed rest-to-rest along the
+    polyline itself (every sample on one of its two legs), counted apart from TOPP-RA failures."""
+    corner = L_CORNER[1]
+
+    def on_polyline(q):
+        return any(abs((b - a)[0] * (q - a)[1] - (b - a)[1] * (q - a)[0]) < 1e-9
+                   for a, b in zip(L_CORNER[:-1], L_CORNER[1:]))
+
+    def segment(q1, q2):  # off the polyline near the corner: the blend cuts it
+        return on_polyline(q1) and on_polyline(q2)
+
+    _t, q, info = time_swing(L_CORNER, V2, A2, law="topp", valid=lambda q: True, segment=segment)
+    assert info.segment_fallbacks >= 1 and info.topp_failures == 0
+    assert all(on_polyline(p) for p in q) and any(np.allclose(p, corner) for p in q)
+    _t, q_free, free = time_swing(L_CORNER, V2, A2, law="topp", valid=lambda q: True, segment=lambda a, b: True)
+    assert free.segment_fallbacks == 0 and not all(on_polyline(p) for p in q_free)  # the blend is kept

@@ -417,7 +417,7 @@ def _trajectory(swings: list[_Swing], robot: Robot, truss: Truss, route: list[in
                         {_other(sw.holder): {route[sw.k]} | ({frm} if frm is not None else set())})
         checker = sw.checker or scene.checker(stance, options.swing.resolution)
         tt, qq, timing = time_swing(sw.path, vmax, amax, t, options.timing, checker.is_valid, ends, robot.lower,
-                                    robot.upper, resolution=options.swing.resolution)
+                                    robot.upper, resolution=options.swing.resolution, segment=checker.is_motion_valid)
         if ts:  # the first sample repeats the previous swing's last: drop it
             tt, qq = tt[1:], qq[1:]
         t_start = t

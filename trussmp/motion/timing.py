@@ -200,12 +200,16 @@ class SwingTiming:
     shrunk: int = 0
     rests: list[int] = field(default_factory=list)
     topp_failures: int = 0
+    #: TOPP-RA pieces whose sampled segments collided (timed rest-to-rest instead)
+    segment_fallbacks: int = 0
 
 
 def time_swing(path: np.ndarray, vmax: np.ndarray, amax: np.ndarray, t0: float = 0.0, law: str = DEFAULT_TIMING,
                valid: Callable[[np.ndarray], bool] | None = None, rest_at: Sequence[int] = (),
                lower: np.ndarray | None = None, upper: np.ndarray | None = None, max_step: float = MAX_STEP,
-               resolution: float = 0.01, safety: float = 0.99) -> tuple[np.ndarray, np.ndarray, SwingTiming]:
+               resolution: float = 0.01, safety: float = 0.99,
+               segment: Callable[[np.ndarray, np.ndarray], bool] | None = None
+               ) -> tuple[np.ndarray, np.ndarray, SwingTiming]:
     """Times and samples of one swing's joint polyline ``path`` (m, nq) under ``law``.
 
     ``topp``: the robot rests at the first and last waypoint and at the waypoint indices
@@ -213,6 +217,10 @@ def time_swing(path: np.ndarray, vmax: np.ndarray, amax: np.ndarray, t0: float =
     blended where the blended path passes ``valid(q)`` (the stance's collision test) and
     the joint limits at every point no more than ``resolution`` apart, and each piece is
     timed by TOPP-RA. The rest-to-rest laws stop at every waypoint. Returns (t, q, info).
+    With ``segment(q1, q2)`` (the stance's motion test), a TOPP-RA piece whose straight
+    segments between samples do not all pass it (the spline through the blend's knots can
+    cut a corner by a fraction of a millimetre) is timed rest-to-rest along its polyline
+    instead, as when TOPP-RA fails.
     """
     check_timing(law)
     path = np.asarray(path, dtype=float)
@@ -233,14 +241,22 @@ def time_swing(path: np.ndarray, vmax: np.ndarray, amax: np.ndarray, t0: float =
         info.rests += [i0 + r for r in res.rests]
         for piece in res.pieces:
             out: tuple[np.ndarray, np.ndarray] | None
+            cut = False
             if len(piece.corners) == 2:  # a straight piece: its time-optimal timing in closed form
                 out = trapezoid(piece.corners[0], piece.corners[1], vmax, amax, max_step, safety)
             else:
                 out = topp_piece(piece, vmax, amax, max_step, safety)
+                if out is not None and segment is not None and not all(
+                        segment(out[1][j], out[1][j + 1]) for j in range(len(out[1]) - 1)):
+                    log.info("a sampled segment of a blended %d-waypoint piece collides; rest-to-rest instead",
+                             len(piece.corners))
+                    info.segment_fallbacks += 1
+                    out, cut = None, True
             if out is None:  # keep to the piece's polyline, resting at its waypoints
-                info.topp_failures += 1
-                log.warning("TOPP-RA found no timing of a %d-waypoint piece; rest-to-rest quintic instead",
-                            len(piece.corners))
+                if not cut:
+                    info.topp_failures += 1
+                    log.warning("TOPP-RA found no timing of a %d-waypoint piece; rest-to-rest quintic instead",
+                                len(piece.corners))
                 tt, qq = time_parameterise(piece.corners, vmax, amax, 0.0, max_step, "quintic")
             else:
                 tt, qq = out
