@@ -1,7 +1,9 @@
 """Truss families x shipped robots: how often a plan is found, and what it costs.
 
 Run: python benchmarks/bench_families.py [--pairs N] [--sizes small,large] [--robots biped,7dof]
-                                        [--families cubic,octet,mast,ring] [--tag NAME]
+                                        [--families cubic,octet,mast,ring,prism] [--tag NAME]
+                                        [--max-replans N] [--precheck] [--reach-max M] [--only 0,3,7]
+                                        [--merge TAG,TAG]
 Writes benchmarks/results/families_TAG.csv (one row per query) and families_TAG.md.
 
 For each family at each size and each robot: the far-corner pair (node 1 -> the last
@@ -16,6 +18,7 @@ the geometric reason (no free approach, out of reach, blocked swing).
 from __future__ import annotations
 
 import argparse
+import csv
 import statistics
 import sys
 import time
@@ -65,9 +68,23 @@ def main() -> None:
     ap.add_argument("--tag", default="all")
     ap.add_argument("--max-replans", type=int, default=RefineOptions().max_replans,
                     help="route replans per query before giving up (default: the planner's)")
+    ap.add_argument("--precheck", action="store_true",
+                    help="RefineOptions(precheck=True): screen each route step's class for a docked pose first")
+    ap.add_argument("--only", default="",
+                    help="comma-separated pair indices to run (0 = corner), e.g. to split a row over invocations")
+    ap.add_argument("--reach-max", type=float, default=None,
+                    help="longest step (m) of the step graph (default: the robot's own reach), e.g. 1.1 on a "
+                         "1 m cubic lattice for edge steps only")
+    ap.add_argument("--merge", default="",
+                    help="comma-separated tags: join their CSVs into families_TAG.csv/.md (no planning)")
     args = ap.parse_args()
     rows = []
     csv_path, md_path = RESULTS / f"families_{args.tag}.csv", RESULTS / f"families_{args.tag}.md"
+    if args.merge:
+        rows = [r for t in args.merge.split(",") for r in read_rows(RESULTS / f"families_{t}.csv")]
+        write_csv(csv_path, rows)
+        atomic_write(md_path, report(rows, args))
+        return
     for fam in args.families.split(","):
         for size in args.sizes.split(","):
             truss = SIZES[fam][0 if size == "small" else 1]()
@@ -75,13 +92,18 @@ def main() -> None:
             for rname in args.robots.split(","):
                 robot = load_robot(ROBOTS[rname])
                 for i, (a, b) in enumerate(qs):
+                    if args.only and str(i) not in args.only.split(","):
+                        continue
                     t0 = time.perf_counter()
-                    mp = plan_motion(truss, a, b, robot, rng=i, options=RefineOptions(max_replans=args.max_replans))
+                    reach = None if args.reach_max is None else (0.0, args.reach_max)
+                    opts = RefineOptions(max_replans=args.max_replans, precheck=args.precheck)
+                    mp = plan_motion(truss, a, b, robot, rng=i, reach=reach, options=opts)
                     wall = time.perf_counter() - t0
                     ok = None
                     if mp.found:
                         ok = check_trajectory(mp.trajectory, truss, robot).ok
-                    row = {"family": fam, "size": size, "truss": truss.name, "nodes": truss.n_nodes, "robot": rname,
+                    row = {"family": fam, "precheck": args.precheck, "reach_max": args.reach_max or "", "size": size,
+                           "truss": truss.name, "nodes": truss.n_nodes, "robot": rname,
                            "pair": "corner" if i == 0 else f"random{i}", "start": a, "goal": b,
                            "status": str(mp.status), "verified": ok, "routes_tried": len(mp.routes_tried),
                            "swings": len(mp.route.nodes) - 1 if mp.found else "",
@@ -93,6 +115,20 @@ def main() -> None:
                     print(", ".join(f"{k}={v}" for k, v in row.items()), flush=True)
                     write_csv(csv_path, rows)  # after every query, so a stopped run keeps what it did
                     atomic_write(md_path, report(rows, args))
+
+
+def read_rows(path: Path) -> list[dict]:
+    """Rows of a results CSV with the numbers and flags the report reads turned back into values."""
+    with path.open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    for r in rows:
+        r["plan_time_s"] = float(r["plan_time_s"])
+        r["routes_tried"] = int(r["routes_tried"])
+        r["duration_s"] = float(r["duration_s"]) if r["duration_s"] else ""
+        r["verified"] = {"True": True, "False": False}.get(r["verified"])
+        r.setdefault("precheck", "False")
+        r.setdefault("reach_max", "")
+    return rows
 
 
 def reason_counts(mp) -> dict[str, int]:
@@ -108,16 +144,24 @@ def report(rows: list[dict], args: argparse.Namespace) -> str:
     lines = [f"# Truss families x robots ({args.tag})", "",
              f"Machine: {machine()} (shared with other jobs; times are loaded wall-clock).",
              f"Versions: {versions('numpy', 'pin', 'ompl')}.",
-             f"Command: `python benchmarks/bench_families.py --pairs {args.pairs} --sizes {args.sizes} "
-             f"--robots {args.robots} --families {args.families} --max-replans {args.max_replans} "
-             f"--tag {args.tag}`; random pairs from numpy seed 0 "
+             (f"Joined by `python benchmarks/bench_families.py --merge {args.merge} --tag {args.tag}` from "
+              f"{', '.join(f'families_{t}.csv' for t in args.merge.split(','))} (each `.md` beside it names the "
+              "command that made it)" if args.merge else
+              f"Command: `python benchmarks/bench_families.py --pairs {args.pairs} --sizes {args.sizes} "
+             f"--robots {args.robots} --families {args.families} --max-replans {args.max_replans}"
+             f"{' --precheck' if args.precheck else ''}{f' --only {args.only}' if args.only else ''}"
+             f"{f' --reach-max {args.reach_max:g}' if args.reach_max is not None else ''}"
+             f" --tag {args.tag}`") + "; random pairs from numpy seed 0 "
              "per truss, plan seed = pair index; every found plan checked by check_trajectory.", "",
              "| family | truss (nodes) | robot | pairs | found | verified | routes tried (median) | "
              "plan time s (median [q1, q3]) | trajectory s (median) | corner pair |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     groups: dict[tuple, list[dict]] = {}
     for r in rows:
-        groups.setdefault((r["family"], r["truss"], r["nodes"], r["robot"]), []).append(r)
+        pre = str(r.get("precheck", False)) == "True"
+        reach = f" reach {r['reach_max']} m" if r.get("reach_max") else ""
+        groups.setdefault((r["family"], r["truss"], r["nodes"], r["robot"] + (" +precheck" if pre else "") + reach),
+                          []).append(r)
     for (fam, name, n, robot), rs in groups.items():
         found = [r for r in rs if r["status"] == "FOUND"]
         ver = sum(1 for r in found if r["verified"])

@@ -240,7 +240,7 @@ def test_mission_viewer_shows_the_member_carried_and_seated(sec5_run):
     from trussmp.assembly.view import _Z_TO_X
     from trussmp.mission.view import mission_scene
 
-    plan, out = sec5_run
+    _, out = sec5_run
     doc = json.loads((out / "mission.json").read_text())
     vis = mission_scene(out, fps=5.0)
     msgs = [umsgpack.unpackb(m) for m in vis.window.messages()]

@@ -9,8 +9,7 @@ search with backtracking over approach candidates and IK branches, so consecutiv
 grips are consistent for the chain; its retry budget is constant per swing, so a
 step that cannot be made costs the same on a long route as on a short one; once one
 swing of a step has spent every OMPL attempt, each further approach or visit of that
-step gets a single attempt. When a
-step cannot be refined, :func:`plan_motion` removes it from the step graph and
+step gets a single attempt. When a step cannot be refined, :func:`plan_motion` removes it from the step graph and
 plans the route again (lazy replanning); it learns by local context
 (:mod:`trussmp.motion.context`): every step sharing the failed step's context is
 removed too, and swings that succeeded are replayed on their twins after
@@ -57,16 +56,11 @@ from .failures import (
     dead_ends,
 )
 from .feasibility import StepScreen
-from .grips import (
-    Grip,
-    approaches_plane_bound,
-    grip_pose,
-    landing_candidates,
-    start_candidates,
-)
+from .grips import Grip, approaches_plane_bound, grip_pose, landing_candidates, start_candidates
 from .options import RefineOptions
-from .stow import stow_candidates
-from .swing import TIME_LIMIT_MESSAGE, ompl_seeded, plan_swing
+from .release import releasable
+from .stow import first_free_stow, stow_candidates
+from .swing import TIME_LIMIT_MESSAGE, SwingResult, ompl_seeded, plan_swing
 from .timing import time_swing
 from .trajectory import Trajectory
 
@@ -156,6 +150,8 @@ class _Refiner:
         # approaches and visits of that step get one attempt each (a constant cost per failing step)
         self.exhausted: set[tuple[int, int]] = memory.swing_exhausted if memory is not None else set()
         self.one_attempt = replace(options.swing, attempts=1)
+        # IK seeds of the retreat checks at docks (the search's own draws stay as they were); see run
+        self.release_rng, self.start_at_approach = np.random.default_rng(0), False
 
     def p(self, node: int) -> np.ndarray:
         return self.truss.xyz[self.truss.index(node)]
@@ -184,10 +180,7 @@ class _Refiner:
         if self.opt.stow is not None:
             q = np.asarray(self.opt.stow, dtype=float)
             return q if self.scene.is_valid(q, stance) else None
-        for qa in stow_candidates(self.robot):
-            if self.scene.is_valid(qa, stance):
-                return qa
-        return None
+        return first_free_stow(self.robot, lambda q: self.scene.is_valid(q, stance))
 
     def run(self) -> list[_Swing] | None:
         n0 = self.route[0]
@@ -196,15 +189,16 @@ class _Refiner:
             self.failure = StepFailure(n0, self.route[1], START_BLOCKED, f"{NO_FREE_APPROACH} at node {n0}: "
                                        f"{boxed_in(n0)}")
             return None
-        for a0 in starts:
-            base = grip_pose(self.truss, n0, a0)
-            stance = Stance("A", n0, base, {"B": set()})
-            stow = self.stow_pose(stance)
-            if stow is None:
-                continue
-            out = self._swing(1, "A", base, stow, None, [])
-            if out is not None:
-                return out
+        for mode in (False, True) if self.opt.retreat > 0 and self.opt.stow is None else (False,):
+            if mode and self.deepest > 1:  # the first swing was made from a fold: no approach start then
+                break
+            self.start_at_approach, self.reached = mode, 0
+            for a0 in starts:
+                base = grip_pose(self.truss, n0, a0)
+                stow = stow_candidates(self.robot)[0] if mode else self.stow_pose(Stance("A", n0, base, {"B": set()}))
+                out = None if stow is None else self._swing(1, "A", base, stow, None, [])
+                if out is not None:
+                    return out
         if self.failure is None:
             self.failure = StepFailure(n0, self.route[1], START_BLOCKED,
                                        f"no collision-free start grip and stowed pose on node {n0}")
@@ -292,7 +286,7 @@ class _Refiner:
             return made[0]
 
         holding_approach = base[:3, 2]
-        ckey = self._cache_key(k, holder, base, q_prev, left_approach)
+        ckey = None if k == 1 and self.start_at_approach else self._cache_key(k, holder, base, q_prev, left_approach)
         replay = self._replay(ckey, k, holder, base, q_prev, lazy_checker, made)
         if replay is not None:
             path, method, a, q_dock = replay
@@ -344,6 +338,9 @@ class _Refiner:
                     self._fail(k, GRIP_BLOCKED, f"docked on node {t_node} the robot collides: "
                                + "; ".join(str(c) for c in checker.report(q_dock)[:2]))
                     continue
+                if k + 1 < len(route) and not releasable(self, holder, base, q_dock, h_node):
+                    self._fail(k + 1, SWING_NOT_FOUND, f"cannot retreat from node {h_node}")
+                    continue
                 tries += 1
                 self.budget -= 1
                 tail = [q_dock]
@@ -355,8 +352,10 @@ class _Refiner:
                         self._fail(k, GRIP_BLOCKED, f"no clear approach into node {t_node}")
                         continue
                     tail = [pre[0], q_dock]
-                sw = plan_swing(checker, waypoints_head[-1], tail[0], self.robot.lower, self.robot.upper,
-                                self.one_attempt if (h_node, t_node) in self.exhausted else self.opt.swing)
+                sw = (SwingResult(True, np.array(tail[:1]), "start at the approach", 0.0) if k == 1
+                      and self.start_at_approach and len(tail) == 2 else plan_swing(
+                          checker, waypoints_head[-1], tail[0], self.robot.lower, self.robot.upper,
+                          self.one_attempt if (h_node, t_node) in self.exhausted else self.opt.swing))
                 if sw.timed_out:
                     self.failure = StepFailure(h_node, t_node, TIME_LIMIT,
                                                sw.message.removeprefix(f"{TIME_LIMIT_MESSAGE}: "))
@@ -416,7 +415,7 @@ def _trajectory(swings: list[_Swing], robot: Robot, truss: Truss, route: list[in
                         {_other(sw.holder): {route[sw.k]} | ({frm} if frm is not None else set())})
         checker = sw.checker or scene.checker(stance, options.swing.resolution)
         tt, qq, timing = time_swing(sw.path, vmax, amax, t, options.timing, checker.is_valid, ends, robot.lower,
-                                    robot.upper, resolution=options.swing.resolution)
+                                    robot.upper, resolution=options.swing.resolution, segment=checker.is_motion_valid)
         if ts:  # the first sample repeats the previous swing's last: drop it
             tt, qq = tt[1:], qq[1:]
         t_start = t

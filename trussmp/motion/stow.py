@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -50,3 +51,9 @@ def stow_candidates(robot: Robot) -> list[np.ndarray]:
         if not any(np.array_equal(q, u) for u in unique):
             unique.append(q)
     return unique
+
+
+
+def first_free_stow(robot: Robot, is_valid: Callable[[np.ndarray], bool]) -> np.ndarray | None:
+    """The first of :func:`stow_candidates` that ``is_valid`` accepts, or None."""
+    return next((q for q in stow_candidates(robot) if is_valid(q)), None)
