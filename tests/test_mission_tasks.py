@@ -232,17 +232,21 @@ def test_two_robots_walk_one_after_the_other(tmp_path):
 
 
 def test_mission_viewer_shows_the_member_carried_and_seated(sec5_run):
-    """``trussmp view`` of a task folder (the mission viewer) draws the member: it moves while held
+    """``trussmp view`` / ``mission --html`` of a task folder draw the member: it moves while held
     and ends with its connectors on the two ball heads of its install event."""
     import umsgpack
 
     from trussmp.assembly.member import member_from_json
     from trussmp.assembly.view import _Z_TO_X
-    from trussmp.mission.view import mission_scene
+    from trussmp.viz.cli import folder_viewers
 
     _, out = sec5_run
     doc = json.loads((out / "mission.json").read_text())
-    vis = mission_scene(out, fps=5.0)
+    save, _ = folder_viewers(bool(doc.get("members")))
+    from trussmp.assembly.view import assembly_scene, save_assembly_html
+
+    assert save is save_assembly_html
+    vis = assembly_scene(out, fps=5.0)
     msgs = [umsgpack.unpackb(m) for m in vis.window.messages()]
     anim = next(m for m in msgs if m["type"] == "set_animation")["animations"]
     clips = {a["path"]: a["clip"] for a in anim}

@@ -287,17 +287,16 @@ def _cmd_mission(args: argparse.Namespace) -> int:
         if check is not None:
             print(check.summary())
         print(f"wrote {path} and one folder per robot")
-    if args.html:
-        from .mission.view import save_mission_html
+    if args.html or args.view:
+        from .viz.cli import folder_viewers, serve_until_stopped
 
-        page = save_mission_html(args.html, out_dir)
-        if not args.json:
-            print(f"wrote {page}")
-    if args.view:
-        from .mission.view import show_mission
-        from .viz.cli import serve_until_stopped
-
-        serve_until_stopped(show_mission(out_dir))
+        save, show = folder_viewers(bool(out.get("members")))
+        if args.html:
+            page = save(args.html, out_dir)
+            if not args.json:
+                print(f"wrote {page}")
+        if args.view:
+            serve_until_stopped(show(out_dir))
     if check is not None and not check.ok:
         sys.stderr.write(f"trussmp: the independent check failed: {check.summary()}\n")
         return 1

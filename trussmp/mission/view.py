@@ -116,10 +116,6 @@ def mission_scene(folder: str | os.PathLike, vis: Any = None, *, fps: float = 10
     mj, base, d, truss = read_plan_folder(folder)
     if d.get("status") != "FOUND":
         raise MissionFileError(f"{mj}: not a found mission plan")
-    if d.get("members"):  # task lists: members carried, handed over and seated
-        from ..assembly.view import assembly_scene
-
-        return assembly_scene(mj.parent, vis, fps=fps, play=play)
     robots = []
     for rd in d["robots"]:
         tr = load_trajectory(base / rd["files"]["trajectory"])

@@ -142,6 +142,18 @@ def cmd_view(args: argparse.Namespace) -> int:
     return serve_until_stopped(show(truss, routes or None, robot, trajectory, fps=args.fps, host=host))
 
 
+def folder_viewers(with_members: bool) -> tuple[Any, Any]:
+    """(save html, serve live) for a plan folder: the assembly preview when members are carried
+    (an assembly plan, or a mission whose robots had task lists), else the mission preview."""
+    if with_members:
+        from ..assembly.view import save_assembly_html, show_assembly
+
+        return save_assembly_html, show_assembly
+    from ..mission.view import save_mission_html, show_mission
+
+    return save_mission_html, show_mission
+
+
 def _view_folder(args: argparse.Namespace) -> int:
     """``trussmp view FOLDER``: a mission or assembly plan folder, told apart by its mission.json's format."""
     import json
@@ -152,19 +164,15 @@ def _view_folder(args: argparse.Namespace) -> int:
     folder = Path(args.trajectory)
     mj = folder / "mission.json" if folder.is_dir() else folder
     try:
-        fmt = json.loads(mj.read_text(encoding="utf-8")).get("format")
+        doc = json.loads(mj.read_text(encoding="utf-8"))
+        fmt = doc.get("format")
     except (OSError, ValueError, AttributeError):
         raise TrajectoryFileError(f"{str(mj)[-80:]}: not a readable mission.json") from None
     for flag in ("truss", "robot", "route", "routes_from_planners"):
         if getattr(args, flag, None):
             raise OptionError(f"view: --{flag.replace('_', '-')} does not apply to a plan folder")
     fps = args.fps
-    if fmt == ASSEMBLY_FORMAT:
-        from ..assembly.view import save_assembly_html as save
-        from ..assembly.view import show_assembly as show_folder
-    else:
-        from ..mission.view import save_mission_html as save
-        from ..mission.view import show_mission as show_folder
+    save, show_folder = folder_viewers(fmt == ASSEMBLY_FORMAT or bool(doc.get("members")))
     if args.html:
         print(f"wrote {save(args.html, mj.parent, paused_at=args.paused_at, fps=fps)}")
         return EXIT_OK
