@@ -91,6 +91,41 @@ def test_the_check_fails_on_a_tampered_seat(sec5_run, tmp_path):
     assert "install at" in check.summary() and "mm off their ball heads" in check.summary()
 
 
+def test_the_check_ties_the_pick_to_the_rack_and_truss_after_to_the_installs(sec5_run, tmp_path):
+    """The member the picker's URDF holds at the grasp is the racked one (up to its symmetry); a rack
+    moved 5 cm along the member, or a strut in truss_after that no install put there, is caught."""
+    from trussmp.assembly.member import same_member_pose
+    from trussmp.mission.check import check_mission
+    from trussmp.truss import save_truss
+
+    _, out = sec5_run
+    doc = json.loads((out / "mission.json").read_text())
+    rack = np.array(doc["lives"]["m1"]["rack_pose"])
+    turned = rack.copy()
+    turned[:3, :3] = rack[:3, :3] @ np.diag([-1.0, -1.0, 1.0])  # ends swapped: the same member
+    shifted = rack.copy()
+    shifted[:3, 3] += 0.05 * rack[:3, 0]
+    assert same_member_pose(rack, turned) and not same_member_pose(rack, shifted)
+    bad = tmp_path / "rack"
+    shutil.copytree(out, bad)
+    moved = json.loads((bad / "mission.json").read_text())
+    moved["lives"]["m1"]["rack_pose"] = shifted.tolist()
+    (bad / "mission.json").write_text(json.dumps(moved))
+    check = check_mission(bad)
+    assert not check.ok and "is not the racked one" in check.summary()
+    extra = tmp_path / "extra"
+    shutil.copytree(out, extra)
+    after = load_truss(extra / "truss_after.json")
+    from trussmp.assembly.scenes import with_strut
+
+    have = {frozenset((int(a), int(b))) for a, b in after.struts.tolist()}
+    a, b = next((int(a), int(b)) for a in after.node_ids for b in after.node_ids
+                if a < b and frozenset((int(a), int(b))) not in have)
+    save_truss(with_strut(after, a, b), extra / "truss_after.json")
+    check = check_mission(extra)
+    assert not check.ok and "which no install event put in" in check.summary()
+
+
 def test_the_robot_robot_check_sees_held_members(sec5_run, tmp_path):
     """A giver that kept its member after the handover would carry it through the taker's gripper: caught."""
     from trussmp.mission.check import check_mission

@@ -77,6 +77,15 @@ def translation(x: float, y: float = 0.0, z: float = 0.0) -> np.ndarray:
     return T
 
 
+def same_member_pose(T1: np.ndarray, T2: np.ndarray, tol_m: float = POSE_TOL_M,
+                     tol_deg: float = POSE_TOL_DEG) -> bool:
+    """One straight member in both poses, up to its symmetry (any turn about its axis, its two
+    alike ends swapped): centres within ``tol_m``, axes parallel or antiparallel within ``tol_deg``."""
+    c = abs(float(np.asarray(T1)[:3, 0] @ np.asarray(T2)[:3, 0]))
+    return bool(np.linalg.norm(np.asarray(T1)[:3, 3] - np.asarray(T2)[:3, 3]) <= tol_m
+                and c >= math.cos(math.radians(tol_deg)))
+
+
 def pose_difference(T1: np.ndarray, T2: np.ndarray) -> tuple[float, float]:
     """(distance in m, angle in deg) between two 4x4 poses."""
     d = float(np.linalg.norm(np.asarray(T1)[:3, 3] - np.asarray(T2)[:3, 3]))

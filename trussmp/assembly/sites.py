@@ -35,7 +35,7 @@ import numpy as np
 from ..collision import Stance
 from ..truss import Truss
 from .insertion import STROKE_M, InstalledScene, lateral_candidates, member_sweep
-from .member import Grasp, Member
+from .member import Grasp, Member, same_member_pose
 from .payload import HeldMember, HoldingRobot
 from .reach import backed_off, held_at, on_axis, solve_pose
 from .scenes import Pose, member_obstacle, scene_for, shape_obstacles, with_strut
@@ -264,10 +264,11 @@ class SiteSearch:
         if grasp is None:  # the picker installs the member itself: any grasp
             cands = [(off, on_axis(r.robot, r.stance, P[:3, 3] + off * u, u))
                      for off in self._grasp_offsets(m, r.robot, r.free)]
-        else:
+        else:  # the grasp carried on: the racked member taken either way round (its ends are alike)
             a_dock = grasp.member_in_dock(m)[:3, 0]
-            cands = [(grasp.s - m.length / 2, held_at(r.robot, r.stance, P[:3, 3] + (grasp.s - m.length / 2) * u,
-                                                      u, a_dock))]
+            cands = [(sg * (grasp.s - m.length / 2), held_at(r.robot, r.stance,
+                                                              P[:3, 3] + sg * (grasp.s - m.length / 2) * u,
+                                                              sg * u, a_dock)) for sg in (1.0, -1.0)]
         for _off, f in cands:
             for sol in solve_pose(r.robot, r.stance, self.xyz[name], base, f, self.rng, starts=8, max_solutions=3):
                 if not self._valid(r.robot, r, sol.base, sol.q, []):
@@ -277,7 +278,12 @@ class SiteSearch:
                     continue
                 D = r.robot.dock_pose(sol.q, r.stance, sol.base)
                 g = Grasp.from_poses(m, r.free, D, P) if grasp is None else grasp
-                yield sol.base, sol.q, q_pre, g, D @ g.member_in_dock(m)
+                held = D @ g.member_in_dock(m)
+                if not same_member_pose(held, P):
+                    # the solve aligns the axis up to its sign: this grasp would hold the member turned
+                    # half round its grasp point, not the racked one
+                    continue
+                yield sol.base, sol.q, q_pre, g, held
 
 
 def _jaw(robot: Any, gripper: str) -> float:

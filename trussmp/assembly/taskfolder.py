@@ -36,7 +36,7 @@ import numpy as np
 from ..files import AtomicDirectory, atomic_write_text, dumps_strict
 from ..motion.trajectory import load_trajectory
 from ..truss import Truss, load_truss, save_truss
-from .member import POSE_TOL_DEG, POSE_TOL_M, pose_difference
+from .member import POSE_TOL_DEG, POSE_TOL_M, pose_difference, same_member_pose
 from .payload import held_urdf
 from .scenes import with_strut
 
@@ -323,9 +323,28 @@ def check_task_folder(path: str | Path) -> TaskCheck:
             out.seats.append(err)
             if err > POSE_TOL_M:
                 out.robot_errors.append(f"install at {tt:.3f} s: member ends {1000 * err:.2f} mm off their ball heads")
-            a_, b_ = (int(x) for x in e["nodes"])
-            if not any({int(u), int(w)} == {a_, b_} for u, w in after.struts.tolist()):
-                out.robot_errors.append(f"truss_after has no strut {a_}-{b_}")
+        elif e["event"] == "grasp" and "depot" in e:
+            # the pick: the member as the picker's holding URDF places it agrees with its rack pose
+            n = e["robot"]
+            pl = next((p for t0, t1, m, p in held[n] if m == e["member"] and t0 - 1e-9 <= tt <= t1 + 1e-9), None)
+            rack = doc.get("lives", {}).get(e["member"], {}).get("rack_pose")
+            if pl is None or rack is None:
+                out.robot_errors.append(f"pick at {tt:.3f} s: {n} holds no {e['member']} then, or no rack pose")
+                continue
+            q, B, g = q_at(n, tt)
+            M = pl.link_pose(q, B, f"member_{e['member']}", g)
+            if not same_member_pose(M, np.asarray(rack, float)):  # a tube's turn about its axis, ends swapped: same
+                d = float(np.linalg.norm(M[:3, 3] - np.asarray(rack, float)[:3, 3]))
+                out.robot_errors.append(f"pick at {tt:.3f} s: the member held is not the racked one "
+                                        f"(centres {1000 * d:.2f} mm apart, or axes turned)")
+    # truss_after is the truss before plus the installed struts, no more and no fewer
+    installed = {frozenset(int(x) for x in e["nodes"]) for e in doc["events"] if e["event"] == "install"}
+    have = {frozenset((int(u), int(w))) for u, w in after.struts.tolist()}
+    want = {frozenset((int(u), int(w))) for u, w in before.struts.tolist()} | installed
+    for extra in sorted(tuple(sorted(x)) for x in have - want)[:1]:
+        out.robot_errors.append(f"truss_after has strut {extra[0]}-{extra[1]}, which no install event put in")
+    for miss in sorted(tuple(sorted(x)) for x in want - have)[:1]:
+        out.robot_errors.append(f"truss_after has no strut {miss[0]}-{miss[1]}")
     return out
 
 
