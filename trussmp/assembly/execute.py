@@ -31,7 +31,7 @@ import numpy as np
 
 from ..motion.swing import SwingOptions, ompl_seeded
 from ..truss import Truss
-from .member import Depot, check_handover
+from .member import Depot, MemberError, check_handover
 from .payload import HeldMember, HoldingRobot
 from .scenes import Motion, Pose, member_obstacle, plan_motion, scene_for, shape_obstacles, with_strut
 from .schedule import MemberLife, Step
@@ -265,8 +265,11 @@ class Executor:
                                  straight=True, skip_member=m.name)
             pg = HoldingRobot(self.actors[n].robot, HeldMember(m, ho.grasp_giver))
             pt = HoldingRobot(self.actors[tk].robot, HeldMember(m, ho.grasp_taker))
-            d, ang = check_handover(m, pg.member_pose(self.q[n], self.actors[n].stance, self.actors[n].base),
-                                    pt.member_pose(self.q[tk], self.actors[tk].stance, self.actors[tk].base))
+            try:
+                d, ang = check_handover(m, pg.member_pose(self.q[n], self.actors[n].stance, self.actors[n].base),
+                                        pt.member_pose(self.q[tk], self.actors[tk].stance, self.actors[tk].base))
+            except MemberError as exc:  # the planned poses disagree: this site fails, not the input
+                raise MotionFailed(f"handover of {m.name}: {exc}", m.name) from None
             self.take(tk, HeldMember(m, ho.grasp_taker))
             self.let_go(n)
             self.move(n, ho.q_giver_away, "retreat", label, straight=True, skip_member=m.name)

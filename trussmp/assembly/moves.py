@@ -60,8 +60,13 @@ def plan_walk(truss: Truss, actor: Actor, nodes: list[int], others: list[Pose], 
     traj: Any
     opts = RefineOptions(swing=SwingOptions(max_checks=swing_checks), margin=margin, timing="quintic",
                          stow=None if stow is None else tuple(float(v) for v in stow))
+    from ..errors import QueryError
+
     if len(nodes) == 1:
-        plan = plan_motion(tr, actor.node, nodes[0], robot=actor.robot, reach=reach, options=opts, rng=seed)
+        try:
+            plan = plan_motion(tr, actor.node, nodes[0], robot=actor.robot, reach=reach, options=opts, rng=seed)
+        except QueryError as exc:  # e.g. the goal is a ball head another robot grips: no walk, said so
+            return f"robot {actor.name!r}: no walk from node {actor.node} to {nodes[0]} ({str(exc)[:120]})"
         if not plan.found or plan.trajectory is None:
             why = plan.message if len(plan.message) <= 160 else plan.message[:157] + "..."
             return f"robot {actor.name!r}: no walk from node {actor.node} to {nodes[0]} ({why})"
