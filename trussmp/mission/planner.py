@@ -363,10 +363,14 @@ def _warm_start(a: Agent, truss: Truss, graph, max_replans: int = 25) -> None:
             continue
         idx = [truss.index(v) for v in route]
         s = ctx.space.state(None, idx[0])
+        made = []
         for k in range(1, len(idx)):
             tr = ctx.space.transition(s, idx[k])
             ctx.model.learn(tr, ref.slots[k - 1])
+            made.append(tr)
             s = ctx.space.state(idx[k - 1], idx[k])
+        # refined whole: the failures of the robots warmed up after this one must not cut it off
+        ctx.model.protect(made)
         return
 
 
