@@ -2,7 +2,8 @@
 
 Instances: triangular_prism(B, B, 2) (B = 10: 242 nodes, B = 20: 882 nodes), k robots
 (2, 4, 8, 16) with random distinct starts and goals, seeded; starts (and goals) at least
-``SPREAD`` m apart so that no two robots overlap where they stand at t = 0 or at the end.
+2.5 m apart (``SPREADS``: 2.0, then 1.5 m where no such draw exists), so that robots rarely
+overlap where they stand at t = 0 or at the end (an overlap there is a conflict no plan avoids).
 Per row: success rate, makespan and sum of durations against the lower bound (each robot's
 own optimum with no other robot), conflicts resolved, planning time split into route level
 (SIPP) and motion level (refinement and FCL checks), and the baselines.
@@ -30,7 +31,10 @@ import numpy as np
 import trussmp as tm
 from trussmp.mission import Mission, MissionOptions, RobotTask, plan_mission
 
-SPREAD = 2.5
+#: starts (and goals) at least this far apart (m); when no such draw exists (16 robots on the
+#: 242-node truss, mostly), the next, smaller spacing, drawing on from the same generator (so the
+#: instances found at 2.5 m are those of earlier runs)
+SPREADS = (2.5, 2.0, 1.5)
 
 
 def instance(bays: int, k: int, seed: int) -> Mission | None:
@@ -39,20 +43,23 @@ def instance(bays: int, k: int, seed: int) -> Mission | None:
     ids = truss.node_ids
     xyz = truss.xyz
 
-    def pick(exclude: set[int]) -> list[int] | None:
+    def pick(exclude: set[int], spread: float) -> list[int] | None:
         out: list[int] = []
         for i in rng.permutation(len(ids)).tolist():
             if i in exclude:
                 continue
-            if all(np.linalg.norm(xyz[i] - xyz[j]) >= SPREAD for j in out):
+            if all(np.linalg.norm(xyz[i] - xyz[j]) >= spread for j in out):
                 out.append(i)
                 if len(out) == k:
                     return out
         return None
 
-    starts = pick(set())
-    goals = pick(set(starts or []))
-    if starts is None or goals is None:
+    for spread in SPREADS:
+        starts = pick(set(), spread)
+        goals = pick(set(starts or []), spread) if starts is not None else None
+        if starts is not None and goals is not None:
+            break
+    else:
         return None
     robots = tuple(RobotTask(f"r{n + 1}", "default", int(ids[s]), int(ids[g])) for n, (s, g) in
                    enumerate(zip(starts, goals)))
