@@ -301,3 +301,21 @@ def test_mission_viewer_shows_the_member_carried_and_seated(sec5_run):
     balls = after.xyz[after.indices(ev["nodes"])]
     ends = member.ends(T @ np.linalg.inv(_Z_TO_X))
     assert max(np.linalg.norm(e - b) for e, b in zip(ends, balls, strict=True)) < 1e-3
+
+
+def test_a_wall_clock_safety_stop_ends_the_plan_and_says_so(monkeypatch):
+    """A timed-out OMPL attempt (the safety limit, not the work budget) is not retried at another
+    site, which would make the plan depend on the machine's load: the mission ends with that reason."""
+    import trussmp.assembly.scenes as scenes
+    from trussmp.mission import plan_mission
+
+    orig = scenes.plan_swing
+
+    def timed_out(*a, **k):
+        r = orig(*a, **k)
+        r.timed_out = True
+        return r
+
+    monkeypatch.setattr(scenes, "plan_swing", timed_out)
+    plan = plan_mission(MISSION)
+    assert not plan.found and "wall-clock safety limit" in plan.message

@@ -114,10 +114,18 @@ def plan_motion(scene: Scene, pose: Pose, q_goal: np.ndarray, kind: str, options
                           message="" if ok else f"the fixed {kind} collides")
     else:
         res = plan_swing(checker, pose.q, q_goal, r.lower, r.upper, options)
+        if res.timed_out:  # the wall-clock safety stop, not the work budget: say so, try nothing else
+            raise SafetyStop(f"{kind} of {pose.name}: an OMPL attempt ran past its {options.time_limit:.0f} s "
+                             "wall-clock safety limit (the plan would depend on the machine's load)")
     if not res.ok:
         return None, res.message or "no path"
     t, q = time_parameterise(res.path, r.max_velocity * 0.99, r.max_acceleration * 0.99, 0.0, MAX_STEP, "quintic")
     return Motion(pose.name, kind, res.path, t, q, res.method, res.checks), ""
 
 
-__all__ = ["Motion", "Pose", "member_obstacle", "plan_motion", "scene_for", "shape_obstacles", "with_strut"]
+class SafetyStop(Exception):
+    """A wall-clock safety limit fired: the mission ends with this reason (never a retry elsewhere)."""
+
+
+__all__ = ["Motion", "Pose", "SafetyStop", "member_obstacle", "plan_motion", "scene_for", "shape_obstacles",
+           "with_strut"]

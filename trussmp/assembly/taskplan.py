@@ -32,7 +32,7 @@ from .execute import (
 )
 from .member import Member, MemberError, check_holdable
 from .moves import Arrival, plan_walk
-from .scenes import Pose, with_strut
+from .scenes import Pose, SafetyStop, with_strut
 from .schedule import leading_moves, schedule
 from .sites import Actor, Life, SiteSearch
 from .stock import AssemblyInputError
@@ -106,7 +106,7 @@ def plan_task_mission(mission: Any, seed: int, options: TaskOptions | None = Non
                 raise Unsolvable(got)
             walks = got
         ex, solved = _execute(mission, truss, actors, lives, steps, stands, xyz, rng, o, seed, walks)
-    except Unsolvable as exc:
+    except (Unsolvable, SafetyStop) as exc:
         plan.message = str(exc)
         plan.time_s = time.perf_counter() - t_start
         return plan
