@@ -170,8 +170,8 @@ def table(rows_path: Path, md_path: Path) -> None:
         "better) / from CCBS.",
         "",
         "| nodes | robots | solved | plan by PP/CCBS | ratio | makespan s | conflicts | plan s | plan CPU s "
-        "| route s | motion s | independent collides | prioritised solved | prioritised ratio | load |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| route s | motion s | independent collides | prioritised solved | prioritised ratio | load | code |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for (bays, k), rs in sorted(groups.items()):
         ok = [r for r in rs if r["status"] == "FOUND"]
@@ -188,7 +188,8 @@ def table(rows_path: Path, md_path: Path) -> None:
             f"| {_med([r['motion_s'] for r in rs if r.get('motion_s') is not None])} "
             f"| {sum(1 for r in ind if not r['independent']['collision_free'])}/{len(ind)} "
             f"| {len(pok)}/{len(pp)} | {_med([r['prioritised']['sum_over_lower_bound'] for r in pok])} "
-            f"| {_med([r['load_1min_at_start'] for r in rs if r.get('load_1min_at_start') is not None])} |")
+            f"| {_med([r['load_1min_at_start'] for r in rs if r.get('load_1min_at_start') is not None])} "
+            f"| {' + '.join(sorted({str(r.get('code', '-')) for r in rs}))} |")
     md_path.write_text("\n".join(lines) + "\n")
 
 
