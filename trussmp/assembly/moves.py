@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import QueryError
 from ..motion.options import RefineOptions
 from ..motion.swing import SwingOptions
 from ..truss import Truss
@@ -60,8 +61,6 @@ def plan_walk(truss: Truss, actor: Actor, nodes: list[int], others: list[Pose], 
     traj: Any
     opts = RefineOptions(swing=SwingOptions(max_checks=swing_checks), margin=margin, timing="quintic",
                          stow=None if stow is None else tuple(float(v) for v in stow))
-    from ..errors import QueryError
-
     if len(nodes) == 1:
         try:
             plan = plan_motion(tr, actor.node, nodes[0], robot=actor.robot, reach=reach, options=opts, rng=seed)

@@ -246,6 +246,10 @@ def check_task_folder(path: str | Path) -> TaskCheck:
                 return pl, m
         return empty[n], None
 
+    def holding(n: str, member: str, tt: float) -> Any:
+        """Robot n's payload URDF while it holds ``member`` at ``tt`` (None if it does not)."""
+        return next((pl for t0, t1, m, pl in held[n] if m == member and t0 - 1e-9 <= tt <= t1 + 1e-9), None)
+
     times = [ts[0]]
     for a, b in zip(ts[:-1], ts[1:], strict=True):
         step = max(float(np.abs(q_at(n, b)[0] - q_at(n, a)[0]).max()) for n in names)
@@ -296,7 +300,7 @@ def check_task_folder(path: str | Path) -> TaskCheck:
             link = f"member_{e['member']}"
             P = []
             for n in (e["giver"], e["taker"]):
-                pl = next((p for t0, t1, m, p in held[n] if m == e["member"] and t0 - 1e-9 <= tt <= t1 + 1e-9), None)
+                pl = holding(n, e["member"], tt)
                 if pl is None:
                     out.robot_errors.append(f"handover at {tt:.3f} s: {n} holds no {e['member']} then")
                     break
@@ -310,7 +314,7 @@ def check_task_folder(path: str | Path) -> TaskCheck:
                                             f"{ang:.2f} deg apart")
         elif e["event"] == "install":
             n = e["robot"]
-            pl = next((p for t0, t1, m, p in held[n] if m == e["member"] and t0 - 1e-9 <= tt <= t1 + 1e-9), None)
+            pl = holding(n, e["member"], tt)
             if pl is None:
                 out.robot_errors.append(f"install at {tt:.3f} s: {n} holds no {e['member']} then")
                 continue
@@ -326,7 +330,7 @@ def check_task_folder(path: str | Path) -> TaskCheck:
         elif e["event"] == "grasp" and "depot" in e:
             # the pick: the member as the picker's holding URDF places it agrees with its rack pose
             n = e["robot"]
-            pl = next((p for t0, t1, m, p in held[n] if m == e["member"] and t0 - 1e-9 <= tt <= t1 + 1e-9), None)
+            pl = holding(n, e["member"], tt)
             rack = doc.get("lives", {}).get(e["member"], {}).get("rack_pose")
             if pl is None or rack is None:
                 out.robot_errors.append(f"pick at {tt:.3f} s: {n} holds no {e['member']} then, or no rack pose")

@@ -556,7 +556,7 @@ def prioritised(search: Search, order: list[int], max_rounds: int = 60, restarts
 
     ``restarts``: when a robot finds no plan, start again with it promoted just ahead of the robot
     it last met (to the front if none), at most this many times, never twice with one order
-    (a work budget: deterministic). The message of a failure names every order tried."""
+    (a work budget: deterministic). The message of a failure says how many orders were tried."""
     tried = [list(order)]
     att = _prioritised_once(search, list(order), max_rounds)
     while att.result.status != "FOUND" and len(tried) <= restarts and att.failed is not None:
@@ -565,7 +565,7 @@ def prioritised(search: Search, order: list[int], max_rounds: int = 60, restarts
             nxt = _promoted(tried[-1], att.failed, None)
         if nxt in tried:
             break
-        log.info("prioritised planning: %s; again with %s first", att.result.message,
+        log.info("prioritised planning: %s; again with %s promoted", att.result.message,
                  search.agents[att.failed].name)
         tried.append(nxt)
         att = _prioritised_once(search, nxt, max_rounds)
