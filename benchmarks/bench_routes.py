@@ -157,15 +157,46 @@ def sweep_speed(repeats: int, seeds: int) -> dict:
             "identical": rows[1] == rows[2]}
 
 
+def sweep_lines(sw: dict) -> list[str]:
+    """The sweep section of a report: what ran, the two walls and their ratio."""
+    return [f"{sw['jobs']} seeded runs (Table 3's four planner variants at Nc = N = 10, 20, 30, paper truss "
+            f"9 -> 21, seeds 0..{sw['jobs'] // 12 - 1}) through `trussmp.sweep.run_sweep`, `workers=1` and "
+            "`workers=2` "
+            f"alternated {sw['repeats']} times in one run (the 2-worker time includes starting the pool). "
+            f"Rows (route, length, Eq. 20 index, first-best iteration) identical: "
+            f"**{'yes' if sw['identical'] else 'NO'}**.", "",
+            "| workers | wall median (s) | min-max (s) |", "|---|---|---|",
+            f"| 1 | {sw['w1']['median']:.2f} | {sw['w1']['min']:.2f}-{sw['w1']['max']:.2f} |",
+            f"| 2 | {sw['w2']['median']:.2f} | {sw['w2']['min']:.2f}-{sw['w2']['max']:.2f} |", "",
+            f"2 workers / 1 worker: median {sw['ratio']['median']:.2f} "
+            f"(min-max {sw['ratio']['min']:.2f}-{sw['ratio']['max']:.2f}) on {os.cpu_count()} cores."]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--sizes", help="prisms to run as BAYSxLEVELS,... (default: all four)")
     ap.add_argument("--case", nargs=2, type=int, help=argparse.SUPPRESS)
     ap.add_argument("--reference", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--sweep-only", action="store_true",
+                    help="run only the 1- against 2-worker sweep and write benchmarks/results/sweep_workers.md")
+    ap.add_argument("--sweep-seeds", type=int, default=40,
+                    help="seeds per sweep variant (12 jobs each; default 40: 480 jobs, ~4 s serially)")
+    ap.add_argument("--sweep-repeats", type=int, default=5, help="alternated 1-/2-worker repeats (default 5)")
     args = ap.parse_args()
     if args.case:
         print(json.dumps(large_case(*args.case, args.reference)))
+        return
+    if args.sweep_only:
+        load0 = os.getloadavg()[0]
+        sw = sweep_speed(args.sweep_repeats, args.sweep_seeds)
+        lines = ["# Seeded sweeps on 1 and 2 worker processes", "",
+                 f"Machine: {machine()}. {versions('numpy', 'scipy')}. 1-minute load average {load0:.1f} at the "
+                 f"start, {os.getloadavg()[0]:.1f} at the end.",
+                 f"Command: `python benchmarks/bench_routes.py --sweep-only --sweep-seeds {args.sweep_seeds} "
+                 f"--sweep-repeats {args.sweep_repeats}`.", "", *sweep_lines(sw)]
+        atomic_write(RESULTS / "sweep_workers.md", "\n".join(lines) + "\n")
+        print("\n".join(lines))
         return
     rows = paper_queries(5 if args.quick else 15)
     sizes = [(100, 2), (300, 2)] if args.quick else [(100, 2), (300, 2), (707, 2), (224, 20)]
@@ -198,7 +229,7 @@ def main() -> None:
         row["tie_overhead_cpu_min"] = min(x["tie_overhead_cpu"] for x in runs)
         row["tie_overhead_cpu_max"] = max(x["tie_overhead_cpu"] for x in runs)
         big.append(row)
-    sw = sweep_speed(3, 2 if args.quick else 8)
+    sw = sweep_speed(3 if args.quick else args.sweep_repeats, 2 if args.quick else args.sweep_seeds)
     write_csv(RESULTS / "routes_paper.csv", rows)
     write_csv(RESULTS / "routes_large.csv", big)
     lines = ["# Exact route planning speed", "",
@@ -263,19 +294,7 @@ def main() -> None:
               "predecessors, so that row's overhead is the plateau drain, the walk-back and the counting alone."]
     if args.sizes:
         lines += ["", f"Prisms run: {args.sizes} (BAYSxLEVELS); the others of the full list were left out of this run."]
-    lines += ["", "## A seeded sweep on 1 and 2 worker processes", "",
-              f"{sw['jobs']} seeded runs (Table 3's four planner variants at Nc = N = 10, 20, 30, paper truss "
-              f"9 -> 21, seeds 0..{sw['jobs'] // 12 - 1}) through `trussmp.sweep.run_sweep`, `workers=1` and "
-              "`workers=2` "
-              f"alternated {sw['repeats']} times in one run (the 2-worker time includes starting the pool). "
-              f"Rows (route, length, Eq. 20 index, first-best iteration) identical: "
-              f"**{'yes' if sw['identical'] else 'NO'}**.", "",
-              "| workers | wall median (s) | min-max (s) |", "|---|---|---|",
-              f"| 1 | {sw['w1']['median']:.2f} | {sw['w1']['min']:.2f}-{sw['w1']['max']:.2f} |",
-              f"| 2 | {sw['w2']['median']:.2f} | {sw['w2']['min']:.2f}-{sw['w2']['max']:.2f} |", "",
-              f"2 workers / 1 worker: median {sw['ratio']['median']:.2f} "
-              f"(min-max {sw['ratio']['min']:.2f}-{sw['ratio']['max']:.2f}) on {os.cpu_count()} cores that other "
-              "work was using too."]
+    lines += ["", "## A seeded sweep on 1 and 2 worker processes", "", *sweep_lines(sw)]
     atomic_write(RESULTS / "routes.md", "\n".join(lines) + "\n")
     print("\n".join(lines))
 
