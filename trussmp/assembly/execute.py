@@ -106,7 +106,11 @@ class TaskRun:
     held: dict[str, dict[str, HeldMember]] = field(default_factory=dict)  # robot -> urdf name -> held
     makespan: float = 0.0
     stats: dict[str, Any] = field(default_factory=dict)
-    walks: dict[str, Any] = field(default_factory=dict)  # robot -> moves.Arrival
+    walks: dict[str, list[Any]] = field(default_factory=dict)  # robot -> its moves.Arrival, in time order
+    #: robot -> (stance, node, base) at time 0 (a robot that walks later stands elsewhere at the end)
+    initial: dict[str, tuple[str, int, np.ndarray]] = field(default_factory=dict)
+    q0: dict[str, np.ndarray] = field(default_factory=dict)  # robot -> joints at time 0 (no leading walk)
+    lead: set[str] = field(default_factory=set)  # robots whose first walk is their leading moves
 
     def to_dict(self) -> dict[str, Any]:
         """Fields added to mission.json: members, events, the task lists' solved lives, truss_after."""
@@ -127,10 +131,11 @@ class TaskRun:
         holds still while another moves)."""
         cur: dict[str, tuple[np.ndarray, str, int, np.ndarray]] = {}
         for n, a in self.actors.items():
-            w = self.walks.get(n)
-            assert a.q_stow is not None and a.base is not None
+            w = self.walks[n][0] if n in self.lead else None
+            st, nd, b = self.initial.get(n, (a.stance, a.node, a.base))
+            assert a.q_stow is not None and b is not None
             cur[n] = (w.traj.q[0], w.traj.stance[0], int(w.traj.stance_node[0]), w.traj.base_pose[0]) \
-                if w is not None else (a.q_stow, a.stance, a.node, a.base)
+                if w is not None else (self.q0.get(n, a.q_stow), st, nd, b)
         ts: list[np.ndarray] = [np.array([0.0])]
         out: dict[str, dict[str, Any]] = {n: {"q": [c[0][None]], "stance": [c[1]], "node": [c[2]],
                                               "base": [c[3][None]]} for n, c in cur.items()}
@@ -169,8 +174,11 @@ def _reach(robot: Any) -> float:
 
 class Executor:
     def __init__(self, truss: Truss, actors: dict[str, Actor], lives: dict[str, Life], depots: dict[str, Any],
-                 margin: float, swing: SwingOptions, seed: int) -> None:
+                 margin: float, swing: SwingOptions, seed: int, walker: Any = None) -> None:
         self.truss, self.actors, self.lives, self.margin, self.swing = truss, actors, lives, margin, swing
+        #: plans a walk step: (executor, step) -> moves.Arrival or the reason (trussmp.assembly.taskplan)
+        self.walker = walker
+        self.walks: list[Any] = []
         self.rng = np.random.default_rng(seed)
         self.q = {n: np.asarray(a.q_stow, float) for n, a in actors.items()}
         self.holding: dict[str, HeldMember | None] = {n: None for n in actors}
@@ -217,7 +225,10 @@ class Executor:
     def _append(self, n: str, mo: Motion, label: str) -> tuple[float, float]:
         self.leaving.pop(n, None)
         t0 = self.clock
-        self.segments.append(Segment(n, mo.kind, label, t0 + mo.t, mo.q, mo.method))
+        a = self.actors[n]
+        k = len(mo.t)
+        self.segments.append(Segment(n, mo.kind, label, t0 + mo.t, mo.q, mo.method, [a.stance] * k, [a.node] * k,
+                                     np.repeat(np.asarray(a.base, float)[None], k, 0)))
         self.clock = t0 + float(mo.t[-1])
         self.q[n] = mo.q[-1].copy()
         return t0, self.clock
@@ -242,7 +253,43 @@ class Executor:
         self.holding[n] = None
 
     # ---- the steps ---------------------------------------------------------------------------------
+    def taken(self, n: str) -> set[int]:
+        """Ball heads the robots other than ``n`` grip: their stand nodes, and a node a robot that walked
+        still touches with its other gripper."""
+        out: set[int] = set()
+        for o, a in self.actors.items():
+            if o != n:
+                out.add(a.node)
+                if o in self.leaving:
+                    out.add(self.leaving[o])
+        return out
+
+    def walk(self, step: Step) -> None:
+        """A walk after arm tasks: planned by ``walker`` from where the robot is, its samples a segment
+        (stance, node and base per sample), the robot's stance, node, base and stowed pose its arrival's."""
+        n = step.robot
+        arr = self.walker(self, step)
+        if isinstance(arr, str):
+            raise Unsolvable(arr)
+        tr = arr.traj
+        arr.t0 = self.clock
+        self.leaving.pop(n, None)
+        self.segments.append(Segment(n, "walk", f"task {step.index} (walk)", tr.t - tr.t[0] + self.clock, tr.q,
+                                     "refined", list(tr.stance), [int(v) for v in tr.stance_node], tr.base_pose))
+        self.clock += float(tr.t[-1] - tr.t[0])
+        a = self.actors[n]
+        a.stance, a.node, a.base = arr.stance, arr.node, arr.base
+        self.q[n] = arr.q.copy()
+        self.leaving[n] = arr.leaving
+        a.q_stow = SiteSearch(self.truss, self.actors, {}, self.margin, self.rng)._stow(a, arr.base)
+        if a.q_stow is None:
+            raise Unsolvable(f"robot {n!r}: no collision-free stowed pose on node {a.node} after its walk")
+        self.walks.append(arr)
+
     def run(self, step: Step) -> None:
+        if step.kind == "walk":
+            self.walk(step)
+            return
         life = self.lives[step.member]
         self.member = step.member
         m = life.member

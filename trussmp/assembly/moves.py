@@ -1,4 +1,4 @@
-"""Route moves before the arm tasks: each robot's leading ``move`` tasks, planned one robot at a time.
+"""Route moves: each robot's leading ``move`` tasks before the arm tasks, and walks after arm tasks.
 
 A robot whose list starts with ``move`` tasks walks the route through those nodes (A* legs over the
 step graph, refined into swings by :func:`trussmp.motion.refine.refine_route`; a single move is
@@ -8,6 +8,9 @@ are static obstacles and the ball heads they grip are blocked (a robot still to 
 pose its own walk starts from, which the planner checks when it walks). A robot that arrives is docked on
 two ball heads; it stands on the node it moved to with the gripper that landed there, and its first
 arm motion lets go of the other (which that gripper may touch as it leaves).
+
+A walk after arm tasks (:func:`plan_walk_from`) starts where the robot is: docked with a base that is
+fixed, its free gripper wherever its last motion left it; the first swing goes from there.
 """
 
 from __future__ import annotations
@@ -88,4 +91,101 @@ def plan_walk(truss: Truss, actor: Actor, nodes: list[int], others: list[Pose], 
                    int(traj.stance_node[-1]))
 
 
-__all__ = ["Arrival", "plan_walk"]
+def _refiner_from(base: np.ndarray, q: np.ndarray) -> Any:
+    from ..motion.failures import START_BLOCKED, StepFailure
+    from ..motion.refine import _Refiner
+
+    class FromPose(_Refiner):
+        """The refinement's grip and swing search, started from a robot already docked: the holding
+        gripper's docking frame ``base`` on the route's first node and the joints ``q`` (no start grip
+        or stowed pose is chosen)."""
+
+        def run(self) -> Any:
+            self.start_at_approach, self.reached = False, 0
+            out = self._swing(1, "A", base, q, None, [])
+            if out is None and self.failure is None:
+                self.failure = StepFailure(self.route[0], self.route[1], START_BLOCKED,
+                                           "no swing from the pose the robot stands in")
+            return out
+
+    return FromPose
+
+
+#: routes tried by a walk from a docked pose (each failing step leaves the step graph before the next)
+WALK_REPLANS = 8
+
+
+def plan_walk_from(truss: Truss, actor: Actor, q: np.ndarray, nodes: list[int], obstacles: list, taken: set[int],
+                   reach: tuple[float, float], margin: float, swing_checks: int, seed: int) -> Arrival | str:
+    """A walk after arm tasks: ``actor`` docked on ``actor.node`` with gripper ``actor.stance`` at its
+    fixed base ``actor.base``, its joints at ``q``, walks through ``nodes`` over ``truss`` (the structure
+    as built so far); ``obstacles``: the other robots' bodies, the members they hold and the racked ones;
+    ``taken``: ball heads the others grip. A* legs over the step graph refined from that very pose (the
+    first swing starts from ``q``, collision-checked), a failing step removed and the route planned again
+    (up to :data:`WALK_REPLANS` routes). A robot standing on gripper B is planned as its mirror image on
+    gripper A (:func:`trussmp.mission.motion.mirror_signs`). The reason if no walk is found."""
+    from ..mission.motion import mirror_signs, mirrored
+    from ..motion.refine import _recursion_room, _trajectory
+    from ..motion.swing import ompl_seeded
+    from ..routing import plan_route
+    from ..steps import build_step_graph
+
+    who = f"robot {actor.name!r}"
+    for n in nodes:
+        if n in taken:
+            return f"{who}: no walk to node {n} (another robot grips that ball head)"
+    assert actor.base is not None
+    q = np.asarray(q, float)
+    signs = None
+    if actor.stance == "B":
+        signs = mirror_signs(actor.robot)
+        if signs is None or not np.array_equal(signs[::-1] * signs, np.ones(len(signs))):
+            return (f"{who}: stands on gripper B and its two ends are not alike (a walk is planned from "
+                    "gripper A)")
+        q = q[::-1] * signs
+    tr = _blocked(truss, taken, obstacles)
+    opts = RefineOptions(swing=SwingOptions(max_checks=swing_checks), margin=margin, timing="quintic")
+    from ..collision import Scene
+
+    scene = Scene(tr, actor.robot, margin)
+    graph = build_step_graph(tr, *reach)
+    removed: list[tuple[int, int]] = []
+    cls = _refiner_from(actor.base, q)
+    gen = np.random.default_rng(seed)
+    why = ""
+    for _ in range(WALK_REPLANS):
+        g = graph.without_steps(removed)
+        route = [actor.node]
+        for n in nodes:
+            if n == route[-1]:
+                continue
+            res = plan_route(g, route[-1], n, "astar")
+            if not res.found:
+                tail = f" ({why})" if why else ""
+                return f"{who}: no route from node {route[-1]} to {n}{tail}"
+            route += [int(v) for v in res.nodes[1:]]
+        if len(route) < 2:
+            return f"{who}: walks to node {actor.node}, where it stands"
+        ref = cls(scene, actor.robot, tr, route, opts, gen)
+        with ompl_seeded(int(gen.integers(1, 2**31 - 1))), _recursion_room(len(route)):
+            swings = ref.run()
+        if swings is not None:
+            traj = _trajectory(swings, actor.robot, tr, route, opts, None, scene)
+            break
+        f = ref.failure
+        why = str(f)[:120] if f is not None else "no swing"
+        if f is None or f.holding == f.target:
+            return f"{who}: the route {' -> '.join(map(str, route))} does not refine ({why})"
+        removed.append((f.holding, f.target))
+    else:
+        return f"{who}: no walk through {', '.join(map(str, nodes))} refines in {WALK_REPLANS} routes ({why})"
+    if signs is not None:
+        traj = mirrored(traj, signs)
+    g_last = traj.stance[-1]
+    q_end = traj.q[-1].copy()
+    base = actor.robot.dock_pose(q_end, g_last, traj.base_pose[-1])
+    return Arrival(actor.name, traj, "B" if g_last == "A" else "A", int(traj.route[-1]), base, q_end,
+                   int(traj.stance_node[-1]))
+
+
+__all__ = ["Arrival", "plan_walk", "plan_walk_from"]

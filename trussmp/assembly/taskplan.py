@@ -9,6 +9,7 @@ each life solved backwards (:mod:`~trussmp.assembly.sites`) and the steps played
 
 from __future__ import annotations
 
+import copy
 import logging
 import math
 import time
@@ -31,7 +32,7 @@ from .execute import (
     lives_of,
 )
 from .member import Member, MemberError, check_holdable
-from .moves import Arrival, plan_walk
+from .moves import Arrival, plan_walk, plan_walk_from
 from .scenes import Pose, SafetyStop, with_strut
 from .schedule import leading_moves, schedule
 from .sites import Actor, Life, SiteSearch
@@ -64,10 +65,21 @@ def _first_sites(lives: dict[str, Any], truss: Truss, actors: dict[str, Actor], 
                  margin: float, rng: np.random.Generator, o: TaskOptions) -> None:
     """Solve every life once (first candidates): the bases of the robots that stay where they start."""
     current = truss
-    for life in lives.values():
+    for life in _upfront(lives).values():
         search = SiteSearch(current, actors, stands, margin, rng, o.handover_samples)
         next(lives_of(search, life, actors, _depot_pose(truss, life.depot, o.depot_offset)))
         current = with_strut(current, *life.ends)
+
+
+def _upfront(lives: dict[str, Any]) -> dict[str, Any]:
+    """The lives solved before any motion: those before the first whose robots walk after an arm task
+    ahead of their part in it (that one and every later life is solved when it is picked)."""
+    out = {}
+    for n, lf in lives.items():
+        if lf.after_walk:
+            break
+        out[n] = lf
+    return out
 
 
 def plan_task_mission(mission: Any, seed: int, options: TaskOptions | None = None) -> Any:
@@ -94,7 +106,7 @@ def plan_task_mission(mission: Any, seed: int, options: TaskOptions | None = Non
     final = {n: (lead[n][-1] if lead[n] else a.node) for n, a in actors.items()}
     order = [r.name for r in sorted(mission.robots, key=lambda r: (r.start, r.name))]
     steps, lives = schedule(tasks, order, truss, {n: rb.spec for n, rb in robots.items()},
-                            {n: a.free for n, a in actors.items()}, final)
+                            {n: a.free for n, a in actors.items()}, {n: a.node for n, a in actors.items()})
     plan = MissionPlan(MissionStatus.NO_MOTION, mission=mission, truss=truss, method="tasks")
     rng = np.random.default_rng(seed)
     stands = {n: xyz[v] for n, v in final.items()}
@@ -111,7 +123,10 @@ def plan_task_mission(mission: Any, seed: int, options: TaskOptions | None = Non
         plan.time_s = time.perf_counter() - t_start
         return plan
     run = TaskRun(truss, ex.truss, actors, robots, solved, ex.segments, ex.events, ex.payloads, ex.held, ex.clock)
-    run.walks = {w.name: w for w in walks}
+    run.walks = {n: [w for w in [*walks, *ex.walks] if w.name == n] for n in actors}
+    run.walks = {n: ws for n, ws in run.walks.items() if ws}
+    run.lead = {w.name for w in walks}
+    run.initial, run.q0 = ex.initial, ex.q0
     run.events.sort(key=lambda e: (e["t"], ["grasp", "handover", "install", "release"].index(e["event"])))
     _fill(plan, run, mission, robots)
     plan.time_s = time.perf_counter() - t_start
@@ -194,16 +209,44 @@ def _walks(mission: Any, truss: Truss, actors: dict[str, Actor], movers: list[st
 def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[str, Any], steps: list,
              stands: dict[str, np.ndarray], xyz: dict[int, np.ndarray], rng: np.random.Generator, o: TaskOptions,
              seed: int, walks: list[Arrival]) -> tuple[Executor, dict[str, Life]]:
-    """Sites solved and steps played, the next site of a life tried when one of its motions is not found."""
+    """Sites solved and steps played, the next site of a life tried when one of its motions is not found.
+
+    The lives before the first one whose robots walk after an arm task are solved before any motion
+    (choosing the bases of robots that have not walked); that one and every later life is solved when
+    its first step comes, from where its robots then stand, their bases fixed. A walk after arm tasks is
+    planned when its step comes (:func:`trussmp.assembly.moves.plan_walk_from`), from the robot's pose
+    then, over the structure as built so far; a walk planned once is reused when a later site is tried and
+    everything it depends on is as it was."""
     solved: dict[str, Life] = {}
     gens: dict[str, Any] = {}
     after: dict[str, dict[str, Any]] = {}  # bases right after each life was chosen
     names = list(lives)
+    upfront = _upfront(lives)
+    pos0 = {n: (a.stance, a.node) for n, a in actors.items()}
+    base0: dict[str, Any] = {}
+    racks = {n: (lf.member, _depot_pose(truss, lf.depot, o.depot_offset)) for n, lf in lives.items()}
+    index = {n: i for i, n in enumerate(actors)}
+    cache: dict[tuple, Arrival | str] = {}
+
+    def walker(ex: Executor, st: Any) -> Arrival | str:
+        n = st.robot
+        a = ex.actors[n]
+        key = (n, st.index, ex.truss.struts.tobytes(), tuple(sorted(ex.racked)),
+               tuple((m, b.stance, b.node, np.asarray(b.base).tobytes(), ex.q[m].tobytes(), ex.leaving.get(m),
+                      None if ex.holding[m] is None else ex.holding[m].member.name)  # type: ignore[union-attr]
+                     for m, b in ex.actors.items()))
+        if key not in cache:
+            wseed = int(np.random.SeedSequence([seed, index[n], st.index]).generate_state(1)[0])
+            cache[key] = plan_walk_from(ex.truss, a, ex.q[n], list(st.nodes), ex.obstacles(n), ex.taken(n),
+                                        mission.reach, mission.margin, o.swing_checks, wseed)
+        got = cache[key]
+        return got if isinstance(got, str) else copy.deepcopy(got)
+
     attempts = 0
     while True:
         try:
             current = truss
-            for name in names:
+            for name in upfront:
                 life = lives[name]
                 if name not in solved:
                     if name not in gens:
@@ -220,9 +263,12 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
                 a.q_stow = SiteSearch(truss, actors, stands, mission.margin, rng)._stow(a, a.base)  # type: ignore
                 if a.q_stow is None:
                     raise Unsolvable(f"robot {a.name!r}: no collision-free stowed pose on node {a.node}")
-            depots = {n: (lf.member, lf.depot_pose) for n, lf in solved.items()}
+            base0 = {n: a.base for n, a in actors.items()}
+            depots = {n: racks[n] for n in lives}
             ex = Executor(truss, actors, solved, depots, mission.margin, SwingOptions(max_checks=o.swing_checks),
-                          seed + 1000 * attempts)
+                          seed + 1000 * attempts, walker)
+            ex.initial = {n: (a.stance, a.node, np.asarray(a.base).copy()) for n, a in actors.items()}
+            ex.q0 = {n: q.copy() for n, q in ex.q.items()}
             for w in walks:
                 tr = w.traj
                 ex.segments.append(Segment(w.name, "walk", "moves", tr.t - tr.t[0] + w.t0, tr.q, "refined",
@@ -231,6 +277,9 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
                 ex.q[w.name] = w.q.copy()
                 ex.leaving[w.name] = w.leaving
             for st in steps:
+                if st.kind != "walk" and st.member not in solved:
+                    _solve_now(st.member, lives[st.member], ex, actors, gens, solved, after, xyz, rng, o, mission,
+                               truss, attempts)
                 ex.run(st)
             return ex, solved
         except MotionFailed as exc:
@@ -243,8 +292,30 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
                 solved.pop(n, None)
                 if n != exc.member:
                     gens.pop(n, None)
-            for n, b in after[exc.member].items():
+            for n, (g, v) in pos0.items():  # where the robots stood before the first motion
+                actors[n].stance, actors[n].node = g, v
+            for n, b in (after[exc.member] if exc.member in upfront else base0).items():
                 actors[n].base = b
+
+
+def _solve_now(name: str, life: Any, ex: Executor, actors: dict[str, Actor], gens: dict[str, Any],
+               solved: dict[str, Life], after: dict[str, Any], xyz: dict[int, np.ndarray], rng: np.random.Generator,
+               o: TaskOptions, mission: Any, truss: Truss, attempts: int) -> None:
+    """Solve a life when its first step comes: its robots stand where their latest walks took them (the
+    schedule's stands for this life), every base fixed, over the structure as built so far."""
+    for r, node in life.stands.items():
+        if actors[r].node != node:
+            raise Unsolvable(f"member {name}: robot {r!r} stands on node {actors[r].node}, not on node {node} "
+                             "where its tasks of this member are")
+    if name not in gens:
+        here = {n: xyz[a.node] for n, a in actors.items()}
+        search = SiteSearch(ex.truss, actors, here, mission.margin, rng, o.handover_samples)
+        gens[name] = lives_of(search, life, actors, _depot_pose(truss, life.depot, o.depot_offset))
+    try:
+        solved[name] = next(gens[name])
+    except StopIteration:
+        raise Unsolvable(f"member {name}: no site left after {attempts} failed motion plans") from None
+    after[name] = {n: a.base for n, a in actors.items()}
 
 
 def _fill(plan: Any, run: TaskRun, mission: Any, robots: dict[str, Any]) -> None:
@@ -274,20 +345,27 @@ def task_trajectory(run: TaskRun, name: str, t: np.ndarray, track: dict[str, Any
     assert a.base is not None
     motions = [{"kind": s.kind, "task": s.label, "t_start": float(s.t[0]), "t_end": float(s.t[-1]),
                 "method": s.method} for s in run.segments if s.robot == name and len(s.t) > 1 and s.kind != "walk"]
-    w = run.walks.get(name)
     swings: list[dict[str, Any]] = []
-    grips = [{"node": a.node, "gripper": a.stance, "approach": a.base[:3, 2].tolist(), "t": 0.0}]
-    route = [a.node]
-    if w is not None:
+    g0, n0, b0 = run.initial.get(name, (a.stance, a.node, a.base))
+    grips = [{"node": n0, "gripper": g0, "approach": np.asarray(b0)[:3, 2].tolist(), "t": 0.0}]
+    route = [n0]
+    for j, w in enumerate(run.walks.get(name, [])):
         dt = w.t0 - float(w.traj.t[0])
         t_end = float(w.traj.t[-1]) + dt
-        swings = [dict(sw) | {"t_start": sw["t_start"] + dt, "t_end": sw["t_end"] + dt} for sw in w.traj.swings]
+        for sw in w.traj.swings:
+            swings.append(dict(sw) | {"index": len(swings) + 1, "t_start": sw["t_start"] + dt,
+                                      "t_end": sw["t_end"] + dt})
         # the gripper that held the last node but one lets go of it with the first arm motion
-        swings.append({"index": len(swings) + 1, "stance": a.stance, "holding_node": a.node, "from_node": w.leaving,
+        swings.append({"index": len(swings) + 1, "stance": w.stance, "holding_node": w.node, "from_node": w.leaving,
                        "to_node": w.leaving, "t_start": t_end, "t_end": t_end, "let_go": True})
-        grips = [dict(g) | {"t": g["t"] + dt} for g in w.traj.grips]
-        grips[0]["t"] = 0.0  # it held its start node from the start, waiting for its turn to walk
-        route = [int(v) for v in w.traj.route]
+        moved = [dict(g) | {"t": g["t"] + dt} for g in w.traj.grips]
+        if j == 0 and name in run.lead:
+            grips = moved
+            grips[0]["t"] = 0.0  # it held its start node from the start, waiting for its turn to walk
+            route = [int(v) for v in w.traj.route]
+        else:  # it stood on its first node already
+            grips += moved[1:]
+            route += [int(v) for v in w.traj.route[1:]]
     return Trajectory(list(a.robot.joint_names), t, track["q"], track["stance"], track["node"], track["base"],
                       swings=swings, grips=grips, route=route,
                       meta={"timing": "quintic rest to rest", "payloads": run.payloads[name], "arm_motions": motions})
