@@ -134,6 +134,27 @@ def _rack_obstacle(m: dict[str, Any], pose: Any) -> Any:
     return Cylinder(f"rack:{m['name']}", P[:3, 3] - h * P[:3, 0], P[:3, 3] + h * P[:3, 0], float(m["radius"]))
 
 
+def _no_contact_before_walking(d: dict[str, Any], stances: list, t: np.ndarray) -> list:
+    """Before a robot's first swing its free gripper may touch nothing (``file_stances`` lets it touch the
+    nodes of the first swing from the start: right for a plan that starts walking, too loose for a robot
+    that works with its arm first and walks later)."""
+    from ..verify.files import FileStance
+
+    starts = [float(sw["t_start"]) for sw in d.get("swings", [])]
+    if not starts:
+        return stances
+    t0 = min(starts)
+    out, cache = [], {}
+    for s, tt in zip(stances, t, strict=True):
+        if tt < t0 - 1e-12 and s.allowed:
+            key = id(s)
+            if key not in cache:
+                cache[key] = FileStance(s.gripper, s.node, s.base_pose, {})
+            s = cache[key]
+        out.append(s)
+    return out
+
+
 def _check_robot(base: Path, rd: dict[str, Any], doc: dict[str, Any], before: Truss, margin: float) -> list[str]:
     from ..verify.files import file_stances, payload_runs, verify_configurations
     from ..verify.verifier import Verifier
@@ -143,7 +164,7 @@ def _check_robot(base: Path, rd: dict[str, Any], doc: dict[str, Any], before: Tr
     names = d["joint_names"]
     Q = np.array([s["q"] for s in d["samples"]], float).reshape(-1, len(names))
     t = np.array([float(s["t"]) for s in d["samples"]])
-    stances = file_stances(d, str(tj))
+    stances = _no_contact_before_walking(d, file_stances(d, str(tj)), t)
     runs = payload_runs(d, tj.parent, len(Q), str(tj))
     struts = _struts_in_time(doc, rd["name"])
     racks = _racked_until(doc, rd["name"])
