@@ -216,8 +216,6 @@ def test_straight_stroke_tracks_the_member_along_a_line():
 
 
 @pytest.mark.parametrize("changes, message", [
-    ({"assembly": [{"handover": "transfer"}, {"install": [20, 13]}, {"release": True}, {"move": 11}]},
-     "robots.assembly.tasks[3].move: route moves are executed only before a robot's arm tasks"),
     ({"transfer": [{"move": 8, "after": ["assembly", 0]}, {"pick": 0.99144, "depot": 4}, {"handover": "assembly"}]},
      "robots.transfer.tasks[0].after: moves run before every arm task and wait for none"),
 ])

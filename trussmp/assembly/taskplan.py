@@ -352,9 +352,9 @@ def task_trajectory(run: TaskRun, name: str, t: np.ndarray, track: dict[str, Any
     for j, w in enumerate(run.walks.get(name, [])):
         dt = w.t0 - float(w.traj.t[0])
         t_end = float(w.traj.t[-1]) + dt
-        for sw in w.traj.swings:
-            swings.append(dict(sw) | {"index": len(swings) + 1, "t_start": sw["t_start"] + dt,
-                                      "t_end": sw["t_end"] + dt})
+        for sw in w.traj.swings:  # without the swing's wall-clock planning time: same inputs, same bytes
+            swings.append({k: v for k, v in sw.items() if k != "plan_time_s"}
+                          | {"index": len(swings) + 1, "t_start": sw["t_start"] + dt, "t_end": sw["t_end"] + dt})
         # the gripper that held the last node but one lets go of it with the first arm motion
         swings.append({"index": len(swings) + 1, "stance": w.stance, "holding_node": w.node, "from_node": w.leaving,
                        "to_node": w.leaving, "t_start": t_end, "t_end": t_end, "let_go": True})

@@ -1,0 +1,195 @@
+"""Walks between arm tasks: a robot that holds nothing walks on after installing, over the structure as built."""
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from trussmp.truss import load_truss, models_dir
+
+WALK = models_dir() / "walk_mission.yaml"
+SEC5 = models_dir() / "sec5_mission.yaml"
+FILES = ("walk_truss.json", "sec5_truss.json", "transfer_robot.yaml", "transfer_robot.urdf", "assembly_robot.yaml",
+         "assembly_robot.urdf")
+
+
+def _struts(t) -> set[frozenset[int]]:
+    return {frozenset((int(a), int(b))) for a, b in t.struts.tolist()}
+
+
+def _copy(tmp_path: Path, src: Path, edit) -> Path:
+    d = yaml.safe_load(src.read_text())
+    edit(d)
+    for f in FILES:
+        shutil.copy(models_dir() / f, tmp_path / f)
+    p = tmp_path / "m.yaml"
+    p.write_text(yaml.safe_dump(d))
+    return p
+
+
+@pytest.fixture(scope="module")
+def walk_run(tmp_path_factory):
+    from trussmp.mission import plan_mission
+
+    plan = plan_mission(WALK)
+    assert plan.found, plan.message
+    out = tmp_path_factory.mktemp("walks") / "two"
+    plan.save(out)
+    return plan, out
+
+
+def test_the_truss_lacks_both_strut_positions():
+    t = load_truss(models_dir() / "walk_truss.json")
+    assert not {frozenset((20, 13)), frozenset((3, 7))} & _struts(t)
+    assert len(_struts(load_truss("paper")) - _struts(t)) == 2
+
+
+def test_install_walk_install_plans_and_passes_the_check(walk_run):
+    from trussmp.mission.check import check_mission
+
+    _, out = walk_run
+    check = check_mission(out)
+    assert check.ok, check.summary()
+    assert len(check.seats) == 2 and max(check.seats) < 1e-3
+    doc = json.loads((out / "mission.json").read_text())
+    kinds = [e["event"] for e in doc["events"]]
+    assert kinds == ["grasp", "install", "release", "grasp", "install", "release"]
+    after, before = load_truss(out / "truss_after.json"), load_truss(out / "truss.json")
+    assert _struts(after) - _struts(before) == {frozenset((20, 13)), frozenset((3, 7))}
+    tj = json.loads((out / "transfer" / "trajectory.json").read_text())
+    assert tj["route"][0] == 8 and tj["route"][-1] == 4
+    t = np.array([s["t"] for s in tj["samples"]])
+    q = np.array([s["q"] for s in tj["samples"]])
+    assert np.all(np.diff(t) > 0)  # one clock: walk and arm motions back to back
+    assert np.abs(np.diff(q, axis=0)).max() < np.radians(1.0)  # continuous across walk and arm motions
+    # the walk lies between the first release and the second grasp, the arm motions around it
+    swings = [s for s in tj["swings"] if not s.get("let_go")]
+    rel1, grasp2 = doc["events"][2]["t"], doc["events"][3]["t"]
+    assert rel1 < swings[0]["t_start"] and swings[-1]["t_end"] < grasp2
+    assert not any("plan_time_s" in s for s in tj["swings"])  # no wall-clock figure in the files
+    # it stands on node 8 before the walk and on node 4 after it, with the gripper that landed there
+    before_walk = {(s["stance"], s["stance_node"]) for s in tj["samples"] if s["t"] < swings[0]["t_start"]}
+    after_walk = {(s["stance"], s["stance_node"]) for s in tj["samples"] if s["t"] > swings[-1]["t_end"] + 1}
+    assert before_walk == {("A", 8)} and len(after_walk) == 1 and next(iter(after_walk))[1] == 4
+    motions = [m["task"] for m in tj["arm_motions"]]
+    assert motions[0].startswith("task 0") and motions[-1].startswith("task 6")
+
+
+def test_the_same_inputs_give_the_same_bytes(walk_run, tmp_path):
+    from trussmp.mission import plan_mission
+
+    _, out = walk_run
+    again = tmp_path / "again"
+    plan_mission(WALK).save(again)
+    for f in sorted(p.relative_to(out) for p in out.rglob("*") if p.is_file()):
+        assert (out / f).read_bytes() == (again / f).read_bytes(), f
+
+
+def test_a_robot_that_did_not_walk_fails_the_check(walk_run, tmp_path):
+    """The trajectory tampered so that the robot never left node 8 (stance and base of the first sample
+    throughout): the second member is then not on its ball heads, and the check says so."""
+    from trussmp.mission.check import check_mission
+
+    _, out = walk_run
+    bad = tmp_path / "bad"
+    shutil.copytree(out, bad)
+    p = bad / "transfer" / "trajectory.json"
+    tj = json.loads(p.read_text())
+    s0 = tj["samples"][0]
+    for s in tj["samples"]:
+        s["stance"], s["stance_node"], s["base_pose"] = s0["stance"], s0["stance_node"], s0["base_pose"]
+    p.write_text(json.dumps(tj))
+    check = check_mission(bad)
+    assert not check.ok
+    summary = check.summary()
+    assert "is not the racked one" in summary and "install at" in summary and "mm off their ball heads" in summary
+
+
+def test_a_move_while_holding_is_still_refused(tmp_path, capsys):
+    from trussmp.cli import main
+
+    def edit(d):
+        d["robots"][0]["tasks"].insert(1, {"move": 4})
+
+    m = _copy(tmp_path, WALK, edit)
+    out = tmp_path / "out"
+    assert main(["mission", str(m), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("robots.transfer.tasks[1].move: the robot holds a member, and a biped steps with both "
+                        "grippers") and "\n" not in err
+    assert not out.exists()
+
+
+def test_a_walk_to_a_node_another_robot_grips_is_a_status(tmp_path, capsys):
+    """After the handover the transfer robot is sent onto node 12, where the assembly robot stands: exit 3."""
+    from trussmp.cli import main
+
+    def edit(d):
+        d["robots"][0]["tasks"].append({"move": 12})
+
+    m = _copy(tmp_path, SEC5, edit)
+    out = tmp_path / "out"
+    assert main(["mission", str(m), "--out", str(out)]) == 3
+    assert "robot 'transfer': no walk to node 12 (another robot grips that ball head)" in capsys.readouterr().out
+    assert not out.exists()
+
+
+def test_the_giver_walks_away_and_the_taker_installs(tmp_path):
+    """Sec. 5 with the transfer robot walking back to node 7 after the handover, and the assembly robot
+    installing only once it has (``after``): the walk comes between the handover and the install."""
+    from trussmp.mission import load_mission, plan_mission
+    from trussmp.mission.check import check_mission
+
+    def edit(d):
+        d["robots"][0]["tasks"].append({"move": 7})
+        d["robots"][1]["tasks"][1]["after"] = ["transfer", 3]
+
+    m = _copy(tmp_path, SEC5, edit)
+    plan = plan_mission(load_mission(m))
+    assert plan.found, plan.message
+    out = tmp_path / "out"
+    plan.save(out)
+    check = check_mission(out)
+    assert check.ok, check.summary()
+    doc = json.loads((out / "mission.json").read_text())
+    tj = json.loads((out / "transfer" / "trajectory.json").read_text())
+    assert tj["route"] == [7, 8, 7]
+    ho = next(e["t"] for e in doc["events"] if e["event"] == "handover")
+    inst = next(e["t"] for e in doc["events"] if e["event"] == "install")
+    back = [s for s in tj["swings"] if not s.get("let_go") and s["to_node"] == 7]
+    assert len(back) == 1 and ho < back[0]["t_start"] < back[0]["t_end"] < inst
+
+
+def test_a_walk_that_waits_for_the_pick_it_must_precede_is_bad_input():
+    """Robot b walks before taking member 2 from a, but only after a has picked it: the life's stands
+    cannot be known when it is picked, so the lists are refused with a line naming the move."""
+    from trussmp.assembly.schedule import schedule
+    from trussmp.assembly.stock import AssemblyInputError
+    from trussmp.assembly.tasks import parse_tasks
+    from trussmp.robot import load_robot
+
+    truss = load_truss(models_dir() / "walk_truss.json")
+    tasks = {"a": parse_tasks([{"pick": 0.99144, "depot": 12}, {"install": [20, 13]}, {"release": True},
+                               {"pick": 0.99144, "depot": 3}, {"handover": "b"}], "robots.a.tasks"),
+             "b": parse_tasks([{"pick": 0.99144, "depot": 11}, {"install": [3, 7]}, {"release": True},
+                               {"move": 2, "after": ["a", 3]}, {"handover": "a"}, {"install": [20, 21]},
+                               {"release": True}], "robots.b.tasks")}
+    spec = load_robot(models_dir() / "transfer_robot.yaml").spec
+    with pytest.raises(AssemblyInputError, match=r"robots\.b\.tasks\[3\]\.move: robot 'b' walks before its part"):
+        schedule(tasks, ["a", "b"], truss, {"a": spec, "b": spec}, {"a": "B", "b": "B"}, {"a": 8, "b": 6})
+    # without the wait the walk simply goes first, and the steps keep each list's order
+    tasks["b"] = parse_tasks([{"pick": 0.99144, "depot": 11}, {"install": [3, 7]}, {"release": True},
+                              {"move": 2}, {"handover": "a"}, {"install": [20, 21]}, {"release": True}],
+                             "robots.b.tasks")
+    steps, lives = schedule(tasks, ["a", "b"], truss, {"a": spec, "b": spec}, {"a": "B", "b": "B"},
+                            {"a": 8, "b": 6})
+    order = [(s.kind, s.robot, s.index) for s in steps]
+    assert order.index(("walk", "b", 3)) < order.index(("pick", "a", 3))
+    for r in ("a", "b"):  # each robot's steps in its list's order
+        mine = [s.index if s.robot == r else s.other_index for s in steps if r in (s.robot, s.other)]
+        assert mine == sorted(mine) and len(mine) == len(set(mine))
+    life = next(lf for lf in lives.values() if lf.handovers)
+    assert life.stands == {"a": 8, "b": 2} and life.after_walk
