@@ -215,16 +215,15 @@ def test_straight_stroke_tracks_the_member_along_a_line():
     assert m.seat_error(P[-1], truss.xyz[truss.index(20)], truss.xyz[truss.index(13)]) < 1e-3
 
 
-@pytest.mark.parametrize("changes, message", [
-    ({"transfer": [{"move": 8, "after": ["assembly", 0]}, {"pick": 0.99144, "depot": 4}, {"handover": "assembly"}]},
-     "robots.transfer.tasks[0].after: moves run before every arm task and wait for none"),
-])
-def test_moves_the_executor_does_not_carry_out_are_refused(tmp_path, capsys, changes, message):
+def test_a_first_move_that_waits_for_a_task_that_waits_for_it_is_refused(tmp_path, capsys):
+    """A move that waits starts a walk among the steps; the transfer robot's walk waiting for the handover
+    that needs it there leaves no task that can run: bad input, one line."""
     from trussmp.cli import main
 
-    m = _mission(tmp_path, **changes)
+    m = _mission(tmp_path, transfer=[{"move": 8, "after": ["assembly", 0]}, {"pick": 0.99144, "depot": 4},
+                                     {"handover": "assembly"}])
     assert main(["mission", str(m), "--out", str(tmp_path / "out")]) == 2
-    assert message in capsys.readouterr().err
+    assert "no task can run (the task lists wait on each other)" in capsys.readouterr().err
 
 
 def test_a_seat_taken_by_a_strut_blocks_the_insertion(tmp_path, capsys):

@@ -193,3 +193,27 @@ def test_a_walk_that_waits_for_the_pick_it_must_precede_is_bad_input():
         assert mine == sorted(mine) and len(mine) == len(set(mine))
     life = next(lf for lf in lives.values() if lf.handovers)
     assert life.stands == {"a": 8, "b": 2} and life.after_walk
+
+
+def test_a_first_move_with_after_walks_when_its_task_is_done(tmp_path):
+    """A third robot (the default biped) walks from node 1 to 2 only after the assembly robot has let go: its walk is a
+    step after the release (it waited docked on node 1 till then); the folder passes the check."""
+    from trussmp.mission import load_mission, plan_mission
+    from trussmp.mission.check import check_mission
+
+    def edit(d):
+        d["robots"].append({"name": "helper", "robot": "default", "start": 1,
+                            "tasks": [{"move": 2, "after": ["assembly", 2]}]})
+
+    m = _copy(tmp_path, SEC5, edit)
+    plan = plan_mission(load_mission(m))
+    assert plan.found, plan.message
+    out = tmp_path / "out"
+    plan.save(out)
+    check = check_mission(out)
+    assert check.ok, check.summary()
+    doc = json.loads((out / "mission.json").read_text())
+    tj = json.loads((out / "helper" / "trajectory.json").read_text())
+    assert tj["route"][0] == 1 and tj["route"][-1] == 2
+    released = max(e["t"] for e in doc["events"] if e["event"] == "release")
+    assert min(s["t_start"] for s in tj["swings"]) >= released

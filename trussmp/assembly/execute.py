@@ -179,6 +179,8 @@ class Executor:
         #: plans a walk step: (executor, step) -> moves.Arrival or the reason (trussmp.assembly.taskplan)
         self.walker = walker
         self.walks: list[Any] = []
+        #: robot -> the life that chose its base (a robot that has not walked yet)
+        self.base_life: dict[str, str] = {}
         self.rng = np.random.default_rng(seed)
         self.q = {n: np.asarray(a.q_stow, float) for n, a in actors.items()}
         self.holding: dict[str, HeldMember | None] = {n: None for n in actors}
@@ -268,8 +270,16 @@ class Executor:
         """A walk after arm tasks: planned by ``walker`` from where the robot is, its samples a segment
         (stance, node and base per sample), the robot's stance, node, base and stowed pose its arrival's."""
         n = step.robot
+        taken = self.taken(n)
+        for v in step.nodes:
+            if v in taken:
+                raise Unsolvable(f"robot {n!r}: no walk to node {v} (another robot grips that ball head)")
         arr = self.walker(self, step)
         if isinstance(arr, str):
+            life = self.base_life.get(n)
+            if life is not None and not any(w.name == n for w in self.walks) and n not in self.leaving:
+                # its base on this ball head was chosen by that life: another site may let it walk
+                raise MotionFailed(arr, life)
             raise Unsolvable(arr)
         tr = arr.traj
         arr.t0 = self.clock

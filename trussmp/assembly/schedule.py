@@ -50,10 +50,11 @@ class MemberLife:
 
 
 def leading_moves(ts: tuple[Task, ...]) -> list[int]:
-    """The nodes of the ``move`` tasks a list starts with."""
+    """The nodes of the ``move`` tasks a list starts with, up to the first that waits for another task
+    (that one and the moves after it are walks among the steps)."""
     out = []
     for t in ts:
-        if t.kind != "move":
+        if t.kind != "move" or t.after is not None:
             break
         assert t.node is not None
         out.append(t.node)
@@ -104,13 +105,10 @@ def schedule(tasks: dict[str, tuple[Task, ...]], order: list[str], truss: Any, s
     """
     for r, ts in tasks.items():
         held = False
-        lead = leading_moves(ts)
         for i, t in enumerate(ts):
             if t.kind == "move" and held:
                 raise AssemblyInputError(f"{_where(r, i)}.move: the robot holds a member, and a biped steps with "
                                          "both grippers")
-            if t.kind == "move" and i < len(lead) and t.after is not None:
-                raise AssemblyInputError(f"{_where(r, i)}.after: moves run before every arm task and wait for none")
             held = {"pick": True, "handover": not held, "release": False}.get(t.kind, held)
     stands = {r: stands_of(ts, starts[r]) for r, ts in tasks.items()}
     _, lives = _run(tasks, order, truss, specs, free, stands, None)

@@ -268,6 +268,10 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
             ex = Executor(truss, actors, solved, depots, mission.margin, SwingOptions(max_checks=o.swing_checks),
                           seed + 1000 * attempts, walker)
             ex.initial = {n: (a.stance, a.node, np.asarray(a.base).copy()) for n, a in actors.items()}
+            for r in actors:  # the first life that set a robot's base chose it
+                chose = next((m for m in upfront if after.get(m, {}).get(r) is not None), None)
+                if chose is not None and r not in {w.name for w in walks}:
+                    ex.base_life[r] = chose
             ex.q0 = {n: q.copy() for n, q in ex.q.items()}
             for w in walks:
                 tr = w.traj
