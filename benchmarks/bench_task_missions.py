@@ -1,0 +1,123 @@
+"""Planning time of the task-list missions, and their output against another checkout's.
+
+Each mission is planned by the CLI in a fresh process (`trussmp mission FILE --out DIR --json --no-verify`),
+the missions alternated, ``--runs`` times; then each folder is checked (`check_mission`, timed). The table
+gives the plan time (`timings_s.total` of the JSON: planning only, not the imports), the check time, the makespan
+and how many distinct folders (bytes of every file) the runs wrote.
+
+    python benchmarks/bench_task_missions.py [--runs 3] [--base DIR]
+
+``--base DIR`` also plans the missions that DIR's models/ holds with DIR's package on PYTHONPATH (e.g. the
+code before walks between arm tasks) and says whether its folder has the same bytes as this checkout's,
+or which files differ and whether only in the swings' wall-clock ``plan_time_s``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from _common import RESULTS, atomic_write, machine, spread, versions
+
+ROOT = Path(__file__).resolve().parent.parent
+MISSIONS = ["sec5_mission.yaml", "walk_mission.yaml"]
+
+
+def _run(code: Path, mission: Path, out: Path) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(code))
+    p = subprocess.run([sys.executable, "-W", "ignore", "-m", "trussmp", "mission", str(mission), "--out", str(out),
+                        "--json", "--no-verify"], env=env, capture_output=True, text=True, check=False)
+    return json.loads(p.stdout)
+
+
+def _digest(folder: Path) -> str:
+    h = hashlib.sha256()
+    for f in sorted(p for p in folder.rglob("*") if p.is_file()):
+        h.update(str(f.relative_to(folder)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def _strip(x):
+    if isinstance(x, dict):
+        return {k: _strip(v) for k, v in x.items() if k != "plan_time_s"}
+    if isinstance(x, list):
+        return [_strip(v) for v in x]
+    return x
+
+
+def _compare(a: Path, b: Path) -> str:
+    fa = sorted(p.relative_to(a) for p in a.rglob("*") if p.is_file())
+    fb = sorted(p.relative_to(b) for p in b.rglob("*") if p.is_file())
+    if fa != fb:
+        return f"other files: {sorted(map(str, set(fa) ^ set(fb)))[:3]}"
+    diff = []
+    for f in fa:
+        x, y = (a / f).read_bytes(), (b / f).read_bytes()
+        if x != y:
+            only = f.suffix == ".json" and _strip(json.loads(x)) == _strip(json.loads(y))
+            diff.append(f"{f} ({'only plan_time_s' if only else 'content'})")
+    return "same bytes" if not diff else "differs: " + ", ".join(diff)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--base", type=Path, default=None, help="another checkout to compare outputs with")
+    args = ap.parse_args()
+    from trussmp.mission.check import check_mission
+
+    rows: dict[str, dict] = {m: {"plan": [], "check": [], "digests": set(), "makespan": None} for m in MISSIONS}
+    base_lines = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(args.runs):
+            for m in MISSIONS:
+                out = Path(tmp) / f"{m}_{k}"
+                doc = _run(ROOT, ROOT / "models" / m, out)
+                assert doc["status"] == "FOUND", doc
+                t0 = time.perf_counter()
+                ok = check_mission(out).ok
+                rows[m]["check"].append(time.perf_counter() - t0)
+                assert ok, m
+                rows[m]["plan"].append(float(doc["timings_s"]["total"]))
+                rows[m]["digests"].add(_digest(out))
+                rows[m]["makespan"] = doc["makespan_s"]
+                print(m, k, f"{rows[m]['plan'][-1]:.2f} s", flush=True)
+        if args.base is not None:
+            for m in MISSIONS:
+                src = args.base / "models" / m
+                if not src.is_file():
+                    base_lines.append(f"| {m} | not in {args.base} |")
+                    continue
+                out = Path(tmp) / f"base_{m}"
+                doc = _run(args.base, src, out)
+                base_lines.append(f"| {m} | {_compare(out, Path(tmp) / f'{m}_0')} |")
+    lines = ["# Task-list missions: planning time", "",
+             f"Machine: {machine()}; {versions('numpy', 'ompl', 'pin')}. The 2 cores were shared with other "
+             f"heavy jobs while this ran (load {os.getloadavg()[0]:.1f} at the end): absolute times are inflated.",
+             f"Command: `python benchmarks/bench_task_missions.py --runs {args.runs}"
+             + (" --base MAIN" if args.base else "") + "`; each plan in a fresh process, missions alternated; "
+             "seeds as in the mission files.", "",
+             "| mission | plan time median (min-max), s | check time median, s | makespan, s | distinct folders |",
+             "|---|---|---|---|---|"]
+    for m, r in rows.items():
+        p, c = spread(r["plan"]), spread(r["check"])
+        ms = r["makespan"]
+        lines.append(f"| {m} | {p['median']:.2f} ({p['min']:.2f}-{p['max']:.2f}) | {c['median']:.2f} | "
+                     f"{'?' if ms is None else f'{float(ms):.1f}'} | {len(r['digests'])} of {args.runs} runs |")
+    if base_lines:
+        lines += ["", "Output of the other checkout (`--base`) against this one's first run:", "",
+                  "| mission | folder |", "|---|---|", *base_lines]
+    atomic_write(RESULTS / "task_missions.md", "\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
