@@ -3,8 +3,9 @@
 The executor of :func:`trussmp.assembly.taskplan.plan_task_mission` (what :func:`trussmp.plan_mission` calls
 for a mission whose robots carry ``tasks:``):
 
-1. the order of the steps and each member's life (:mod:`trussmp.assembly.schedule`), the leading moves of
-   one robot walked first (:mod:`trussmp.assembly.moves`);
+1. the order of the steps and each member's life (:mod:`trussmp.assembly.schedule`), the leading moves
+   walked first, one robot after the other (:mod:`trussmp.assembly.moves`); later moves are walk steps,
+   planned when they come from where the robot stands (:meth:`Executor.walk`);
 2. each life solved backwards, install -> handovers -> pick (:mod:`trussmp.assembly.sites`); a robot's
    base orientation on its ball head is chosen by the first life that needs it and kept;
 3. the steps played one at a time on one clock (the other robots docked and still, obstacles of the
@@ -132,10 +133,10 @@ class TaskRun:
         cur: dict[str, tuple[np.ndarray, str, int, np.ndarray]] = {}
         for n, a in self.actors.items():
             w = self.walks[n][0] if n in self.lead else None
-            st, nd, b = self.initial.get(n, (a.stance, a.node, a.base))
-            assert a.q_stow is not None and b is not None
+            g0, n0, b0 = self.initial.get(n, (a.stance, a.node, a.base))
+            assert a.q_stow is not None and b0 is not None
             cur[n] = (w.traj.q[0], w.traj.stance[0], int(w.traj.stance_node[0]), w.traj.base_pose[0]) \
-                if w is not None else (self.q0.get(n, a.q_stow), st, nd, b)
+                if w is not None else (self.q0.get(n, a.q_stow), g0, n0, b0)
         ts: list[np.ndarray] = [np.array([0.0])]
         out: dict[str, dict[str, Any]] = {n: {"q": [c[0][None]], "stance": [c[1]], "node": [c[2]],
                                               "base": [c[3][None]]} for n, c in cur.items()}
@@ -181,6 +182,9 @@ class Executor:
         self.walks: list[Any] = []
         #: robot -> the life that chose its base (a robot that has not walked yet)
         self.base_life: dict[str, str] = {}
+        #: robot -> (stance, node, base) and joints at time 0 (set by the planner before the first step)
+        self.initial: dict[str, tuple[str, int, np.ndarray]] = {}
+        self.q0: dict[str, np.ndarray] = {}
         self.rng = np.random.default_rng(seed)
         self.q = {n: np.asarray(a.q_stow, float) for n, a in actors.items()}
         self.holding: dict[str, HeldMember | None] = {n: None for n in actors}

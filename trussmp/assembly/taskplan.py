@@ -3,7 +3,8 @@
 What :func:`trussmp.plan_mission` calls when a robot has ``tasks:`` (docs/assembly.md, "Task lists
 executed"): validation (one-line errors), the order of the steps and the members' lives
 (:mod:`~trussmp.assembly.schedule`), the walks of the robots that move first (:mod:`~trussmp.assembly.moves`),
-each life solved backwards (:mod:`~trussmp.assembly.sites`) and the steps played
+each life solved backwards (:mod:`~trussmp.assembly.sites`; before any motion, or when it is picked once
+one of its robots has walked after an arm task) and the steps played, walks among them
 (:mod:`~trussmp.assembly.execute`), trying the next solved site when a motion is not found.
 """
 

@@ -2,7 +2,8 @@
 
 A robot of a ``trussmp.mission/1`` file may carry ``tasks:``, an ordered list of
 
-* ``{move: NODE}``: go to a ball head (as a mission's goal);
+* ``{move: NODE}``: go to a ball head (as a mission's goal), empty-handed: before the arm tasks or
+  between them (after a release or a handover);
 * ``{pick: MEMBER, depot: NODE}``: take a member (a kind name, or a length in m) from the depot rack at NODE;
 * ``{handover: ROBOT}``: give the held member to ROBOT, which must list ``{handover: THIS}`` too (both
   hold it at one instant, then the giver opens);
