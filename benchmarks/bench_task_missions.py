@@ -33,7 +33,8 @@ MISSIONS = ["sec5_mission.yaml", "walk_mission.yaml"]
 def _run(code: Path, mission: Path, out: Path) -> dict:
     env = dict(os.environ, PYTHONPATH=str(code))
     p = subprocess.run([sys.executable, "-W", "ignore", "-m", "trussmp", "mission", str(mission), "--out", str(out),
-                        "--json", "--no-verify"], env=env, capture_output=True, text=True, check=False)
+                        "--json", "--no-verify"], env=env, cwd=str(code), capture_output=True, text=True,
+                       check=False)
     return json.loads(p.stdout)
 
 
