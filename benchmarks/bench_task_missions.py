@@ -115,7 +115,9 @@ def main() -> None:
                      f"{'?' if ms is None else f'{float(ms):.1f}'} | {len(r['digests'])} of {args.runs} runs |")
     if base_lines:
         lines += ["", "Output of the other checkout (`--base`) against this one's first run:", "",
-                  "| mission | folder |", "|---|---|", *base_lines]
+                  "| mission | folder |", "|---|---|", *base_lines, "",
+                  "`plan_time_s` is the wall-clock planning time the refinement records per swing; task-mission "
+                  "trajectories now leave it out (two runs of a checkout that writes it differ there)."]
     atomic_write(RESULTS / "task_missions.md", "\n".join(lines) + "\n")
     print("\n".join(lines))
 
