@@ -137,30 +137,47 @@ def test_a_walk_to_a_node_another_robot_grips_is_a_status(tmp_path, capsys):
     assert not out.exists()
 
 
-def test_the_giver_walks_away_and_the_taker_installs(tmp_path):
-    """Sec. 5 with the transfer robot walking back to node 7 after the handover, and the assembly robot
-    installing only once it has (``after``): the walk comes between the handover and the install."""
+def test_install_walk_handover_walk_away_and_the_taker_installs(tmp_path):
+    """The lists an assembly plan exports: the transfer robot installs 3-7 from node 4, walks to node 8,
+    picks a second member and hands it over to the assembly robot, then walks away to node 7; the
+    assembly robot (its only life solved when the member is picked, its base from a first solve) installs
+    20-13 once the giver has gone (``after``). Checked from the files: both robots, both seats, the handover."""
     from trussmp.mission import load_mission, plan_mission
     from trussmp.mission.check import check_mission
 
     def edit(d):
-        d["robots"][0]["tasks"].append({"move": 7})
-        d["robots"][1]["tasks"][1]["after"] = ["transfer", 3]
+        d["robots"] = [
+            {"name": "transfer", "robot": "transfer_robot.yaml", "start": 4,
+             "tasks": [{"pick": 0.99144, "depot": 3}, {"install": [3, 7]}, {"release": True}, {"move": 8},
+                       {"pick": 0.99144, "depot": 4}, {"handover": "assembly"}, {"move": 7}]},
+            {"name": "assembly", "robot": "assembly_robot.yaml", "start": 12,
+             "tasks": [{"handover": "transfer"}, {"install": [20, 13], "after": ["transfer", 6]},
+                       {"release": True}]}]
+        d["options"] = {"handover_samples": 60}
 
-    m = _copy(tmp_path, SEC5, edit)
+    m = _copy(tmp_path, WALK, edit)
     plan = plan_mission(load_mission(m))
     assert plan.found, plan.message
     out = tmp_path / "out"
     plan.save(out)
     check = check_mission(out)
     assert check.ok, check.summary()
+    assert len(check.seats) == 2 and len(check.handovers) == 1
     doc = json.loads((out / "mission.json").read_text())
+    assert [(e["event"], e.get("robot", e.get("giver"))) for e in doc["events"]] == [
+        ("grasp", "transfer"), ("install", "transfer"), ("release", "transfer"), ("grasp", "transfer"),
+        ("handover", "transfer"), ("release", "transfer"), ("install", "assembly"), ("release", "assembly")]
     tj = json.loads((out / "transfer" / "trajectory.json").read_text())
-    assert tj["route"] == [7, 8, 7]
+    assert tj["route"][0] == 4 and 8 in tj["route"] and tj["route"][-1] == 7
     ho = next(e["t"] for e in doc["events"] if e["event"] == "handover")
-    inst = next(e["t"] for e in doc["events"] if e["event"] == "install")
-    back = [s for s in tj["swings"] if not s.get("let_go") and s["to_node"] == 7]
-    assert len(back) == 1 and ho < back[0]["t_start"] < back[0]["t_end"] < inst
+    inst = next(e["t"] for e in doc["events"] if e["event"] == "install" and e["robot"] == "assembly")
+    away = [s for s in tj["swings"] if not s.get("let_go") and s["t_start"] > ho]
+    assert away and away[-1]["to_node"] == 7 and away[-1]["t_end"] < inst
+    # while the assembly robot installs, the transfer robot stands on node 7 with the gripper that landed there
+    waiting = {(s["stance"], s["stance_node"]) for s in tj["samples"] if s["t"] > away[-1]["t_end"] + 0.6}
+    assert len(waiting) == 1 and next(iter(waiting))[1] == 7
+    after = load_truss(out / "truss_after.json")
+    assert {frozenset((20, 13)), frozenset((3, 7))} <= _struts(after)
 
 
 def test_a_walk_that_waits_for_the_pick_it_must_precede_is_bad_input():

@@ -90,6 +90,9 @@ class Segment:
     stance: list[str] | None = None
     node: list[int] | None = None
     base: np.ndarray | None = None
+    #: a walk: the robot's stance, node and base once it has arrived (the gripper that landed holds, the
+    #: other still touches the node it left), kept while it waits for its next motion
+    end: tuple[str, int, np.ndarray] | None = None
 
 
 @dataclass
@@ -155,7 +158,7 @@ class TaskRun:
                     out[n]["stance"] += list(st)
                     out[n]["node"] += [int(x) for x in nd]
                     out[n]["base"].append(bs)
-                    cur[n] = (s.q[-1], st[-1], int(nd[-1]), bs[-1])
+                    cur[n] = (s.q[-1], st[-1], int(nd[-1]), bs[-1]) if s.end is None else (s.q[-1], *s.end)
                 else:
                     out[n]["q"].append(np.repeat(c[0][None], k, 0))
                     out[n]["stance"] += [c[1]] * k
@@ -289,7 +292,8 @@ class Executor:
         arr.t0 = self.clock
         self.leaving.pop(n, None)
         self.segments.append(Segment(n, "walk", f"task {step.index} (walk)", tr.t - tr.t[0] + self.clock, tr.q,
-                                     "refined", list(tr.stance), [int(v) for v in tr.stance_node], tr.base_pose))
+                                     "refined", list(tr.stance), [int(v) for v in tr.stance_node], tr.base_pose,
+                                     (arr.stance, arr.node, arr.base)))
         self.clock += float(tr.t[-1] - tr.t[0])
         a = self.actors[n]
         a.stance, a.node, a.base = arr.stance, arr.node, arr.base

@@ -259,6 +259,7 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
                         raise Unsolvable(f"member {name}: no site left after {attempts} failed motion plans") from None
                     after[name] = {n: a.base for n, a in actors.items()}
                 current = with_strut(current, *life.ends)
+            _predict_bases(lives, upfront, current, actors, xyz, rng, o, mission, truss)
             _place_idle(actors, truss, xyz)
             for a in actors.values():
                 a.q_stow = SiteSearch(truss, actors, stands, mission.margin, rng)._stow(a, a.base)  # type: ignore
@@ -277,7 +278,8 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
             for w in walks:
                 tr = w.traj
                 ex.segments.append(Segment(w.name, "walk", "moves", tr.t - tr.t[0] + w.t0, tr.q, "refined",
-                                           list(tr.stance), [int(v) for v in tr.stance_node], tr.base_pose))
+                                           list(tr.stance), [int(v) for v in tr.stance_node], tr.base_pose,
+                                           (w.stance, w.node, w.base)))
                 ex.clock = w.t0 + float(tr.t[-1] - tr.t[0])
                 ex.q[w.name] = w.q.copy()
                 ex.leaving[w.name] = w.leaving
@@ -301,6 +303,38 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
                 actors[n].stance, actors[n].node = g, v
             for n, b in (after[exc.member] if exc.member in upfront else base0).items():
                 actors[n].base = b
+
+
+def _predict_bases(lives: dict[str, Any], upfront: dict[str, Any], current: Truss, actors: dict[str, Actor],
+                   xyz: dict[int, np.ndarray], rng: np.random.Generator, o: TaskOptions, mission: Any,
+                   truss: Truss) -> None:
+    """Bases of the robots no life solved before any motion chose, from a first solve of the later lives:
+    a robot that walks before its part stands (base free) on the node its walk goes to, the others where
+    they are; the bases kept are those of the robots that had none and stand where they start (a robot
+    that walks gets its arrival's). A life that does not solve so leaves its robots to the idle placement."""
+    for name, life in lives.items():
+        if name in upfront:
+            continue
+        free = [r for r in life.stands if actors[r].base is None and life.stands[r] == actors[r].node]
+        if not free:
+            continue
+        keep = {n: (a.node, a.base) for n, a in actors.items()}
+        moved = [r for r, v in life.stands.items() if v != actors[r].node]
+        for r in moved:
+            actors[r].node, actors[r].base = life.stands[r], None
+        here = {n: xyz[a.node] for n, a in actors.items()}
+        chosen: dict[str, Any] = {}
+        try:
+            search = SiteSearch(current, actors, here, mission.margin, rng, o.handover_samples)
+            next(lives_of(search, life, actors, _depot_pose(truss, life.depot, o.depot_offset)))
+            chosen = {r: actors[r].base for r in free}
+        except (Unsolvable, StopIteration):
+            pass
+        for n, (v, b) in keep.items():
+            actors[n].node, actors[n].base = v, b
+        for r, b in chosen.items():
+            actors[r].base = b
+        current = with_strut(current, *life.ends)
 
 
 def _solve_now(name: str, life: Any, ex: Executor, actors: dict[str, Actor], gens: dict[str, Any],
