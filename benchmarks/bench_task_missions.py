@@ -27,7 +27,7 @@ from pathlib import Path
 from _common import RESULTS, atomic_write, machine, spread, versions
 
 ROOT = Path(__file__).resolve().parent.parent
-MISSIONS = ["sec5_mission.yaml", "walk_mission.yaml"]
+MISSIONS = ["sec5_mission.yaml", "walk_mission.yaml", "walk_handover_mission.yaml"]
 
 
 def _run(code: Path, mission: Path, out: Path) -> dict:

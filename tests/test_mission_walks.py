@@ -145,17 +145,7 @@ def test_install_walk_handover_walk_away_and_the_taker_installs(tmp_path):
     from trussmp.mission import load_mission, plan_mission
     from trussmp.mission.check import check_mission
 
-    def edit(d):
-        d["robots"] = [
-            {"name": "transfer", "robot": "transfer_robot.yaml", "start": 4,
-             "tasks": [{"pick": 0.99144, "depot": 3}, {"install": [3, 7]}, {"release": True}, {"move": 8},
-                       {"pick": 0.99144, "depot": 4}, {"handover": "assembly"}, {"move": 7}]},
-            {"name": "assembly", "robot": "assembly_robot.yaml", "start": 12,
-             "tasks": [{"handover": "transfer"}, {"install": [20, 13], "after": ["transfer", 6]},
-                       {"release": True}]}]
-        d["options"] = {"handover_samples": 60}
-
-    m = _copy(tmp_path, WALK, edit)
+    m = models_dir() / "walk_handover_mission.yaml"
     plan = plan_mission(load_mission(m))
     assert plan.found, plan.message
     out = tmp_path / "out"
