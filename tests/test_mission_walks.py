@@ -224,3 +224,49 @@ def test_a_first_move_with_after_walks_when_its_task_is_done(tmp_path):
     assert tj["route"][0] == 1 and tj["route"][-1] == 2
     released = max(e["t"] for e in doc["events"] if e["event"] == "release")
     assert min(s["t_start"] for s in tj["swings"]) >= released
+
+
+def test_consecutive_moves_are_one_walk_and_a_waiting_move_starts_another():
+    from trussmp.assembly.schedule import schedule
+    from trussmp.assembly.tasks import parse_tasks
+    from trussmp.robot import load_robot
+
+    truss = load_truss(models_dir() / "walk_truss.json")
+    spec = load_robot(models_dir() / "transfer_robot.yaml").spec
+    head = [{"pick": 0.99144, "depot": 12}, {"install": [20, 13]}, {"release": True}]
+    tail = [{"pick": 0.99144, "depot": 3}, {"install": [3, 7]}, {"release": True}]
+
+    def walks(moves):
+        ts = parse_tasks(head + moves + tail, "robots.t.tasks")
+        steps, lives = schedule({"t": ts}, ["t"], truss, {"t": spec}, {"t": "B"}, {"t": 8})
+        return [(s.index, s.nodes) for s in steps if s.kind == "walk"], lives
+
+    got, lives = walks([{"move": 21}, {"move": 4}])
+    assert got == [(3, (21, 4))]
+    assert lives["m1"].stands == {"t": 8} and lives["m2"].stands == {"t": 4}
+    assert not lives["m1"].after_walk and lives["m2"].after_walk
+    got, _ = walks([{"move": 21}, {"move": 4, "after": ["t", 2]}])
+    assert got == [(3, (21,)), (4, (4,))]
+
+
+def test_a_robot_walks_again_before_any_arm_motion(tmp_path):
+    """Two walks back to back (the second waits for the first: a walk of its own): the second starts with
+    the free gripper still on the node the first left, backs off it and walks on; checked from the files."""
+    from trussmp.mission import load_mission, plan_mission
+    from trussmp.mission.check import check_mission
+
+    def edit(d):
+        d["robots"][0]["tasks"][3:4] = [{"move": 21}, {"move": 4, "after": ["transfer", 3]}]
+
+    m = _copy(tmp_path, WALK, edit)
+    plan = plan_mission(load_mission(m))
+    assert plan.found, plan.message
+    out = tmp_path / "out"
+    plan.save(out)
+    check = check_mission(out)
+    assert check.ok, check.summary()
+    tj = json.loads((out / "transfer" / "trajectory.json").read_text())
+    assert tj["route"] == [8, 21, 4]
+    moved = [s for s in tj["swings"] if not s.get("let_go")]
+    assert [(s["holding_node"], s["from_node"], s["to_node"]) for s in moved] == [(8, None, 21), (21, 8, 4)]
+    assert len([s for s in tj["swings"] if s.get("let_go")]) == 2

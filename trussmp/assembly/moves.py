@@ -91,7 +91,7 @@ def plan_walk(truss: Truss, actor: Actor, nodes: list[int], others: list[Pose], 
                    int(traj.stance_node[-1]))
 
 
-def _refiner_from(base: np.ndarray, q: np.ndarray) -> Any:
+def _refiner_from(base: np.ndarray, q: np.ndarray, leaving: bool) -> Any:
     from ..motion.failures import START_BLOCKED, StepFailure
     from ..motion.refine import _Refiner
 
@@ -102,7 +102,10 @@ def _refiner_from(base: np.ndarray, q: np.ndarray) -> Any:
 
         def run(self) -> Any:
             self.start_at_approach, self.reached = False, 0
-            out = self._swing(1, "A", base, q, None, [])
+            if leaving:  # the free gripper still docked on route[0]: the gait goes on, backing off it
+                out = self._swing(2, "A", base, q, self.robot.dock_pose(q, "A", base)[:3, 2], [])
+            else:
+                out = self._swing(1, "A", base, q, None, [])
             if out is None and self.failure is None:
                 self.failure = StepFailure(self.route[0], self.route[1], START_BLOCKED,
                                            "no swing from the pose the robot stands in")
@@ -116,14 +119,17 @@ WALK_REPLANS = 8
 
 
 def plan_walk_from(truss: Truss, actor: Actor, q: np.ndarray, nodes: list[int], obstacles: list, taken: set[int],
-                   reach: tuple[float, float], margin: float, swing_checks: int, seed: int) -> Arrival | str:
+                   reach: tuple[float, float], margin: float, swing_checks: int, seed: int,
+                   leaving: int | None = None) -> Arrival | str:
     """A walk after arm tasks: ``actor`` docked on ``actor.node`` with gripper ``actor.stance`` at its
     fixed base ``actor.base``, its joints at ``q``, walks through ``nodes`` over ``truss`` (the structure
     as built so far); ``obstacles``: the other robots' bodies, the members they hold and the racked ones;
     ``taken``: ball heads the others grip. A* legs over the step graph refined from that very pose (the
     first swing starts from ``q``, collision-checked), a failing step removed and the route planned again
     (up to :data:`WALK_REPLANS` routes). A robot standing on gripper B is planned as its mirror image on
-    gripper A (:func:`trussmp.mission.motion.mirror_signs`). The reason if no walk is found."""
+    gripper A (:func:`trussmp.mission.motion.mirror_signs`). ``leaving``: the node the free gripper is
+    still docked on (a robot that walked and walks again before any arm motion): the first swing then
+    backs off it along its approach, as the gait does. The reason if no walk is found."""
     from ..mission.motion import mirror_signs, mirrored
     from ..motion.refine import _recursion_room, _trajectory
     from ..motion.swing import ompl_seeded
@@ -150,7 +156,8 @@ def plan_walk_from(truss: Truss, actor: Actor, q: np.ndarray, nodes: list[int], 
     scene = Scene(tr, actor.robot, margin)
     graph = build_step_graph(tr, *reach)
     removed: list[tuple[int, int]] = []
-    cls = _refiner_from(actor.base, q)
+    cls = _refiner_from(actor.base, q, leaving is not None)
+    head = [] if leaving is None else [leaving]
     gen = np.random.default_rng(seed)
     why = ""
     for _ in range(WALK_REPLANS):
@@ -166,11 +173,14 @@ def plan_walk_from(truss: Truss, actor: Actor, q: np.ndarray, nodes: list[int], 
             route += [int(v) for v in res.nodes[1:]]
         if len(route) < 2:
             return f"{who}: walks to node {actor.node}, where it stands"
+        route = head + route
         ref = cls(scene, actor.robot, tr, route, opts, gen)
         with ompl_seeded(int(gen.integers(1, 2**31 - 1))), _recursion_room(len(route)):
             swings = ref.run()
         if swings is not None:
             traj = _trajectory(swings, actor.robot, tr, route, opts, None, scene)
+            if head:  # the node it left is not a node of this walk (nor its first grip)
+                traj.route, traj.grips = route[1:], traj.grips[1:]
             break
         f = ref.failure
         why = str(f)[:120] if f is not None else "no swing"

@@ -239,7 +239,7 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
         if key not in cache:
             wseed = int(np.random.SeedSequence([seed, index[n], st.index]).generate_state(1)[0])
             cache[key] = plan_walk_from(ex.truss, a, ex.q[n], list(st.nodes), ex.obstacles(n), ex.taken(n),
-                                        mission.reach, mission.margin, o.swing_checks, wseed)
+                                        mission.reach, mission.margin, o.swing_checks, wseed, ex.leaving.get(n))
         got = cache[key]
         return got if isinstance(got, str) else copy.deepcopy(got)
 
