@@ -346,6 +346,10 @@ def _solve_now(name: str, life: Any, ex: Executor, actors: dict[str, Actor], gen
         if actors[r].node != node:
             raise Unsolvable(f"member {name}: robot {r!r} stands on node {actors[r].node}, not on node {node} "
                              "where its tasks of this member are")
+        try:  # after a walk the other gripper may be the free one
+            check_holdable(life.member, actors[r].robot.spec, actors[r].free)
+        except MemberError as exc:
+            raise Unsolvable(f"robot {r!r} on node {node} after its walk: {exc}") from None
     if name not in gens:
         here = {n: xyz[a.node] for n, a in actors.items()}
         search = SiteSearch(ex.truss, actors, here, mission.margin, rng, o.handover_samples)
