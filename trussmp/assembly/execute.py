@@ -3,8 +3,9 @@
 The executor of :func:`trussmp.assembly.taskplan.plan_task_mission` (what :func:`trussmp.plan_mission` calls
 for a mission whose robots carry ``tasks:``):
 
-1. the order of the steps and each member's life (:mod:`trussmp.assembly.schedule`), the leading moves of
-   one robot walked first (:mod:`trussmp.assembly.moves`);
+1. the order of the steps and each member's life (:mod:`trussmp.assembly.schedule`), the leading moves
+   walked first, one robot after the other (:mod:`trussmp.assembly.moves`); later moves are walk steps,
+   planned when they come from where the robot stands (:meth:`Executor.walk`);
 2. each life solved backwards, install -> handovers -> pick (:mod:`trussmp.assembly.sites`); a robot's
    base orientation on its ball head is chosen by the first life that needs it and kept;
 3. the steps played one at a time on one clock (the other robots docked and still, obstacles of the
@@ -89,6 +90,9 @@ class Segment:
     stance: list[str] | None = None
     node: list[int] | None = None
     base: np.ndarray | None = None
+    #: a walk: the robot's stance, node and base once it has arrived (the gripper that landed holds, the
+    #: other still touches the node it left), kept while it waits for its next motion
+    end: tuple[str, int, np.ndarray] | None = None
 
 
 @dataclass
@@ -106,7 +110,11 @@ class TaskRun:
     held: dict[str, dict[str, HeldMember]] = field(default_factory=dict)  # robot -> urdf name -> held
     makespan: float = 0.0
     stats: dict[str, Any] = field(default_factory=dict)
-    walks: dict[str, Any] = field(default_factory=dict)  # robot -> moves.Arrival
+    walks: dict[str, list[Any]] = field(default_factory=dict)  # robot -> its moves.Arrival, in time order
+    #: robot -> (stance, node, base) at time 0 (a robot that walks later stands elsewhere at the end)
+    initial: dict[str, tuple[str, int, np.ndarray]] = field(default_factory=dict)
+    q0: dict[str, np.ndarray] = field(default_factory=dict)  # robot -> joints at time 0 (no leading walk)
+    lead: set[str] = field(default_factory=set)  # robots whose first walk is their leading moves
 
     def to_dict(self) -> dict[str, Any]:
         """Fields added to mission.json: members, events, the task lists' solved lives, truss_after."""
@@ -127,10 +135,11 @@ class TaskRun:
         holds still while another moves)."""
         cur: dict[str, tuple[np.ndarray, str, int, np.ndarray]] = {}
         for n, a in self.actors.items():
-            w = self.walks.get(n)
-            assert a.q_stow is not None and a.base is not None
+            w = self.walks[n][0] if n in self.lead else None
+            g0, n0, b0 = self.initial.get(n, (a.stance, a.node, a.base))
+            assert a.q_stow is not None and b0 is not None
             cur[n] = (w.traj.q[0], w.traj.stance[0], int(w.traj.stance_node[0]), w.traj.base_pose[0]) \
-                if w is not None else (a.q_stow, a.stance, a.node, a.base)
+                if w is not None else (self.q0.get(n, a.q_stow), g0, n0, b0)
         ts: list[np.ndarray] = [np.array([0.0])]
         out: dict[str, dict[str, Any]] = {n: {"q": [c[0][None]], "stance": [c[1]], "node": [c[2]],
                                               "base": [c[3][None]]} for n, c in cur.items()}
@@ -149,7 +158,7 @@ class TaskRun:
                     out[n]["stance"] += list(st)
                     out[n]["node"] += [int(x) for x in nd]
                     out[n]["base"].append(bs)
-                    cur[n] = (s.q[-1], st[-1], int(nd[-1]), bs[-1])
+                    cur[n] = (s.q[-1], st[-1], int(nd[-1]), bs[-1]) if s.end is None else (s.q[-1], *s.end)
                 else:
                     out[n]["q"].append(np.repeat(c[0][None], k, 0))
                     out[n]["stance"] += [c[1]] * k
@@ -169,8 +178,16 @@ def _reach(robot: Any) -> float:
 
 class Executor:
     def __init__(self, truss: Truss, actors: dict[str, Actor], lives: dict[str, Life], depots: dict[str, Any],
-                 margin: float, swing: SwingOptions, seed: int) -> None:
+                 margin: float, swing: SwingOptions, seed: int, walker: Any = None) -> None:
         self.truss, self.actors, self.lives, self.margin, self.swing = truss, actors, lives, margin, swing
+        #: plans a walk step: (executor, step) -> moves.Arrival or the reason (trussmp.assembly.taskplan)
+        self.walker = walker
+        self.walks: list[Any] = []
+        #: robot -> the life that chose its base (a robot that has not walked yet)
+        self.base_life: dict[str, str] = {}
+        #: robot -> (stance, node, base) and joints at time 0 (set by the planner before the first step)
+        self.initial: dict[str, tuple[str, int, np.ndarray]] = {}
+        self.q0: dict[str, np.ndarray] = {}
         self.rng = np.random.default_rng(seed)
         self.q = {n: np.asarray(a.q_stow, float) for n, a in actors.items()}
         self.holding: dict[str, HeldMember | None] = {n: None for n in actors}
@@ -217,7 +234,10 @@ class Executor:
     def _append(self, n: str, mo: Motion, label: str) -> tuple[float, float]:
         self.leaving.pop(n, None)
         t0 = self.clock
-        self.segments.append(Segment(n, mo.kind, label, t0 + mo.t, mo.q, mo.method))
+        a = self.actors[n]
+        k = len(mo.t)
+        self.segments.append(Segment(n, mo.kind, label, t0 + mo.t, mo.q, mo.method, [a.stance] * k, [a.node] * k,
+                                     np.repeat(np.asarray(a.base, float)[None], k, 0)))
         self.clock = t0 + float(mo.t[-1])
         self.q[n] = mo.q[-1].copy()
         return t0, self.clock
@@ -242,7 +262,52 @@ class Executor:
         self.holding[n] = None
 
     # ---- the steps ---------------------------------------------------------------------------------
+    def taken(self, n: str) -> set[int]:
+        """Ball heads the robots other than ``n`` grip: their stand nodes, and a node a robot that walked
+        still touches with its other gripper."""
+        out: set[int] = set()
+        for o, a in self.actors.items():
+            if o != n:
+                out.add(a.node)
+                if o in self.leaving:
+                    out.add(self.leaving[o])
+        return out
+
+    def walk(self, step: Step) -> None:
+        """A walk after arm tasks: planned by ``walker`` from where the robot is, its samples a segment
+        (stance, node and base per sample), the robot's stance, node, base and stowed pose its arrival's."""
+        n = step.robot
+        taken = self.taken(n)
+        for v in step.nodes:
+            if v in taken:
+                raise Unsolvable(f"robot {n!r}: no walk to node {v} (another robot grips that ball head)")
+        arr = self.walker(self, step)
+        if isinstance(arr, str):
+            life = self.base_life.get(n)
+            if life is not None and not any(w.name == n for w in self.walks) and n not in self.leaving:
+                # its base on this ball head was chosen by that life: another site may let it walk
+                raise MotionFailed(arr, life)
+            raise Unsolvable(arr)
+        tr = arr.traj
+        arr.t0 = self.clock
+        self.leaving.pop(n, None)
+        self.segments.append(Segment(n, "walk", f"task {step.index} (walk)", tr.t - tr.t[0] + self.clock, tr.q,
+                                     "refined", list(tr.stance), [int(v) for v in tr.stance_node], tr.base_pose,
+                                     (arr.stance, arr.node, arr.base)))
+        self.clock += float(tr.t[-1] - tr.t[0])
+        a = self.actors[n]
+        a.stance, a.node, a.base = arr.stance, arr.node, arr.base
+        self.q[n] = arr.q.copy()
+        self.leaving[n] = arr.leaving
+        a.q_stow = SiteSearch(self.truss, self.actors, {}, self.margin, self.rng)._stow(a, arr.base)
+        if a.q_stow is None:
+            raise Unsolvable(f"robot {n!r}: no collision-free stowed pose on node {a.node} after its walk")
+        self.walks.append(arr)
+
     def run(self, step: Step) -> None:
+        if step.kind == "walk":
+            self.walk(step)
+            return
         life = self.lives[step.member]
         self.member = step.member
         m = life.member
