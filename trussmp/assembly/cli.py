@@ -1,6 +1,7 @@
 """``trussmp assemble``: plan an assembly sequence and write its folder (all of it, or nothing).
 
-Exit 0 (plan written), 2 (bad input), 3 (no plan; the reason is printed).
+Exit 0 (plan written), 2 (bad input), 3 (no plan; the reason is printed). A plan that installs a
+subset (the rest refused, each with its reason) is written only with ``--partial``.
 """
 
 from __future__ import annotations
@@ -73,10 +74,12 @@ def _cmd_assemble(args: argparse.Namespace) -> int:
     out_dir = Path(args.out).absolute()
     if not (out_dir / "assembly.json").is_file():  # a previous assembly folder is replaced whole
         out_dir = check_output_dir(args.out)
-    opts = AssemblyOptions(max_member_m=args.max_member)
-    plan = plan_assembly(AssemblyProblem(start, target, depot, starts, args.robot or "default", base), opts)
+    opts = AssemblyOptions(max_member_m=args.max_member, carry=args.carry, handover_s=args.handover_s,
+                           pick_range_m=args.pick_range, handover_range_m=args.handover_range)
+    problem = AssemblyProblem(start, target, depot, starts, args.robot or "default", base)
+    plan = plan_assembly(problem, opts)
     d = plan.to_dict()
-    if not plan.found:
+    if not (plan.found or (args.partial and plan.status == "PARTIAL")):
         if args.json:
             sys.stdout.write(dumps_strict(d | {"time_s": plan.time_s}) + "\n")
         else:
@@ -84,6 +87,10 @@ def _cmd_assemble(args: argparse.Namespace) -> int:
         return 3
     assert plan.truss_after is not None
     with AtomicDirectory(out_dir) as tmp:
+        if plan.carry == "relay":  # executable task lists (a stowed plan's robots walk holding members)
+            from .export import write_mission
+
+            d["export"] = write_mission(Path(tmp), plan, problem)
         atomic_write_text(Path(tmp) / "assembly.json", dumps_strict(d, indent=1) + "\n")
         save_truss(plan.truss_after, Path(tmp) / "truss_after.json")
         from ..planfolder import same_truss
@@ -94,9 +101,13 @@ def _cmd_assemble(args: argparse.Namespace) -> int:
         sys.stdout.write(dumps_strict(d | {"out": str(out_dir), "time_s": plan.time_s}) + "\n")
     else:
         lb = plan.lower_bound["bound"]
-        print(f"{len(plan.installs)} members installed by {len(starts)} robot(s); makespan {plan.makespan:.1f} s, "
-              f"lower bound {lb:.1f} s ({plan.makespan / lb:.3f} x); planned in {plan.time_s:.1f} s")
-        print(f"wrote {out_dir}/: assembly.json, truss_after.json")
+        print(f"{len(plan.installs)} members installed by {len(starts)} robot(s) ({plan.carry}); makespan "
+              f"{plan.makespan:.1f} s, lower bound {lb:.1f} s ({plan.makespan / lb:.3f} x); "
+              f"planned in {plan.time_s:.1f} s")
+        for r in plan.refused:
+            print(f"refused {r['member'][0]}-{r['member'][1]}: {r['reason']}")
+        files = "assembly.json, truss_after.json" + (", mission.yaml, mission_truss.json" if "export" in d else "")
+        print(f"wrote {out_dir}/: {files}")
     return 0
 
 
@@ -110,6 +121,16 @@ def register(sub: Any) -> None:
     a.add_argument("--robot", default=None, help="robot module file (default: the default robot)")
     a.add_argument("--base", default=None, help="ball heads fixed to the ground, A,B,... (default: every one in place)")
     a.add_argument("--max-member", type=float, default=None, help="longest member a gripper holds (m)")
+    a.add_argument("--carry", choices=("relay", "stowed"), default="relay",
+                   help="relay (default): members pass between standing robots, no robot steps holding one; "
+                        "stowed: a robot walks with the member stowed on its body (not the shipped robots)")
+    a.add_argument("--handover-s", type=float, default=4.0, help="time of one handover at route level (s)")
+    a.add_argument("--pick-range", type=float, default=None,
+                   help="stand node to racked member centre (m; default: calibrated from the robot's reach)")
+    a.add_argument("--handover-range", type=float, default=None,
+                   help="giver's node to taker's node (m; default: calibrated from the robot's reach)")
+    a.add_argument("--partial", action="store_true",
+                   help="write a plan that installs a subset, the rest refused with reasons (exit 0)")
     a.add_argument("--out", required=True, help="output folder")
     a.add_argument("--json", action="store_true", help="print one JSON object")
     a.set_defaults(func=_cmd_assemble)

@@ -85,3 +85,20 @@ def plan_legs(st: Structure, me: str, x: int, depot: int, stand: int, t0: float,
     if start is None:
         return None
     return legs, pick, (start, start + o.install_s)
+
+
+def plan_leg(st: Structure, me: str, frm: int, goal: int, t: float, res: dict[int, list[tuple[float, float, str]]],
+             o: AssemblyOptions, stats: dict[str, int]) -> tuple[list[int], float, dict[int, list]] | None:
+    """One empty-handed SIPP leg ``frm`` -> ``goal`` from time ``t`` against every ball head another robot grips
+    (``res``); (nodes, arrival, occupancy on the common clock) or None. The goal stays free for good."""
+    if frm == goal:
+        return [goal], t, {}
+    cons = intervals_to_cons(res, me, t, st.idx)
+    stats["sipp_calls"] += 1
+    r = st.sipp.plan(st.idx[frm], st.idx[goal], cons, max_expansions=o.sipp_expansions)
+    if r.route is None:
+        return None
+    t_arr = t + r.route.finish
+    occ = {st.ids[v]: [(lo + t, min(hi + t, t_arr)) for lo, hi in iv if lo + t < t_arr]
+           for v, iv in r.route.occupancy().items()}
+    return [st.ids[v] for v in r.route.nodes], t_arr, occ

@@ -1,0 +1,148 @@
+"""An assembly plan as a mission file (``trussmp.mission/1`` with task lists) that ``trussmp mission`` executes.
+
+The relay plan's timed tasks become each robot's ordered ``tasks:`` list in the task vocabulary of
+:mod:`trussmp.assembly.tasks`:
+
+* a walk -> ``{move: NODE}`` (the executor plans its own route to the node);
+* a pick -> ``{pick: LENGTH, depot: NODE}`` (the member's length in m: the executor names members by length);
+* a handover -> ``{handover: PARTNER}`` on both robots' lists;
+* an install -> ``{install: [A, B]}``, then ``{release: true}``.
+
+Order: every robot's list is in the plan's time order; a pick or an install gets ``after: [ROBOT, INDEX]``,
+the pick or install of another robot that starts last before it in the plan (so the executor, which
+plays one arm task at a time, keeps the plan's order of picks at the one rack and of installs, which a
+member bringing a ball head needs); handovers synchronise by themselves and moves wait for nothing.
+
+The mission's truss is the starting structure. A member that brings a new ball head has no task in
+this vocabulary (an install is between two ball heads in place): those ball heads are written into
+the mission's truss from the start (``ball_heads_in_advance`` in the plan's ``export`` record), which
+the executor then sees as ball heads without struts before their member arrives. A plan whose members
+all join ball heads in place is exported exactly.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..truss import Truss
+
+MISSION_FILE = "mission.yaml"
+TRUSS_FILE = "mission_truss.json"
+
+
+def mission_truss(start: Truss, target: Truss, installs: list[Any]) -> tuple[Truss, list[int]]:
+    """The truss the exported mission plans on: the start plus every ball head the installs bring (no struts)."""
+    have = set(start.node_ids.tolist())
+    brought = sorted({int(i.new_node) for i in installs if i.new_node is not None} - have)
+    ids = np.array(sorted(have | set(brought)), dtype=np.int64)
+    t = Truss(ids, target.xyz[target.indices(ids)], start.struts.copy(), target.node_radius, target.strut_radius,
+              target.obstacles, frozenset(b for b in target.blocked_nodes if b in set(ids.tolist())),
+              name=f"{start.name}_mission", units=target.units, note=target.note)
+    return t, brought
+
+
+def task_lists(plan: Any) -> dict[str, list[dict[str, Any]]]:
+    """Each robot's tasks in the mission file's vocabulary, with ``after`` dependencies (module docstring)."""
+    out: dict[str, list[dict[str, Any]]] = {r: [] for r in plan.tasks}
+    arm: list[tuple[float, int, str, int]] = []  # (start, order, robot, index) of picks and installs
+    seq = 0
+    for r, ts in plan.tasks.items():
+        for t in ts:
+            k = t["task"]
+            if k == "move":
+                out[r].append({"move": int(t["nodes"][-1])})
+            elif k == "pick":
+                out[r].append({"pick": round(float(t["length"]), 6), "depot": int(t["depot"])})
+            elif k == "handover":
+                out[r].append({"handover": t["partner"]})
+            elif k == "install":
+                out[r].append({"install": [int(x) for x in t["between"]]})
+            elif k == "release":
+                out[r].append({"release": True})
+            else:  # pragma: no cover - the planner writes no other kind
+                raise ValueError(f"unknown task kind {k!r}")
+            if k in ("pick", "install"):
+                arm.append((float(t["t"][0]), seq, r, len(out[r]) - 1))
+            seq += 1
+    arm.sort()
+    for j, (t0, _s, r, i) in enumerate(arm):
+        for t1, _s1, r1, i1 in reversed(arm[:j]):
+            if t1 < t0 - 1e-9 and r1 != r:
+                out[r][i]["after"] = [r1, i1]
+                break
+            if t1 < t0 - 1e-9:  # its own earlier task comes first anyway (list order)
+                break
+    return out
+
+
+def mission_document(plan: Any, starts: dict[str, int], robot: str, seed: int = 1) -> dict[str, Any]:
+    """The ``trussmp.mission/1`` document (``robot``: ``default`` or the module file's name in the folder)."""
+    lists = task_lists(plan)
+    return {"format": "trussmp.mission/1", "name": "assembly", "truss": TRUSS_FILE, "seed": seed,
+            "robots": [{"name": r, "robot": robot, "start": int(starts[r]), "holding": "A", "tasks": lists[r]}
+                       for r in plan.robots if lists.get(r)],
+            "options": {"handover_samples": 60}}
+
+
+def mission_yaml(doc: dict[str, Any]) -> str:
+    """The mission document as YAML, one task per line (``- {pick: 0.99144, depot: 6, after: [r2, 3]}``)."""
+    import json
+    import re
+
+    def flow(v: Any) -> str:
+        if isinstance(v, dict):
+            return "{" + ", ".join(f"{k}: {flow(x)}" for k, x in v.items()) + "}"
+        if isinstance(v, list):
+            return "[" + ", ".join(flow(x) for x in v) + "]"
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str) and re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.-]*", v) and v not in ("true", "false",
+                                                                                              "null", "yes", "no"):
+            return v
+        return json.dumps(v)
+
+    lines = ["# The assembly plan's task lists as a mission: trussmp mission mission.yaml --out DIR",
+             "# (written by trussmp assemble; docs/assembly-planning.md, \"Executable task lists\")"]
+    for k, v in doc.items():
+        if k != "robots":
+            lines.append(f"{k}: {flow(v)}")
+    lines.append("robots:")
+    for r in doc["robots"]:
+        lines.append(f"  - name: {flow(r['name'])}")
+        for k in ("robot", "start", "holding"):
+            lines.append(f"    {k}: {flow(r[k])}")
+        lines.append("    tasks:")
+        lines += [f"      - {flow(t)}" for t in r["tasks"]]
+    return "\n".join(lines) + "\n"
+
+
+def write_mission(folder: Path, plan: Any, problem: Any, seed: int = 1) -> dict[str, Any]:
+    """Write ``mission.yaml``, its truss and (for a robot module file) a copy of it into ``folder``;
+    returns the ``export`` record for assembly.json."""
+    import shutil
+
+    from ..files import atomic_write_text
+    from ..truss import save_truss
+
+    truss, brought = mission_truss(problem.start, problem.target, plan.installs)
+    save_truss(truss, folder / TRUSS_FILE)
+    robot = "default"
+    if problem.robot != "default":
+        robot = Path(problem.robot).name
+        shutil.copyfile(problem.robot, folder / robot)
+    starts = dict(zip(plan.robots, problem.robot_starts, strict=True))
+    doc = mission_document(plan, starts, robot, seed)
+    atomic_write_text(folder / MISSION_FILE, mission_yaml(doc))
+    lists = {r["name"]: r["tasks"] for r in doc["robots"]}
+    late = sorted(r for r, ts in lists.items() if any("move" in t and any("move" not in u for u in ts[:i])
+                                                      for i, t in enumerate(ts)))
+    return {"mission": MISSION_FILE, "truss": TRUSS_FILE, "ball_heads_in_advance": brought,
+            "robots_moving_after_arm_tasks": late,
+            "robots_without_tasks": sorted(r for r in plan.robots if r not in lists)}
+
+
+__all__ = ["MISSION_FILE", "TRUSS_FILE", "mission_document", "mission_truss", "mission_yaml", "task_lists",
+           "write_mission"]

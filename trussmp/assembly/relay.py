@@ -1,0 +1,86 @@
+"""Relay chains at route level: which stands pick from the rack, which hand a member over, which install it.
+
+A biped steps by docking one gripper and swinging the other, so a gripper that holds a member
+cannot step. A member therefore travels from the rack to its seat along a chain of robots
+standing still: the *picker* stands docked on a ball head within ``pick_m`` of the racked member's
+centre (the depot node's centre + the rack offset, as :func:`trussmp.assembly.execute._depot_pose`
+places it), each later robot stands within ``handover_m`` of the one before it (node centre to
+node centre), and the last one, the *installer*, stands within the reach of both ends of the
+member (the stand rule of every install). A chain of one robot picks and installs from one stand.
+No stand of a chain is the depot's ball head or one the member seats on, and no two are alike.
+
+The ranges are route-level stand-ins for the joint-level site search
+(:class:`trussmp.assembly.sites.SiteSearch`); their defaults are calibrated against it on the paper
+truss (``benchmarks/calibrate_relay_ranges.py``, docs/assembly-planning.md).
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+#: default rack offset from the depot node's centre (m), as the task executor's ``TaskOptions.depot_offset``
+RACK_OFFSET = (0.0, 0.0, 0.3)
+#: calibrated defaults as fractions of the robot's step reach (1.545 m for the default robot)
+PICK_RANGE_OF_REACH = 1.0
+HANDOVER_RANGE_OF_REACH = 1.0
+
+
+@dataclass(frozen=True)
+class RelayRanges:
+    """``pick_m``: stand node to racked member centre; ``handover_m``: giver's node to taker's node (m)."""
+
+    pick_m: float
+    handover_m: float
+    rack: tuple[float, float, float]
+
+
+class RelayGeometry:
+    """Pick stands and the handover graph over the target's ball heads (positions fixed, sets filtered later)."""
+
+    def __init__(self, pos: dict[int, np.ndarray], depot: int, ranges: RelayRanges) -> None:
+        self.pos, self.depot, self.ranges = pos, depot, ranges
+        rack = np.asarray(ranges.rack, float)
+        ids = sorted(pos)
+        self.pick = frozenset(n for n in ids if n != depot
+                              and float(np.linalg.norm(pos[n] - rack)) <= ranges.pick_m + 1e-9)
+        self.adj: dict[int, list[int]] = {
+            n: [v for v in ids if v != n and v != depot
+                and float(np.linalg.norm(pos[n] - pos[v])) <= ranges.handover_m + 1e-9] for n in ids}
+
+    def chains(self, nodes: Iterable[int], exclude: set[int], installs: set[int], max_len: int,
+               prefer: set[int] = frozenset()) -> dict[int, tuple[int, ...]]:
+        """For every install stand reachable by a chain of at most ``max_len`` stands: the chain (picker
+        first), fewest stands first, then most stands in ``prefer`` (where robots stand now), then node ids.
+        ``nodes``: ball heads in place; ``exclude``: never a stand (the depot, the member's ends)."""
+        ok = set(nodes) - exclude - {self.depot}
+        best: dict[int, tuple] = {}
+        heap: list[tuple[int, int, tuple[int, ...]]] = []
+        for s in sorted(self.pick & ok):
+            heapq.heappush(heap, (1, 0 if s in prefer else 1, (s,)))
+        out: dict[int, tuple[int, ...]] = {}
+        while heap:
+            hops, miss, path = heapq.heappop(heap)
+            v = path[-1]
+            if v in best:
+                continue
+            best[v] = (hops, miss)
+            if v in installs:
+                out[v] = path
+            if hops >= max_len:
+                continue
+            for w in self.adj[v]:
+                if w in ok and w not in best and w not in path:
+                    heapq.heappush(heap, (hops + 1, miss + (0 if w in prefer else 1), (*path, w)))
+        return out
+
+    def hops_needed(self, nodes: Iterable[int], exclude: set[int], installs: set[int]) -> int | None:
+        """Fewest stands of any chain to an install stand (no limit on the team), or None."""
+        got = self.chains(nodes, exclude, installs, max_len=len(self.pos))
+        return min((len(c) for c in got.values()), default=None)
+
+
+__all__ = ["HANDOVER_RANGE_OF_REACH", "PICK_RANGE_OF_REACH", "RACK_OFFSET", "RelayGeometry", "RelayRanges"]
