@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 import trussmp as tm
 from trussmp.assembly.insertion import InstalledScene, member_sweep
 from trussmp.assembly.problem import _components
-from trussmp.assembly.sequence import AssemblyProblem, plan_assembly
+from trussmp.assembly.sequence import AssemblyOptions, AssemblyProblem, plan_assembly
 from trussmp.assembly.stock import AssemblyInputError, Depot
 from trussmp.assembly.tasks import check_task_lists, parse_tasks, plan_tasks_as_lists
 from trussmp.truss import Truss, save_truss
@@ -100,10 +100,10 @@ def paper_two():
     ids = [n for n in paper.node_ids.tolist() if n <= 12]
     start = Truss(np.array(ids), paper.xyz[paper.indices(ids)], name="base")
     problem = AssemblyProblem(start, paper, Depot(6), (2, 5))
-    return problem, plan_assembly(problem)
+    return problem, plan_assembly(problem, AssemblyOptions(carry="stowed"))
 
 
-def test_paper_truss_from_its_bottom_ball_heads(paper_two):
+def test_paper_truss_from_its_bottom_ball_heads_stowed(paper_two):
     problem, plan = paper_two
     assert plan.found, plan.reason
     _check_sequence(problem, plan)

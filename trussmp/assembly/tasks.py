@@ -142,6 +142,7 @@ def check_task_lists(tasks: dict[str, tuple[Task, ...]], xyz: dict[int, Any], ki
                 if not any(u.kind == "handover" and u.partner == r for u in tasks[t.partner]):
                     raise AssemblyInputError(f"{w}.handover: robot {t.partner[:30]!r} lists no handover "
                                              f"with {r[:30]!r}")
+                held = None  # given away, or taken from the partner (whose pick this list does not follow)
             elif t.kind == "install" and t.between is not None:
                 a, b = t.between
                 d = float(np.linalg.norm(np.asarray(xyz[a]) - np.asarray(xyz[b])))
