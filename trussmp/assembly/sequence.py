@@ -548,37 +548,42 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
         del remaining[m.key]
         return True
 
-    def relay_step_aside(st: Structure, skip: set[str]) -> str | None:
-        """A robot standing on a ball head a member still to come seats on (or the only one left) steps to
-        the nearest ball head none of them needs, once its relay is over."""
-        needed = {depot.node} | {n for m in remaining.values() for n in m.key}
-        for r in sorted(names, key=lambda r: (max(tfree[r], hold[r]), names.index(r))):
-            x = rpos[r]
-            if r in skip or x not in needed:
-                continue
-            others = {rpos[w] for w in names if w != r}
-            spots = sorted((n for n in st.ids if n not in needed and n not in others),
-                           key=lambda n: (st.travel(x, n), n))
-            for n in spots:
-                if st.travel(x, n) >= INF:
-                    break
-                t_go = max(tfree[r], hold[r])
-                resv = {k: list(v) for k, v in res.items()}
-                resv[x] = [iv for iv in resv.get(x, []) if not (iv[2] == r and iv[1] >= INF)] + [(since[r], t_go, r)]
-                leg = plan_leg(st, r, x, n, t_go, resv, o, stats)
-                if leg is None:
+    def relay_step_aside(st: Structure, skip: set[str], tried: list[tuple[int, int]]) -> str | None:
+        """A robot standing on a ball head a member tried now seats on steps, once its relay is over, to the
+        nearest ball head no member still to come seats on (failing that: none of the first three tried, or
+        of the first one)."""
+        blockers = {n for key in tried for n in key}
+        every = {depot.node} | {n for m in remaining.values() for n in m.key}
+        tiers = [every, {n for key in tried[:3] for n in key} | {depot.node}, set(tried[0]) | {depot.node}]
+        for avoid in tiers:
+            for r in sorted(names, key=lambda r: (max(tfree[r], hold[r]), names.index(r))):
+                x = rpos[r]
+                if r in skip or x not in blockers:
                     continue
-                route, t_arr, occ = leg
-                for node, ivs in occ.items():
-                    for lo, hi in ivs:
-                        resv.setdefault(node, []).append((lo, hi, r))
-                resv.setdefault(n, []).append((t_arr, INF, r))
-                res.clear()
-                res.update(resv)
-                relay_tasks[r].append({"task": "move", "nodes": route, "t": [t_go, t_arr]})
-                rpos[r], since[r], tfree[r], hold[r] = n, t_arr, t_arr, t_arr
-                stats["step_asides"] = stats.get("step_asides", 0) + 1
-                return r
+                others = {rpos[w] for w in names if w != r}
+                spots = sorted((n for n in st.ids if n not in avoid and n not in others),
+                               key=lambda n: (st.travel(x, n), n))
+                for n in spots:
+                    if st.travel(x, n) >= INF:
+                        break
+                    t_go = max(tfree[r], hold[r])
+                    resv = {k: list(v) for k, v in res.items()}
+                    resv[x] = [iv for iv in resv.get(x, []) if not (iv[2] == r and iv[1] >= INF)] + \
+                        [(since[r], t_go, r)]
+                    leg = plan_leg(st, r, x, n, t_go, resv, o, stats)
+                    if leg is None:
+                        continue
+                    route, t_arr, occ = leg
+                    for node, ivs in occ.items():
+                        for lo, hi in ivs:
+                            resv.setdefault(node, []).append((lo, hi, r))
+                    resv.setdefault(n, []).append((t_arr, INF, r))
+                    res.clear()
+                    res.update(resv)
+                    relay_tasks[r].append({"task": "move", "nodes": route, "t": [t_go, t_arr]})
+                    rpos[r], since[r], tfree[r], hold[r] = n, t_arr, t_arr, t_arr
+                    stats["step_asides"] = stats.get("step_asides", 0) + 1
+                    return r
         return None
 
     def relay_loop() -> None:
@@ -618,7 +623,7 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
                     refused[m.key] = why
                 return
             stats["waits"] += 1
-            moved = relay_step_aside(st, stepped)
+            moved = relay_step_aside(st, stepped, [c[2] for c, _sw in ordered])
             if moved is None:
                 for c, _sw in ordered:
                     refused[c[2]] = "no relay's walks or seat found: the other robots' stands are in the way"
