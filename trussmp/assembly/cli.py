@@ -83,7 +83,9 @@ def _cmd_assemble(args: argparse.Namespace) -> int:
         if args.json:
             sys.stdout.write(dumps_strict(d | {"time_s": plan.time_s}) + "\n")
         else:
-            print(f"status {plan.status}: {plan.reason}")
+            partial = plan.status == "PARTIAL"
+            hint = f" ({len(plan.installs)} could go in: --partial writes that plan)" if partial else ""
+            print(f"status {plan.status}: {plan.reason}{hint}")
         return 3
     assert plan.truss_after is not None
     with AtomicDirectory(out_dir) as tmp:

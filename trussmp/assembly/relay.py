@@ -52,7 +52,7 @@ class RelayGeometry:
                 and float(np.linalg.norm(pos[n] - pos[v])) <= ranges.handover_m + 1e-9] for n in ids}
 
     def chains(self, nodes: Iterable[int], exclude: set[int], installs: set[int], max_len: int,
-               prefer: set[int] = frozenset()) -> dict[int, tuple[int, ...]]:
+               prefer: set[int] | frozenset[int] = frozenset()) -> dict[int, tuple[int, ...]]:
         """For every install stand reachable by a chain of at most ``max_len`` stands: the chain (picker
         first), fewest stands first, then most stands in ``prefer`` (where robots stand now), then node ids.
         ``nodes``: ball heads in place; ``exclude``: never a stand (the depot, the member's ends)."""

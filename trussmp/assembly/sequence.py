@@ -597,7 +597,8 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
             st = structure(nodes)
             stats["structures"] = len(cache)
             cands = relay_candidates(nodes, st)
-            ordered, deferred = [], []
+            ordered: list[tuple[tuple, tuple]] = []
+            deferred: list[tuple[tuple, tuple]] = []
             for c in cands:
                 sw = free_sweep(c[5], c[3][-1])
                 if sw[0] is None:
