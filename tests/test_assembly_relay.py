@@ -288,3 +288,20 @@ def test_a_one_member_relay_exported_is_planned_and_checked_at_joint_level(tmp_p
     after = tm.load_truss(tmp_path / "run" / "truss_after.json")
     assert {tuple(sorted(map(int, e))) for e in after.struts.tolist()} == \
         {tuple(sorted(map(int, e))) for e in MODELS.struts.tolist()}
+
+
+def test_a_partial_plan_is_written_only_when_asked(tmp_path):
+    base = tmp_path / "base.json"
+    save_truss(_base(), base)
+    args = ["assemble", "--truss", str(base), "--target", "paper", "--depot", "1", "--robots", "1"]
+    r = _cli(*args, "--out", str(tmp_path / "no"))
+    assert r.returncode == 3 and "--partial" in r.stdout and not (tmp_path / "no").exists()
+    r = _cli(*args, "--out", str(tmp_path / "yes"), "--partial", "--json")
+    assert r.returncode == 0, r.stderr
+    import json
+
+    doc = json.loads((tmp_path / "yes" / "assembly.json").read_text())
+    assert doc["status"] == "PARTIAL" and doc["carry"] == "relay"
+    assert len(doc["installs"]) + len(doc["refused"]) == 55 and all(x["reason"] for x in doc["refused"])
+    after = tm.load_truss(tmp_path / "yes" / "truss_after.json")
+    assert len(after.struts) == len(doc["installs"])
