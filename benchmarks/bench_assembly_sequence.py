@@ -33,6 +33,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--robots", default="1,2,3,4,6")
     ap.add_argument("--stowed", default="1,2,4", help="teams also planned with the stowed model ('' for none)")
+    ap.add_argument("--solo", default="2,4", help="teams also planned as relays with solo installs allowed")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     paper = tm.load_truss("paper")
@@ -43,13 +44,14 @@ def main() -> None:
                   key=lambda i: (round(float(np.linalg.norm(paper.xyz[paper.index(i)] - at)), 9), i))
     rows = []
     runs = [(int(x), "relay") for x in args.robots.split(",") if x]
+    runs += [(int(x), "relay, solo allowed") for x in args.solo.split(",") if x]
     runs += [(int(x), "stowed") for x in args.stowed.split(",") if x]
     for k, carry in runs:
         times, plan = [], None
+        opts = AssemblyOptions(carry=carry.split(",")[0], solo="allowed" if "solo" in carry else "alone")
         for _ in range(args.repeats):
             t0 = time.perf_counter()
-            plan = plan_assembly(AssemblyProblem(start, paper, Depot(DEPOT), tuple(near[:k])),
-                                 AssemblyOptions(carry=carry))
+            plan = plan_assembly(AssemblyProblem(start, paper, Depot(DEPOT), tuple(near[:k])), opts)
             times.append(time.perf_counter() - t0)
         assert plan is not None
         lb = plan.lower_bound
@@ -81,8 +83,11 @@ def main() -> None:
         "centre). Default robot, its reach (1.545 m) for the step graph and the stand distance; pick 4 s, handover",
         "4 s, install 4 s stroke + 2 s seat + 1 s release. Relay: no robot steps while it holds a member (pick range",
         f"{ranges[0]:.3f} m stand to racked member, handover range {ranges[1]:.3f} m stand to stand, the calibrated",
-        "defaults: docs/assembly-planning.md). Stowed: the earlier model, a robot walking with the member stowed on",
-        "its body; not executable by the shipped bipeds, kept for comparison.",
+        "defaults: docs/assembly-planning.md); a robot picks and installs a member alone only when it is the whole",
+        "team (the site search solves a quarter of such lives, most relays of two), \"solo allowed\" lifts that.",
+        "Stowed: the earlier model, a robot walking with the member stowed on its body; not executable by the",
+        "shipped bipeds, kept for comparison. \"handovers (longest relay)\": handovers in the plan, most robots",
+        "in one member's chain.",
         "",
         "| robots | carry | starts | status | installed | handovers (longest relay) | makespan (s) | lower bound (s) "
         "| work / depot / chain bound (s) | makespan / bound | planning (s, median [min, max]) | SIPP calls | waits "
@@ -90,7 +95,7 @@ def main() -> None:
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        ho = f"{r['handovers']} ({r['longest_relay']})" if r["carry"] == "relay" else "-"
+        ho = f"{r['handovers']} ({r['longest_relay']})" if r["carry"].startswith("relay") else "-"
         lines.append(f"| {r['robots']} | {r['carry']} | {r['starts']} | {r['status']} | {r['installed']} | {ho} | "
                      f"{r['makespan_s']:.1f} | "
                      f"{r['bound_s']:.1f} | {r['work_s']:.1f} / {r['depot_s']:.1f} / {r['chain_s']:.1f} | "

@@ -74,12 +74,13 @@ def lower_bound(problem: AssemblyProblem, members: list[NewMember], o: AssemblyO
 
 
 def relay_lower_bound(problem: AssemblyProblem, members: list[NewMember], o: AssemblyOptions, reach: float,
-                      vmax: float, geo: RelayGeometry) -> dict[str, float]:
+                      vmax: float, geo: RelayGeometry, min_len: int = 1) -> dict[str, float]:
     """Lower bounds (s) on the makespan of installing ``members`` by relays (no robot steps while it holds
     one), on the target's ball heads and step graph (more ball heads never lengthen a route nor a chain):
 
     * ``work``: member ``m`` keeps robots busy at least pick + install + 2 x handover x (h(m) - 1), h(m)
-      the fewest stands of any chain to a stand of it; the team shares it: ``sum / robots``;
+      the fewest stands of any chain to a stand of it (at least ``min_len``); the team shares it:
+      ``sum / robots``;
     * ``depot``: no pick before a robot reaches a pick stand (``first``, the fastest from the starts),
       the picks at the one rack are serial, and after the last one its member still needs its
       handovers and its install;
@@ -97,8 +98,8 @@ def relay_lower_bound(problem: AssemblyProblem, members: list[NewMember], o: Ass
     for m in members:
         ins = {s for s in nodes if s not in (m.a, m.b, depot.node)
                and max(np.linalg.norm(pos[s] - pos[m.a]), np.linalg.norm(pos[s] - pos[m.b])) <= reach + 1e-9}
-        h = geo.hops_needed(nodes, {m.a, m.b}, ins)
-        hops.append(1 if h is None else h)
+        h = geo.hops_needed(nodes, {m.a, m.b}, ins, min_len)
+        hops.append(min_len if h is None else h)
     total = sum(o.pick_s + o.install_s + 2.0 * o.handover_s * (h - 1) for h in hops)
     work = total / k
     first = min((0.0 if s in geo.pick else min((st.travel(s, p) for p in geo.pick if p in st.idx), default=INF))

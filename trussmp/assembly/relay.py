@@ -24,9 +24,12 @@ import numpy as np
 
 #: default rack offset from the depot node's centre (m), as the task executor's ``TaskOptions.depot_offset``
 RACK_OFFSET = (0.0, 0.0, 0.3)
-#: calibrated defaults as fractions of the robot's step reach (1.545 m for the default robot)
-PICK_RANGE_OF_REACH = 1.0
-HANDOVER_RANGE_OF_REACH = 1.0
+#: calibrated defaults as fractions of the robot's step reach (1.545 m for the default robot: 2.01 m and
+#: 2.47 m): the site search finds a pick pose from every stand up to 2.24 m off the racked member and a
+#: handover pose for every stand pair up to 2.8 m, and no relay life failed at its handover below 2.7 m
+#: (benchmarks/results/relay_ranges.md)
+PICK_RANGE_OF_REACH = 1.3
+HANDOVER_RANGE_OF_REACH = 1.6
 
 
 @dataclass(frozen=True)
@@ -52,12 +55,12 @@ class RelayGeometry:
                 and float(np.linalg.norm(pos[n] - pos[v])) <= ranges.handover_m + 1e-9] for n in ids}
 
     def chains(self, nodes: Iterable[int], exclude: set[int], installs: set[int], max_len: int,
-               prefer: set[int] | frozenset[int] = frozenset()) -> dict[int, tuple[int, ...]]:
-        """For every install stand reachable by a chain of at most ``max_len`` stands: the chain (picker
+               prefer: set[int] | frozenset[int] = frozenset(), min_len: int = 1) -> dict[int, tuple[int, ...]]:
+        """For every install stand reachable by a chain of ``min_len`` to ``max_len`` stands: the chain (picker
         first), fewest stands first, then most stands in ``prefer`` (where robots stand now), then node ids.
         ``nodes``: ball heads in place; ``exclude``: never a stand (the depot, the member's ends)."""
         ok = set(nodes) - exclude - {self.depot}
-        best: dict[int, tuple] = {}
+        best: set[tuple[int, int]] = set()  # (node, stands so far capped at min_len) settled
         heap: list[tuple[int, int, tuple[int, ...]]] = []
         for s in sorted(self.pick & ok):
             heapq.heappush(heap, (1, 0 if s in prefer else 1, (s,)))
@@ -65,21 +68,22 @@ class RelayGeometry:
         while heap:
             hops, miss, path = heapq.heappop(heap)
             v = path[-1]
-            if v in best:
+            key = (v, min(hops, min_len))
+            if key in best:
                 continue
-            best[v] = (hops, miss)
-            if v in installs:
+            best.add(key)
+            if v in installs and hops >= min_len and v not in out:
                 out[v] = path
             if hops >= max_len:
                 continue
             for w in self.adj[v]:
-                if w in ok and w not in best and w not in path:
+                if w in ok and (w, min(hops + 1, min_len)) not in best and w not in path:
                     heapq.heappush(heap, (hops + 1, miss + (0 if w in prefer else 1), (*path, w)))
         return out
 
-    def hops_needed(self, nodes: Iterable[int], exclude: set[int], installs: set[int]) -> int | None:
+    def hops_needed(self, nodes: Iterable[int], exclude: set[int], installs: set[int], min_len: int = 1) -> int | None:
         """Fewest stands of any chain to an install stand (no limit on the team), or None."""
-        got = self.chains(nodes, exclude, installs, max_len=len(self.pos))
+        got = self.chains(nodes, exclude, installs, max_len=len(self.pos), min_len=min_len)
         return min((len(c) for c in got.values()), default=None)
 
 

@@ -73,8 +73,11 @@ class AssemblyOptions:
     rack to its seat along a chain of standing robots (:mod:`trussmp.assembly.relay`), each handover
     taking ``handover_s``; ``pick_range_m`` (stand node to the racked member's centre, the rack at the
     depot node + ``rack_offset``) and ``handover_range_m`` (node to node) default to the calibrated
-    fractions of ``reach_m``. ``stowed`` -- the model of a robot that stows the member on its body and
-    walks with it (both grippers free to step; not the shipped robots).
+    fractions of ``reach_m``. ``solo``: ``alone`` (default) -- a robot picks and installs a member by
+    itself (a chain of one) only when it is the whole team: the site search solves such a life (one
+    grasp for both) for a quarter of the stands tried, a relay of two for most (docs/assembly-planning.md);
+    ``allowed`` -- chains of one whenever they exist. ``carry`` ``stowed`` -- the model of a robot that
+    stows the member on its body and walks with it (both grippers free to step; not the shipped robots).
     """
 
     pick_s: float = 4.0
@@ -95,8 +98,11 @@ class AssemblyOptions:
     pick_range_m: float | None = None
     handover_range_m: float | None = None
     rack_offset: tuple[float, float, float] = (0.0, 0.0, 0.3)
+    solo: str = "alone"
 
     def __post_init__(self) -> None:
+        if self.solo not in ("alone", "allowed"):
+            raise AssemblyInputError(f"options.solo: expected alone or allowed, got {str(self.solo)[:30]!r}")
         if self.carry not in ("relay", "stowed"):
             raise AssemblyInputError(f"options.carry: expected relay or stowed, got {str(self.carry)[:30]!r}")
         for key in ("handover_s", "pick_s", "insert_speed_m_s", "seat_s", "release_s", "stroke_m", "connector_m"):
@@ -360,6 +366,7 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
         tuple(float(x) for x in pos[depot.node] + np.asarray(o.rack_offset, float)))  # type: ignore[arg-type]
     plan.ranges = ranges
     geo = RelayGeometry(pos, depot.node, ranges)
+    min_len = 1 if (o.solo == "allowed" or len(names) == 1) else 2
     hold = dict.fromkeys(names, 0.0)  # a robot of a chain stays on its stand until the relay ends
     since = dict.fromkeys(names, 0.0)  # since when it stands where it stands
     rack: list[tuple[float, float]] = []  # pick slots at the one rack (serial)
@@ -431,8 +438,11 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
         ins = install_stands(m, nodes)
         if not ins:
             return f"no ball head within reach ({reach:.3f} m) of both its ends"
-        need = geo.hops_needed(nodes, {m.a, m.b}, ins)
+        need = geo.hops_needed(nodes, {m.a, m.b}, ins, min_len)
         k = len(names)
+        if need is None and min_len > 1 and geo.hops_needed(nodes, {m.a, m.b}, ins) == 1:
+            return ("only a robot picking and installing it alone reaches it (solo installs are for a team of one: "
+                    "options.solo allowed)")
         if need is None:
             return (f"no stand within reach of both its ends is linked to the rack by stands within the handover "
                     f"range ({ranges.handover_m:.3f} m) of each other and the pick range ({ranges.pick_m:.3f} m)")
@@ -452,7 +462,7 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
                 continue
             ends_in = [n for n in (m.a, m.b) if n in ready]
             best = None
-            for s, chain in sorted(geo.chains(nodes, {m.a, m.b}, ins, len(names), prefer).items()):
+            for s, chain in sorted(geo.chains(nodes, {m.a, m.b}, ins, len(names), prefer, min_len).items()):
                 got = assign(chain, st)
                 if got is None:
                     continue
@@ -530,8 +540,8 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
         relay_tasks[who[-1]].append({"task": "install", "between": [a, b], "member": m.kind, "stand": chain[-1],
                                      "t": list(inst_t)})
         relay_tasks[who[-1]].append({"task": "release", "t": [inst_t[1], inst_t[1]]})
-        for i, r in enumerate(who):
-            tfree[r] = ends[i] if i < len(who) - 1 else inst_t[1]
+        for i, r in enumerate(who):  # its part ends with the handover it gives (the installer's: the install)
+            tfree[r] = ends[i + 1]
             hold[r] = inst_t[1]
         plan.installs.append(Install(order, m.a, m.b, m.kind, who[-1], chain[-1], new_node, pick_t, inst_t,
                                      sweep.kind, sweep.direction, tuple(zip(who, chain, strict=True)), tuple(hos)))
@@ -617,7 +627,7 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
                 for m in sorted(remaining.values(), key=lambda m: m.key):
                     ins = install_stands(m, nodes)
                     why = relay_reason(m, nodes)
-                    if ins and geo.chains(nodes, {m.a, m.b}, ins, len(names)):
+                    if ins and geo.chains(nodes, {m.a, m.b}, ins, len(names), min_len=min_len):
                         s = min(ins, key=lambda s: (np.linalg.norm(pos[s] - pos[m.a]), s))
                         fs = free_sweep(m, s) if (m.a in ready or m.b in ready) else (None, why)
                         why = fs[1] if fs[0] is None else "no relay could be planned"
@@ -781,7 +791,7 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
     plan.makespan = max((i.install_t[1] for i in plan.installs), default=0.0)
     if o.carry == "relay":
         built = [m for m in members if m.key in {(i.a, i.b) for i in plan.installs}]
-        plan.lower_bound = relay_lower_bound(problem, built, o, reach, vmax, geo)
+        plan.lower_bound = relay_lower_bound(problem, built, o, reach, vmax, geo, min_len)
     if plan.installs:
         plan.truss_after = _truss_after(problem.start, target, [(i.a, i.b) for i in plan.installs])
     if not remaining:
