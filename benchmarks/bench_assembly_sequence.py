@@ -27,6 +27,7 @@ from trussmp.assembly.stock import Depot
 from trussmp.truss import Truss
 
 DEPOT = 6
+CORNER = 1
 
 
 def main() -> None:
@@ -34,29 +35,31 @@ def main() -> None:
     ap.add_argument("--robots", default="1,2,3,4,6")
     ap.add_argument("--stowed", default="1,2,4", help="teams also planned with the stowed model ('' for none)")
     ap.add_argument("--solo", default="2,4", help="teams also planned as relays with solo installs allowed")
+    ap.add_argument("--corner", default="1", help="teams also planned as relays from a rack at corner node 1")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     paper = tm.load_truss("paper")
     ids = [n for n in paper.node_ids.tolist() if n <= 12]
     start = Truss(np.array(ids), paper.xyz[paper.indices(ids)], name="paper_base")
-    at = paper.xyz[paper.index(DEPOT)]
-    near = sorted((i for i in ids if i != DEPOT),
-                  key=lambda i: (round(float(np.linalg.norm(paper.xyz[paper.index(i)] - at)), 9), i))
     rows = []
-    runs = [(int(x), "relay") for x in args.robots.split(",") if x]
-    runs += [(int(x), "relay, solo allowed") for x in args.solo.split(",") if x]
-    runs += [(int(x), "stowed") for x in args.stowed.split(",") if x]
-    for k, carry in runs:
+    runs = [(int(x), "relay", DEPOT) for x in args.robots.split(",") if x]
+    runs += [(int(x), "relay, solo allowed", DEPOT) for x in args.solo.split(",") if x]
+    runs += [(int(x), "relay", CORNER) for x in args.corner.split(",") if x]
+    runs += [(int(x), "stowed", DEPOT) for x in args.stowed.split(",") if x]
+    for k, carry, dep in runs:
         times, plan = [], None
         opts = AssemblyOptions(carry=carry.split(",")[0], solo="allowed" if "solo" in carry else "alone")
+        at = paper.xyz[paper.index(dep)]
+        near = sorted((i for i in ids if i != dep),
+                      key=lambda i: (round(float(np.linalg.norm(paper.xyz[paper.index(i)] - at)), 9), i))
         for _ in range(args.repeats):
             t0 = time.perf_counter()
-            plan = plan_assembly(AssemblyProblem(start, paper, Depot(DEPOT), tuple(near[:k])), opts)
+            plan = plan_assembly(AssemblyProblem(start, paper, Depot(dep), tuple(near[:k])), opts)
             times.append(time.perf_counter() - t0)
         assert plan is not None
         lb = plan.lower_bound
         chains = [len(i.relay) for i in plan.installs]
-        row = {"robots": k, "carry": carry, "starts": ",".join(map(str, near[:k])), "status": plan.status,
+        row = {"robots": k, "carry": carry, "depot": dep, "starts": ",".join(map(str, near[:k])), "status": plan.status,
                "handovers": sum(max(0, c - 1) for c in chains), "longest_relay": max(chains, default=0),
                "ranges": None if plan.ranges is None else (plan.ranges.pick_m, plan.ranges.handover_m),
                "installed": len(plan.installs), "makespan_s": plan.makespan, "bound_s": lb["bound"],
@@ -89,23 +92,25 @@ def main() -> None:
         "shipped bipeds, kept for comparison. \"handovers (longest relay)\": handovers in the plan, most robots",
         "in one member's chain.",
         "",
-        "| robots | carry | starts | status | installed | handovers (longest relay) | makespan (s) | lower bound (s) "
+        "| robots | carry | depot | starts | status | installed | handovers (longest relay) | makespan (s) "
+        "| lower bound (s) "
         "| work / depot / chain bound (s) | makespan / bound | planning (s, median [min, max]) | SIPP calls | waits "
         "| step-asides |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         ho = f"{r['handovers']} ({r['longest_relay']})" if r["carry"].startswith("relay") else "-"
-        lines.append(f"| {r['robots']} | {r['carry']} | {r['starts']} | {r['status']} | {r['installed']} | {ho} | "
+        lines.append(f"| {r['robots']} | {r['carry']} | {r['depot']} | {r['starts']} | {r['status']} | "
+                     f"{r['installed']} | {ho} | "
                      f"{r['makespan_s']:.1f} | "
                      f"{r['bound_s']:.1f} | {r['work_s']:.1f} / {r['depot_s']:.1f} / {r['chain_s']:.1f} | "
                      f"{r['ratio']:.3f} | {r['plan_s']:.2f} [{r['plan_s_min']:.2f}, {r['plan_s_max']:.2f}] | "
                      f"{r['sipp_calls']} | {r['waits']} | {r['step_asides']} |")
     for r in rows:
         if r["status"] != "FOUND":
-            lines.append(f"\n{r['robots']} robot(s), {r['carry']}: {r['status']}: {r['reason']}")
+            lines.append(f"\n{r['robots']} robot(s), {r['carry']}, depot {r['depot']}: {r['status']}: {r['reason']}")
             if r["refused"]:
-                lines.append(f"refused: {r['refused']}")
+                lines.append(f"\nRefused ({len(r['refused'].split('; '))}): {r['refused']}")
     lines += ["", "The makespan is at route level (timed swings from the mission layer's duration model, fixed pick",
               "and seat times); see docs/assembly-planning.md for what the bound does and does not include."]
     atomic_write(RESULTS / "assembly_sequence.md", "\n".join(lines) + "\n")
