@@ -20,15 +20,17 @@ truss elements over the truss they build) and of McEvoy, Komendera and Correll
   committed before it; an insertion that meets one is refused, and a member whose
   seated pose would block every insertion of a member still to come is put off while
   that member can still go in first (it is refused only when no order is left).
-* **parallel, no shared ball heads**: robots are dispatched in order of when they are
-  free; each leg (to the depot, to the stand) is planned by the mission layer's SIPP
-  against every ball head the other robots grip (docked, swinging, picking at the
-  depot, installing, and the member's ends while it seats), so no two robots grip one
-  ball head at a common time.
+* **carried by relay** (the default, :mod:`trussmp.assembly.relayplan`): no robot steps while it holds
+  a member; a chain of standing robots picks it at the rack, hands it over and installs it, and robots
+  walk only empty-handed. ``carry="stowed"`` keeps the earlier model of a robot that walks depot ->
+  stand with the member stowed on its body (not the shipped bipeds).
+* **parallel, no shared ball heads**: every walk is planned by the mission layer's SIPP against every
+  ball head the other robots grip (docked, swinging, picking, standing in a relay, installing, and the
+  member's ends while it seats), so no two robots grip one ball head at a common time.
 
-The level of detail is routes and timed tasks over the step graph: swing slots from
-the mission layer's duration model, fixed times for picking and seating, no joint
-trajectories for carried members (the carried member does not change the gait here).
+The level of detail is routes and timed tasks over the step graph: swing slots from the mission
+layer's duration model, fixed times for picking, handing over and seating, route-level pick and
+handover ranges calibrated against the joint-level site search (docs/assembly-planning.md).
 """
 
 from __future__ import annotations
@@ -37,23 +39,26 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
 from ..mission.timeline import INF
 from ..truss import Truss
-from .bound import lower_bound
+from .bound import lower_bound, relay_lower_bound
 from .insertion import CONNECTOR_M, STROKE_M, InstalledScene, lateral_candidates, member_sweep
 from .legs import Structure, intervals_to_cons, plan_legs
 from .problem import AssemblyProblem, NewMember, _pair, check_problem
+from .relayplan import run_relay
 from .stock import AssemblyInputError
 
 __all__ = ["AssemblyOptions", "AssemblyPlan", "AssemblyProblem", "Install", "lower_bound", "plan_assembly"]
 
 log = logging.getLogger(__name__)
 
-FOUND, NO_PLAN = "FOUND", "NO_PLAN"
+#: PARTIAL: the members installed are a plan; the rest are refused, each with its reason
+FOUND, PARTIAL, NO_PLAN = "FOUND", "PARTIAL", "NO_PLAN"
 
 
 @dataclass(frozen=True)
@@ -66,6 +71,16 @@ class AssemblyOptions:
     reads it) is the longest member a gripper holds.
     ``reach_m`` (default: the robot's step reach, :func:`trussmp.robot.reach.robot_reach`) bounds
     the stand node's distance to both ends. ``max_dispatches`` bounds the scheduler's work.
+
+    ``carry``: ``relay`` (default) -- no robot steps while it holds a member: the member goes from the
+    rack to its seat along a chain of standing robots (:mod:`trussmp.assembly.relay`), each handover
+    taking ``handover_s``; ``pick_range_m`` (stand node to the racked member's centre, the rack at the
+    depot node + ``rack_offset``) and ``handover_range_m`` (node to node) default to the calibrated
+    fractions of ``reach_m``. ``solo``: ``alone`` (default) -- a robot picks and installs a member by
+    itself (a chain of one) only when it is the whole team: the site search solves such a life (one
+    grasp for both) for a quarter of the stands tried, a relay of two for most (docs/assembly-planning.md);
+    ``allowed`` -- chains of one whenever they exist. ``carry`` ``stowed`` -- the model of a robot that
+    stows the member on its body and walks with it (both grippers free to step; not the shipped robots).
     """
 
     pick_s: float = 4.0
@@ -81,14 +96,24 @@ class AssemblyOptions:
     tries_per_dispatch: int = 12
     wait_s: float = 5.0
     sipp_expansions: int = 50_000
+    carry: str = "relay"
+    handover_s: float = 4.0
+    pick_range_m: float | None = None
+    handover_range_m: float | None = None
+    rack_offset: tuple[float, float, float] = (0.0, 0.0, 0.3)
+    solo: str = "alone"
 
     def __post_init__(self) -> None:
-        for key in ("pick_s", "insert_speed_m_s", "seat_s", "release_s", "stroke_m", "connector_m"):
+        if self.solo not in ("alone", "allowed"):
+            raise AssemblyInputError(f"options.solo: expected alone or allowed, got {str(self.solo)[:30]!r}")
+        if self.carry not in ("relay", "stowed"):
+            raise AssemblyInputError(f"options.carry: expected relay or stowed, got {str(self.carry)[:30]!r}")
+        for key in ("handover_s", "pick_s", "insert_speed_m_s", "seat_s", "release_s", "stroke_m", "connector_m"):
             v = getattr(self, key)
             bad = not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0
             if bad or (key == "insert_speed_m_s" and v == 0):
                 raise AssemblyInputError(f"options.{key}: expected a finite number >= 0, got {v!r}"[:120])
-        for key in ("max_member_m", "reach_m"):
+        for key in ("max_member_m", "reach_m", "pick_range_m", "handover_range_m"):
             v = getattr(self, key)
             if v is not None and (not math.isfinite(v) or v <= 0):
                 raise AssemblyInputError(f"options.{key}: expected a positive number, got {v!r}"[:120])
@@ -114,12 +139,19 @@ class Install:
     install_t: tuple[float, float]
     insertion: str
     direction: tuple[float, float, float]
+    #: relay carrying: (robot, stand) of every robot of the chain, picker first; handover slots between them
+    relay: tuple[tuple[str, int], ...] = ()
+    handover_t: tuple[tuple[float, float], ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
-        return {"order": self.order, "member": [self.a, self.b], "kind": self.kind, "robot": self.robot,
-                "stand": self.stand, "new_node": self.new_node, "pick_s": list(self.pick_t),
-                "install_s": list(self.install_t), "insertion": self.insertion,
-                "direction": [round(x, 6) for x in self.direction]}
+        d = {"order": self.order, "member": [self.a, self.b], "kind": self.kind, "robot": self.robot,
+             "stand": self.stand, "new_node": self.new_node, "pick_s": list(self.pick_t),
+             "install_s": list(self.install_t), "insertion": self.insertion,
+             "direction": [round(x, 6) for x in self.direction]}
+        if self.relay:
+            d["relay"] = [{"robot": r, "stand": s} for r, s in self.relay]
+            d["handover_s"] = [list(h) for h in self.handover_t]
+        return d
 
 
 @dataclass
@@ -136,6 +168,8 @@ class AssemblyPlan:
     stats: dict[str, int] = field(default_factory=dict)
     time_s: float = 0.0
     robots: tuple[str, ...] = ()
+    carry: str = "relay"
+    ranges: Any = None  # relay.RelayRanges of a relay plan
 
     @property
     def found(self) -> bool:
@@ -147,6 +181,10 @@ class AssemblyPlan:
                 "makespan_s": round(self.makespan, 6), "lower_bound_s": {k: round(v, 6) for k, v in
                                                                           self.lower_bound.items()},
                 "makespan_over_lower_bound": round(self.makespan / lb, 6) if lb > 0 else None,
+                "carry": self.carry, **({"relay_ranges_m": {"pick": round(self.ranges.pick_m, 6),
+                                                             "handover": round(self.ranges.handover_m, 6),
+                                                             "rack": [round(x, 6) for x in self.ranges.rack]}}
+                                        if self.ranges is not None else {}),
                 "robots": list(self.robots), "installs": [i.to_dict() for i in self.installs],
                 "refused": self.refused, "tasks": self.tasks, "events": self.events, "stats": self.stats}
 
@@ -177,7 +215,7 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
         raise AssemblyInputError("robots: names must be distinct, one per robot")
     target, depot = problem.target, problem.depot
     pos = {int(i): target.xyz[k] for k, i in enumerate(target.node_ids)}
-    plan = AssemblyPlan(NO_PLAN, "", robots=names)
+    plan = AssemblyPlan(NO_PLAN, "", robots=names, carry=o.carry)
     cache: dict[frozenset[int], Structure] = {}
     installed: list[tuple[int, int]] = [_pair(e) for e in problem.start.struts.tolist()]
 
@@ -198,8 +236,8 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
                            f"of the starting structure (reach {reach:.3f} m)")
             plan.time_s = time.perf_counter() - t_wall
             return plan
-    lb = lower_bound(problem, members, o, reach, vmax, base)
-    plan.lower_bound = lb
+    if o.carry == "stowed":
+        plan.lower_bound = lower_bound(problem, members, o, reach, vmax, base)
 
     scene = InstalledScene(pos, target.node_radius, target.strut_radius, target.obstacles)
     for n in ready:
@@ -323,149 +361,172 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
         return False
 
     order = 0
-    while remaining:
-        stats["dispatches"] += 1
-        if stats["dispatches"] > o.max_dispatches:
-            plan.reason = f"work budget of {o.max_dispatches} dispatches spent with {len(remaining)} members left"
-            break
-        me = min(names, key=lambda n: (tfree[n], names.index(n)))
-        t0 = tfree[me]
-        nodes_now = frozenset(n for n, t in ready.items() if t <= t0 + 1e-9)
-        st = structure(nodes_now)
-        stats["structures"] = len(cache)
-        x = rpos[me]
-        to_depot = st.travel(x, depot.node)
-        # candidate (member, stand) pairs, ranked by their estimated install end
-        cands: list[tuple[float, int, tuple[int, int], int, NewMember]] = []
-        for m in sorted(remaining.values(), key=lambda m: m.key):
-            if m.key in refused:
-                continue
-            ends_in = [n for n in (m.a, m.b) if n in ready]
-            if not ends_in:
-                continue
-            stands = [s for s in st.ids
-                      if s not in (m.a, m.b, depot.node) and _near(s, m) and s not in st.truss.blocked_nodes]
-            best = None
-            for s in stands:
-                go = st.travel(depot.node, s)
-                if go >= INF:
+
+    def _stowed_loop() -> None:
+        """The stowed model: a robot walks depot -> stand carrying the member (see the options)."""
+        nonlocal order
+        order = 0
+        while remaining:
+            stats["dispatches"] += 1
+            if stats["dispatches"] > o.max_dispatches:
+                plan.reason = f"work budget of {o.max_dispatches} dispatches spent with {len(remaining)} members left"
+                break
+            me = min(names, key=lambda n: (tfree[n], names.index(n)))
+            t0 = tfree[me]
+            nodes_now = frozenset(n for n, t in ready.items() if t <= t0 + 1e-9)
+            st = structure(nodes_now)
+            stats["structures"] = len(cache)
+            x = rpos[me]
+            to_depot = st.travel(x, depot.node)
+            # candidate (member, stand) pairs, ranked by their estimated install end
+            cands: list[tuple[float, int, tuple[int, int], int, NewMember]] = []
+            for m in sorted(remaining.values(), key=lambda m: m.key):
+                if m.key in refused:
                     continue
-                est = max(t0 + to_depot + o.pick_s + go, max(ready[n] for n in ends_in)) + o.install_s
-                if best is None or (est, s) < best:
-                    best = (est, s)
-            if best is None:
-                continue
-            unlock = sum(1 for y in remaining.values() if y.key != m.key and (set(y.key) & set(m.key)) - set(ready))
-            cands.append((best[0], -unlock, m.key, best[1], m))
-        cands.sort(key=lambda c: c[:4])
-        ordered: list[tuple[int, NewMember, tuple]] = []
-        deferred: list[tuple[int, NewMember, tuple]] = []
-        for _est, _, _key, stand, m in cands:
-            sw = free_sweep(m, stand)
-            if sw[0] is None:
-                continue
-            (deferred if blocks_later(m) is not None else ordered).append((stand, m, sw))
-        ordered += deferred
-        leg = None
-        for stand, m, (_sw, a, b, new_node, _) in ordered[:o.tries_per_dispatch]:
-            seat_nodes = (a,) if new_node is not None else (a, b)
+                ends_in = [n for n in (m.a, m.b) if n in ready]
+                if not ends_in:
+                    continue
+                stands = [s for s in st.ids
+                          if s not in (m.a, m.b, depot.node) and _near(s, m) and s not in st.truss.blocked_nodes]
+                best = None
+                for s in stands:
+                    go = st.travel(depot.node, s)
+                    if go >= INF:
+                        continue
+                    est = max(t0 + to_depot + o.pick_s + go, max(ready[n] for n in ends_in)) + o.install_s
+                    if best is None or (est, s) < best:
+                        best = (est, s)
+                if best is None:
+                    continue
+                unlock = sum(1 for y in remaining.values() if y.key != m.key and (set(y.key) & set(m.key)) - set(ready))
+                cands.append((best[0], -unlock, m.key, best[1], m))
+            cands.sort(key=lambda c: c[:4])
+            ordered: list[tuple[int, NewMember, tuple]] = []
+            deferred: list[tuple[int, NewMember, tuple]] = []
+            for _est, _, _key, stand, m in cands:
+                sw = free_sweep(m, stand)
+                if sw[0] is None:
+                    continue
+                (deferred if blocks_later(m) is not None else ordered).append((stand, m, sw))
+            ordered += deferred
+            leg = None
+            for stand, m, (_sw, a, b, new_node, _) in ordered[:o.tries_per_dispatch]:
+                seat_nodes = (a,) if new_node is not None else (a, b)
 
-            def earliest(t_arr: float, m: NewMember = m, seat_nodes: tuple[int, ...] = seat_nodes,
-                         me: str = me) -> float | None:
-                """When the member may seat: its ball heads in place, members seating later than that not
-                finding it in their path, and no other robot gripping a ball head it seats on."""
-                s = max([t_arr] + [ready[n] for n in seat_nodes])
-                for _ in range(10_000):
-                    s2 = s
-                    for _m2, sw2, end2 in committed:
-                        if end2 > s2 and _hits_strut(sw2, m.key) is not None:
-                            s2 = max(s2, end2)
-                    for n in seat_nodes:
-                        for lo, hi, who in sorted(res.get(n, [])):
-                            if who != me and lo < s2 + o.install_s - 1e-9 and hi > s2 + 1e-9:
-                                s2 = hi
-                    if s2 >= INF:
-                        return None
-                    if s2 <= s + 1e-9:
-                        return s2
-                    s = s2
-                return None
+                def earliest(t_arr: float, m: NewMember = m, seat_nodes: tuple[int, ...] = seat_nodes,
+                             me: str = me) -> float | None:
+                    """When the member may seat: its ball heads in place, members seating later than that not
+                    finding it in their path, and no other robot gripping a ball head it seats on."""
+                    s = max([t_arr] + [ready[n] for n in seat_nodes])
+                    for _ in range(10_000):
+                        s2 = s
+                        for _m2, sw2, end2 in committed:
+                            if end2 > s2 and _hits_strut(sw2, m.key) is not None:
+                                s2 = max(s2, end2)
+                        for n in seat_nodes:
+                            for lo, hi, who in sorted(res.get(n, [])):
+                                if who != me and lo < s2 + o.install_s - 1e-9 and hi > s2 + 1e-9:
+                                    s2 = hi
+                        if s2 >= INF:
+                            return None
+                        if s2 <= s + 1e-9:
+                            return s2
+                        s = s2
+                    return None
 
-            leg = plan_legs(st, me, x, depot.node, stand, t0, res, o, stats, earliest)
-            if leg is not None:
-                sweep = _sw
-                break
-        if leg is None:
-            later = sorted(t for n, t in tfree.items() if n != me and t > t0 + 1e-9)
-            pending = [t for t in ready.values() if t > t0 + 1e-9]
-            nxt = min(later + pending, default=None)
-            if nxt is None and not ordered:
-                # nothing is left that any order could insert: say why for each member
-                for m in sorted(remaining.values(), key=lambda m: m.key):
-                    spot = _any_stand(m) if (m.a in ready or m.b in ready) else None
-                    if not (m.a in ready or m.b in ready):
-                        refused[m.key] = "neither of its ball heads is ever in place"
-                    elif spot is None:
-                        refused[m.key] = f"no ball head within reach ({reach:.3f} m) of both its ends"
-                    else:
-                        why = free_sweep(m, spot)
-                        refused[m.key] = why[1] if why[0] is None else "no route to a stand node from the depot"
-                break
-            fails[me] += 1
-            if fails[me] >= 3 and _step_aside(st, me, x, t0):
-                fails[me] = 0
+                leg = plan_legs(st, me, x, depot.node, stand, t0, res, o, stats, earliest)
+                if leg is not None:
+                    sweep = _sw
+                    break
+            if leg is None:
+                later = sorted(t for n, t in tfree.items() if n != me and t > t0 + 1e-9)
+                pending = [t for t in ready.values() if t > t0 + 1e-9]
+                nxt = min(later + pending, default=None)
+                if nxt is None and not ordered:
+                    # nothing is left that any order could insert: say why for each member
+                    for m in sorted(remaining.values(), key=lambda m: m.key):
+                        spot = _any_stand(m) if (m.a in ready or m.b in ready) else None
+                        if not (m.a in ready or m.b in ready):
+                            refused[m.key] = "neither of its ball heads is ever in place"
+                        elif spot is None:
+                            refused[m.key] = f"no ball head within reach ({reach:.3f} m) of both its ends"
+                        else:
+                            why = free_sweep(m, spot)
+                            refused[m.key] = why[1] if why[0] is None else "no route to a stand node from the depot"
+                    break
+                fails[me] += 1
+                if fails[me] >= 3 and _step_aside(st, me, x, t0):
+                    fails[me] = 0
+                    continue
+                tfree[me] = nxt if nxt is not None else t0 + o.wait_s
+                stats["waits"] += 1
                 continue
-            tfree[me] = nxt if nxt is not None else t0 + o.wait_s
-            stats["waits"] += 1
-            continue
-        fails[me] = 0
-        legs, pick_t, inst_t = leg
-        # commit
-        res[x] = [iv for iv in res.get(x, []) if not (iv[2] == me and iv[1] >= INF)]
-        res[x].append((idle_since[me], t0, me))
-        for _route, occ in legs:
-            for node, ivs in occ.items():
-                for lo, hi in ivs:
-                    res.setdefault(node, []).append((lo, hi, me))
-        res.setdefault(depot.node, []).append((pick_t[0], pick_t[1], me))
-        for node in seat_nodes:
-            res.setdefault(node, []).append((inst_t[0], inst_t[1], me))
-        res.setdefault(stand, []).append((legs[-1][0][2], INF, me))
-        idle_since[me] = inst_t[1]
-        for k, (route, _) in enumerate(legs):
-            if len(route[0]) > 1:
-                tasks[me].append({"task": "move", "nodes": route[0], "t": [route[1], route[2]]})
-            if k == 0:
-                tasks[me].append({"task": "pick", "depot": depot.node, "member": m.kind, "t": list(pick_t)})
+            fails[me] = 0
+            legs, pick_t, inst_t = leg
+            # commit
+            res[x] = [iv for iv in res.get(x, []) if not (iv[2] == me and iv[1] >= INF)]
+            res[x].append((idle_since[me], t0, me))
+            for _route, occ in legs:
+                for node, ivs in occ.items():
+                    for lo, hi in ivs:
+                        res.setdefault(node, []).append((lo, hi, me))
+            res.setdefault(depot.node, []).append((pick_t[0], pick_t[1], me))
+            for node in seat_nodes:
+                res.setdefault(node, []).append((inst_t[0], inst_t[1], me))
+            res.setdefault(stand, []).append((legs[-1][0][2], INF, me))
+            idle_since[me] = inst_t[1]
+            for k, (route, _) in enumerate(legs):
+                if len(route[0]) > 1:
+                    tasks[me].append({"task": "move", "nodes": route[0], "t": [route[1], route[2]]})
+                if k == 0:
+                    tasks[me].append({"task": "pick", "depot": depot.node, "member": m.kind, "t": list(pick_t)})
 
-        tasks[me].append({"task": "install", "between": [a, b], "member": m.kind, "stand": stand,
-                          "t": list(inst_t)})
-        tasks[me].append({"task": "release", "t": [inst_t[1], inst_t[1]]})
-        plan.installs.append(Install(order, m.a, m.b, m.kind, me, stand, new_node, pick_t, inst_t, sweep.kind,
-                                     sweep.direction))
-        order += 1
-        committed.append((m, sweep, inst_t[1]))
-        installed.append(m.key)
-        scene.add_strut(m.a, m.b, m.radius)
-        version[0] += 1
-        free_cache.clear()
-        if new_node is not None:
-            ready[new_node] = inst_t[1]
-            scene.add_node(new_node)
-        del remaining[m.key]
-        rpos[me], tfree[me] = stand, inst_t[1]
+            tasks[me].append({"task": "install", "between": [a, b], "member": m.kind, "stand": stand,
+                              "t": list(inst_t)})
+            tasks[me].append({"task": "release", "t": [inst_t[1], inst_t[1]]})
+            plan.installs.append(Install(order, m.a, m.b, m.kind, me, stand, new_node, pick_t, inst_t, sweep.kind,
+                                         sweep.direction))
+            order += 1
+            committed.append((m, sweep, inst_t[1]))
+            installed.append(m.key)
+            scene.add_strut(m.a, m.b, m.radius)
+            version[0] += 1
+            free_cache.clear()
+            if new_node is not None:
+                ready[new_node] = inst_t[1]
+                scene.add_node(new_node)
+            del remaining[m.key]
+            rpos[me], tfree[me] = stand, inst_t[1]
+
+    if o.carry == "stowed":
+        _stowed_loop()
+    else:
+        geo, min_len = run_relay(SimpleNamespace(plan=plan, o=o, names=names, res=res, rpos=rpos, tfree=tfree,
+                                                 tasks=tasks, stats=stats, refused=refused, remaining=remaining,
+                                                 ready=ready, installed=installed, committed=committed, scene=scene,
+                                                 version=version, free_cache=free_cache, structure=structure,
+                                                 free_sweep=free_sweep, blocks_later=blocks_later,
+                                                 _hits_strut=_hits_strut, _near=_near, pos=pos, depot=depot,
+                                                 problem=problem, reach=reach, cache=cache, Install=Install))
     plan.stats = stats
-    plan.tasks = tasks
+    plan.tasks = {r: sorted(ts, key=lambda t: t["t"][0]) for r, ts in tasks.items()}  # stable: list order on ties
     plan.refused = [{"member": list(k), "reason": r} for k, r in sorted(refused.items())]
     plan.installs.sort(key=lambda i: (i.install_t[0], i.order))
     plan.events = _events(plan.installs, depot.node)
     plan.makespan = max((i.install_t[1] for i in plan.installs), default=0.0)
+    if o.carry == "relay":
+        built = [m for m in members if m.key in {(i.a, i.b) for i in plan.installs}]
+        plan.lower_bound = relay_lower_bound(problem, built, o, reach, vmax, geo, min_len)
+    if plan.installs:
+        plan.truss_after = _truss_after(problem.start, target, [(i.a, i.b) for i in plan.installs])
     if not remaining:
         plan.status, plan.reason = FOUND, ""
-        plan.truss_after = _truss_after(problem.start, target, [(i.a, i.b) for i in plan.installs])
-    elif not plan.reason:
-        first, r = sorted(refused.items())[0] if refused else (next(iter(remaining)), "not scheduled")
-        plan.reason = f"{len(remaining)} member(s) cannot be installed; first: {first[0]}-{first[1]}: {r}"
+    else:
+        if not plan.reason:
+            first, r = sorted(refused.items())[0] if refused else (next(iter(remaining)), "not scheduled")
+            plan.reason = f"{len(remaining)} member(s) cannot be installed; first: {first[0]}-{first[1]}: {r}"
+        if plan.installs:
+            plan.status = PARTIAL
     plan.time_s = time.perf_counter() - t_wall
     return plan
 
@@ -473,7 +534,11 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
 def _events(installs: list[Install], depot: int) -> list[dict[str, Any]]:
     ev: list[dict[str, Any]] = []
     for i in installs:
-        ev.append({"t": i.pick_t[1], "event": "grasp", "robot": i.robot, "member": [i.a, i.b], "depot": depot})
+        picker = i.relay[0][0] if i.relay else i.robot
+        ev.append({"t": i.pick_t[1], "event": "grasp", "robot": picker, "member": [i.a, i.b], "depot": depot})
+        for k, h in enumerate(i.handover_t):
+            ev.append({"t": h[1], "event": "handover", "robot": i.relay[k][0], "taker": i.relay[k + 1][0],
+                       "member": [i.a, i.b], "stands": [i.relay[k][1], i.relay[k + 1][1]]})
         ev.append({"t": i.install_t[1], "event": "install", "robot": i.robot, "member": [i.a, i.b],
                    "new_node": i.new_node})
         ev.append({"t": i.install_t[1], "event": "release", "robot": i.robot, "member": [i.a, i.b]})
