@@ -7,10 +7,13 @@ counts its routes and lists (few) or ranks them by dynamic programming with boun
 
 from __future__ import annotations
 
+import gc
 import math
 from typing import Any
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import breadth_first_order
 
 from .base import IndexWeights, RouteQuery
 
@@ -36,22 +39,79 @@ def _best_tied(query: RouteQuery, dist: Any, closed: bytearray | None) -> tuple[
     ``dist`` holds the search's distances (a list or an array indexed by node);
     ``closed`` (or None: every node) marks the nodes whose distance is final.
     """
-    preds, dd = _tie_dag(query, dist, closed)
-    return _rank_dag(query, preds, dd)
+    # the pass makes a few thousand short-lived containers and no reference cycles: with the cyclic
+    # collector on, they would set off its scans (of the whole heap, now and then), which cost
+    # more than the pass itself
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        tol = _tolerance(query)
+        if closed is None:
+            nodes, heads, tails = _tie_dag_field(query, dist, tol)
+        else:
+            nodes, heads, tails = _tie_dag_closed(query, dist, closed, tol)
+        return _rank_dag(query, nodes, heads, tails)
+    finally:
+        if collecting:
+            gc.enable()
 
 
-def _tie_dag(query: RouteQuery, dist: Any, closed: bytearray | None) -> tuple[dict[int, list[int]], dict[int, float]]:
-    """The tie DAG back from the goal: each of its nodes -> its tied predecessors (ascending), and its distance.
+def _tie_dag_closed(query: RouteQuery, dist: list[float], closed: bytearray,
+                    tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The tie DAG of a heap search, from the rows of its closed nodes in a few array passes.
 
-    The tied predecessors of ``v`` are the neighbours ``u`` with ``dist[u] + w(u, v) == dist[v]``
-    within the tolerance, read from v's row of the CSR arrays (one pass, each DAG node once).
+    The tied predecessors of ``v`` are its closed neighbours ``u`` with ``dist[u] + w(u, v) == dist[v]``
+    within the tolerance; the DAG is what reaches the goal along such steps. Returns its nodes
+    (graph indices) in ascending distance (then index) and its steps as positions in that list,
+    ``heads[e]`` reached from ``tails[e]``, grouped by head in ascending node index and, within a
+    head, in the order of its CSR row (ascending index).
+    """
+    g = query.graph
+    indptr, indices = g.indptr, g.indices
+    goal = query.goal
+    cl = np.frombuffer(closed, dtype=np.bool_)
+    cand = np.flatnonzero(cl)
+    k = int(np.searchsorted(cand, goal))  # the goal is never closed (the search does not expand it)
+    cand = np.insert(cand, k, goal)
+    m = len(cand)
+    dc = np.array([dist[i] for i in cand.tolist()])
+    a = indptr[cand]
+    lens = indptr[cand + 1] - a
+    rowpos = np.repeat(np.arange(m), lens)
+    ent = np.arange(len(rowpos)) + np.repeat(a - (np.cumsum(lens) - lens), lens)
+    u = indices[ent]
+    sel = cl[u]  # predecessors are closed (so never the goal)
+    u, rowpos, ent = u[sel], rowpos[sel], ent[sel]
+    pos = np.empty(g.n_nodes, dtype=np.int64)
+    pos[cand] = np.arange(m)
+    up = pos[u]
+    du, dv = dc[up], dc[rowpos]
+    w: Any = 1.0 if query.objective.kind == "steps" else g.weights[ent]
+    tight = (du + w - dv <= tol) & (dv - du - w <= tol)  # the same float operations as the walk-back
+    vp, upp = rowpos[tight], up[tight]
+    ip = np.zeros(m + 1, dtype=np.int64)
+    np.cumsum(np.bincount(vp, minlength=m), out=ip[1:])
+    back = csr_matrix((np.ones(len(vp)), upp, ip), shape=(m, m))
+    reached = np.sort(breadth_first_order(back, k, directed=True, return_predecessors=False))
+    order = reached[np.argsort(dc[reached], kind="stable")]
+    newpos = np.full(m, -1, dtype=np.int64)
+    newpos[order] = np.arange(len(order))
+    heads = newpos[vp]
+    keep = heads >= 0  # a head on the DAG has every tail on it
+    return cand[order], heads[keep], newpos[upp[keep]]
+
+
+def _tie_dag_field(query: RouteQuery, dist: np.ndarray,
+                   tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``_tie_dag_closed`` for a full distance field (every node final): walked back from the goal.
+
+    A distance field settles the whole graph, so the walk reads only the rows of the DAG's nodes
+    (each once; one comparison rules out most neighbours). Same return value.
     """
     g = query.graph
     indptr, indices, weights = g.indptr, g.indices, g.weights
     unit = query.objective.kind == "steps"
-    tol = _tolerance(query)
     start, goal = query.start, query.goal
-    listed = isinstance(dist, list)
     dd: dict[int, float] = {goal: float(dist[goal])}
     preds: dict[int, list[int]] = {}
     stack = [goal]
@@ -63,86 +123,92 @@ def _tie_dag(query: RouteQuery, dist: Any, closed: bytearray | None) -> tuple[di
             continue
         a, b = int(indptr[v]), int(indptr[v + 1])
         row = indices[a:b]
-        nb = row.tolist()
         ws = [1.0] * (b - a) if unit else weights[a:b].tolist()
         dv = dd[v]
-        # du + w <= dv + 2 tol follows from the test below (the subtraction of near values is exact):
-        # one comparison rules out most neighbours
-        reach = dv + 2 * tol
         ps = []
-        if listed:
-            for u, w in zip(nb, ws):
-                du = dist[u]
-                if du + w <= reach and du + w - dv <= tol and dv - du - w <= tol and (closed is None or closed[u]):
-                    ps.append(u)  # nb is sorted, so is ps
-                    if u not in dd:
-                        dd[u] = du
-                        push(u)
-        else:
-            for u, du, w in zip(nb, dist[row].tolist(), ws):
-                if du + w - dv <= tol and dv - du - w <= tol and (closed is None or closed[u]):
-                    ps.append(u)
-                    if u not in dd:
-                        dd[u] = du
-                        push(u)
+        for u, du, w in zip(row.tolist(), dist[row].tolist(), ws):
+            if du + w - dv <= tol and dv - du - w <= tol:
+                ps.append(u)
+                if u not in dd:
+                    dd[u] = du
+                    push(u)
         preds[v] = ps
-    return preds, dd
+    nodes = sorted(preds, key=lambda x: (dd[x], x))
+    at = {v: i for i, v in enumerate(nodes)}
+    heads, tails = [], []
+    for v in sorted(preds):
+        for u in preds[v]:
+            heads.append(at[v])
+            tails.append(at[u])
+    return np.array(nodes, dtype=np.int64), np.array(heads, dtype=np.int64), np.array(tails, dtype=np.int64)
 
 
-def _rank_dag(query: RouteQuery, preds: dict[int, list[int]], dd: dict[int, float]) -> tuple[list[int], int]:
-    """The ranking half of ``_best_tied``, over the DAG ``preds`` (node -> tied predecessors) back from the goal."""
+def _rank_dag(query: RouteQuery, nodes: np.ndarray, heads: np.ndarray,
+              tails: np.ndarray) -> tuple[list[int], int]:
+    """The ranking half of ``_best_tied``, over the DAG of ``_tie_dag_closed`` (positions 0 = start .. last = goal)."""
     g = query.graph
-    goal = query.goal
+    m = len(nodes)
+    node_list = nodes.tolist()
+    if len(heads) == m - 1:  # every node but the start has one tied predecessor: the DAG is one path
+        one = [0] * m
+        for v, u in zip(heads.tolist(), tails.tolist()):
+            one[v] = u
+        rev = [m - 1]
+        while rev[-1]:
+            rev.append(one[rev[-1]])
+        return [node_list[p] for p in reversed(rev)], 1
+    preds: list[list[int]] = [[] for _ in range(m)]
+    for v, u in zip(heads.tolist(), tails.tolist()):
+        preds[v].append(u)
     # the first route: smallest-index tied predecessor at each node
-    rev = [goal]
+    rev = [m - 1]
     while ps := preds[rev[-1]]:
         rev.append(ps[0])
     first = rev[::-1]
-    if not any(len(ps) > 1 for ps in preds.values()):  # the DAG is one path
-        return first, 1
     cap = TIE_BREAK_MAX_WORK // max(1, len(first)) + 1
-    count: dict[int, int] = {}
-    order = sorted(preds, key=dd.__getitem__)  # tied predecessors are strictly closer to the start
-    get = count.__getitem__
-    for v in order:
+    count = [1] * m  # positions are in ascending distance: a topological order
+    for v in range(1, m):
         ps = preds[v]
-        if not ps:
-            count[v] = 1
-        elif len(ps) == 1:
+        if len(ps) == 1:
             count[v] = count[ps[0]]
         else:
-            c = sum(map(get, ps))
+            c = 0
+            for p in ps:
+                c += count[p]
             count[v] = c if c < cap else cap
-    total = count[goal]
-    if total <= 1:
-        return first, total
-    ids = g.truss.node_ids
+    total = count[m - 1]
     if total >= cap:
         # too many to rank: follow the smallest-id tied predecessor back from the goal,
         # which does not depend on the search order either
-        rev = [goal]
+        ids = g.truss.node_ids[nodes].tolist()
+        rev = [m - 1]
         while ps := preds[rev[-1]]:
-            rev.append(min(ps, key=lambda p: ids[p]))
-        return rev[::-1], total
-    best_length = math.fsum(math.dist(a, b) for a, b in zip(g.xyz[first[:-1]].tolist(), g.xyz[first[1:]].tolist()))
+            rev.append(min(ps, key=ids.__getitem__))
+        return [node_list[p] for p in reversed(rev)], total
+    first_nodes = [node_list[p] for p in first]
+    best_length = math.fsum(math.dist(a, b) for a, b in zip(g.xyz[first_nodes[:-1]].tolist(),
+                                                             g.xyz[first_nodes[1:]].tolist()))
     if total <= _ENUMERATE_MAX:
-        return _rank_enumerated(query, preds, best_length), total
-    return _rank_tied(query, preds, order, best_length), total
+        return _rank_enumerated(query, node_list, preds, best_length), total
+    return _rank_tied(query, nodes, heads, tails, best_length), total
 
 
-def _rank_enumerated(query: RouteQuery, preds: dict[int, list[int]], best_length: float) -> list[int]:
-    """The few-ties case of ``_rank_tied``: list the tied routes and rank each by the same exact index."""
+def _rank_enumerated(query: RouteQuery, nodes: list[int], preds: list[list[int]], best_length: float) -> list[int]:
+    """The few-ties case of ``_rank_tied``: list the tied routes and rank each by the same exact index.
+
+    ``preds``: the tied predecessors of each DAG position (``nodes``: their graph indices; 0 is the start).
+    """
     g = query.graph
     wts = IndexWeights()
     with_length = query.objective.kind == "steps"
     cos_tol = query.objective.cos_tol - 1e-12
     routes: list[list[int]] = []
-    partial = [[query.goal]]
+    partial = [[len(nodes) - 1]]
     while partial:
         rev = partial.pop()
         ps = preds[rev[-1]]
         if not ps:
-            routes.append(rev[::-1])
+            routes.append([nodes[p] for p in reversed(rev)])
         partial.extend([*rev, p] for p in ps)
     best_key = None
     best_route: list[int] = []
@@ -175,52 +241,67 @@ def _exact_scale(values: list[float]) -> int:
     return max((v.as_integer_ratio()[1] for v in values), default=1)
 
 
-def _rank_tied(query: RouteQuery, preds: dict[int, list[int]], order: list[int], best_length: float) -> list[int]:
+def _rank_tied(query: RouteQuery, nodes: np.ndarray, heads: np.ndarray, tails: np.ndarray,
+               best_length: float) -> list[int]:
     """The tied route with the lowest (Eq. 20 index, node ids), by dynamic programming over the DAG.
 
     Eq. 20 is I = i*L + j*h + k*T (L, h in mm). Along a route it depends only on the
     node count n, the sums of the heights and of their squares (h^2 = S2/n - (S1/n)^2),
     the turn count T and (for ``steps``, whose ties differ in length) the summed
     length. Those sums are kept as exact integers (heights and lengths scaled by a
-    power of two), so routes with the same signature have bit-identical indices
-    whatever their order, and of those only the lexicographically smallest id prefix
-    can win; a state is (node, previous node, signature). The index is compared
-    to ``_INDEX_DIGITS`` decimals, so that rounding noise does not decide: routes whose
-    indices agree that far are ranked by their node ids. Turns are judged as
-    ``route_metrics`` judges them. Same answer as enumerating every tied route.
+    power of two, heights less the lowest: n*S2 - S1^2 does not change), so routes with
+    the same signature have bit-identical indices whatever their order, and of those only
+    the lexicographically smallest id prefix can win; a state is (step in, signature).
+    The index is compared to ``_INDEX_DIGITS`` decimals, so that rounding noise does not
+    decide: routes whose indices agree that far are ranked by their node ids. Turns are
+    judged as ``route_metrics`` judges them (the same float operations, here on arrays).
+    Same answer as enumerating every tied route. DAG positions: 0 the start, the last the goal,
+    ``heads``/``tails`` the steps (see ``_tie_dag_closed``).
     """
     g = query.graph
     wts = IndexWeights()
     with_length = query.objective.kind == "steps"
     cos_tol = query.objective.cos_tol - 1e-12
-    nodes = sorted(preds)
-    pos_list = g.xyz[nodes].tolist()
-    dz = _exact_scale([p[2] for p in pos_list])
-    idmap = dict(zip(nodes, g.truss.node_ids[nodes].tolist()))
-    pos = dict(zip(nodes, pos_list))
-    zi = {v: int(p[2] * dz) for v, p in zip(nodes, pos_list)}
-    # the DAG's edges u -> v: (dx, dy, dz, sqrt(dx*dx + dy*dy + dz*dz)), each a correctly rounded
-    # IEEE operation, so every length is bit-identical to route_metrics' array pass
-    ends = []
-    seg: dict[tuple[int, int], tuple[float, float, float, float]] = {}
-    succ: dict[int, list[int]] = {v: [] for v in nodes}
-    sqrt = math.sqrt
-    for v in nodes:  # v ascending, so every successor list is sorted
-        xv, yv, zv = pos[v]
-        for u in preds[v]:
-            xu, yu, zu = pos[u]
-            dx, dy, dzv = xv - xu, yv - yu, zv - zu
-            seg[u, v] = (dx, dy, dzv, sqrt(dx * dx + dy * dy + dzv * dzv))
-            succ[u].append(v)
-            if with_length:
-                ends.append((u, v))
+    m, n_e = len(nodes), len(heads)
+    goal = m - 1
+    xyz = g.xyz[nodes]
+    heights, inv = np.unique(xyz[:, 2], return_inverse=True)
+    height_list = heights.tolist()
+    dz = _exact_scale(height_list)
+    base = int(height_list[0] * dz)
+    zu = [int(z * dz) - base for z in height_list]
+    zi = [zu[k] for k in inv.tolist()]
+    ids = g.truss.node_ids[nodes].tolist()
+    # the steps: (dx, dy, dz, length) by array operations that round as route_metrics' scalar ones
+    d = xyz[heads] - xyz[tails]
+    seg_len = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
     if with_length:
-        len_list = [seg[e][3] for e in ends]
-        dl = _exact_scale(len_list)
-        li = {e: int(x * dl) for e, x in zip(ends, len_list)}
+        lengths, linv = np.unique(seg_len, return_inverse=True)
+        length_list = lengths.tolist()
+        dl = _exact_scale(length_list)
+        lu = [int(x * dl) for x in length_list]
+        li = [lu[k] for k in linv.tolist()]
     else:
-        dl, li = 1, {}
-    s0 = query.start
+        dl, li = 1, [0] * n_e
+    # successors of each position (step ids, grouped by tail, heads in ascending node index)
+    out = np.argsort(tails, kind="stable")
+    outdeg = np.bincount(tails, minlength=m)
+    ostart = np.cumsum(outdeg) - outdeg
+    out_list = out.tolist()
+    bounds_o = np.cumsum(outdeg).tolist()
+    succ = [out_list[a - k:a] for a, k in zip(bounds_o, outdeg.tolist())]
+    head_list = heads.tolist()
+    # turn flags of every (step in, step out) pair at a node, in one array pass
+    k_out = outdeg[heads]
+    pin = np.repeat(np.arange(n_e), k_out)
+    first_pair = np.cumsum(k_out) - k_out
+    pout = out[np.repeat(ostart[heads] - first_pair, k_out) + np.arange(len(pin))]
+    a_, b_ = d[pin], d[pout]
+    dot = a_[:, 0] * b_[:, 0] + a_[:, 1] * b_[:, 1] + a_[:, 2] * b_[:, 2]
+    flag_list = (dot / (seg_len[pin] * seg_len[pout]) < cos_tol).astype(np.int64).tolist()
+    ends = np.cumsum(k_out).tolist()
+    turn = [flag_list[a - k:a] for a, k in zip(ends, k_out.tolist())]
+    turn.append([0] * len(succ[0]))  # step in -1: the start, no turn there
 
     def index_of(n: int, s1: int, s2: int, sl: int, t: int) -> float:
         hsd = math.sqrt((n * s2 - s1 * s1) / (n * n)) / dz  # exact integers, one correctly rounded division
@@ -229,60 +310,52 @@ def _rank_tied(query: RouteQuery, preds: dict[int, list[int]], order: list[int],
 
     # branch and bound: an upper bound from a few greedy tied routes (each keeps to one height)
     upper = math.inf
-    for z_ref in {zi[s0], zi[query.goal]}:
-        route = [s0]
-        cands = succ[s0]
-        while cands:
-            pick = cands[0]
+    for z_ref in {zi[0], zi[goal]}:
+        x, e_in = 0, -1
+        n, s1, s2, sl, t = 1, zi[0], zi[0] * zi[0], 0, 0
+        while x != goal:
+            cands = succ[x]
+            j = 0
             if len(cands) > 1:  # the successor nearest in height, then the smallest index
-                best_d = abs(zi[pick] - z_ref)
-                for c in cands[1:]:
-                    dc = abs(zi[c] - z_ref)
+                best_d = abs(zi[head_list[cands[0]]] - z_ref)
+                for jj in range(1, len(cands)):
+                    dc = abs(zi[head_list[cands[jj]]] - z_ref)
                     if dc < best_d:
-                        pick, best_d = c, dc
-            route.append(pick)
-            cands = succ[pick]
-        zs = [zi[v] for v in route]
-        turns = 0
-        for a, b, c in zip(route, route[1:], route[2:]):
-            sa, sb = seg[a, b], seg[b, c]
-            if (sa[0] * sb[0] + sa[1] * sb[1] + sa[2] * sb[2]) / (sa[3] * sb[3]) < cos_tol:
-                turns += 1
-        sl = sum(li.get(e, 0) for e in zip(route, route[1:])) if with_length else 0
-        upper = min(upper, index_of(len(zs), sum(zs), sum(z * z for z in zs), sl, turns))
+                        j, best_d = jj, dc
+            e = cands[j]
+            t += turn[e_in][j]
+            x, e_in = head_list[e], e
+            z = zi[x]
+            n, s1, s2, sl = n + 1, s1 + z, s2 + z * z, sl + li[e]
+        upper = min(upper, index_of(n, s1, s2, sl, t))
     bound = upper + 10.0 ** (1 - _INDEX_DIGITS)  # a margin above the rounding of the comparison
-    # most nodes any completion from v can still add: the height spread of a prefix can shrink
-    # by adding points at its mean, at most to n / (n + m) of its variance
-    more = dict.fromkeys(nodes, 0)
-    # fewest nodes any completion adds, and the heights (scaled) every completion stays within
-    less = dict.fromkeys(nodes, 0)
-    zlo: dict[int, float] = {}
-    zhi: dict[int, float] = {}
+    # most and fewest nodes any completion from a node can still add (an upper bound: the height
+    # spread of a prefix can shrink by adding points at its mean, at most to n / (n + m) of its
+    # variance), and the heights (scaled) every completion stays within
     inf = math.inf
-    for u in reversed(order):
-        su = succ[u]
-        if su:
-            mo, le = -1, inf
-            lo, hi = inf, -inf
-            for v in su:
-                mv, lv, z = more[v], less[v], zi[v]
-                if mv > mo:
-                    mo = mv
-                if lv < le:
-                    le = lv
-                zl, zh = zlo.get(v, z), zhi.get(v, z)
-                if z < lo:
-                    lo = z
-                if zl < lo:
-                    lo = zl
-                if z > hi:
-                    hi = z
-                if zh > hi:
-                    hi = zh
-            more[u], less[u] = 1 + mo, 1 + int(le)
-            zlo[u], zhi[u] = lo, hi
-    # what the DP reads of each node: its height (scaled) and square, id, completion sizes and heights
-    info = {v: (zi[v], zi[v] * zi[v], idmap[v], less[v], more[v], zlo.get(v, 0), zhi.get(v, 0)) for v in nodes}
+    more, less = [0] * m, [0] * m
+    zlo, zhi = zi[:], zi[:]
+    for x in range(m - 2, -1, -1):
+        mo, le = -1, inf
+        lo, hi = inf, -inf
+        for e in succ[x]:
+            v = head_list[e]
+            mv, lv, z = more[v], less[v], zi[v]
+            if mv > mo:
+                mo = mv
+            if lv < le:
+                le = lv
+            zl, zh = zlo[v], zhi[v]
+            if z < lo:
+                lo = z
+            if zl < lo:
+                lo = zl
+            if z > hi:
+                hi = z
+            if zh > hi:
+                hi = zh
+        more[x], less[x] = 1 + mo, 1 + int(le)
+        zlo[x], zhi[x] = lo, hi
 
     def sd_floor(n1: int, s1v: int, s2v: int, v: int) -> float:
         """Lowest height spread (scaled) any completion of a prefix ending at v can reach.
@@ -305,32 +378,31 @@ def _rank_tied(query: RouteQuery, preds: dict[int, list[int]], order: list[int],
         return math.sqrt(max(0.0, min(var_p * n1 / (n1 + m) + n1 * m * d * d / (n1 + m) ** 2
                                       for m in range(lo, hi + 1))))
 
-    # state (prev, n, S1, S2, SL) -> (T, id prefix): of two states that differ only in T the one
+    # what the DP reads of each step's head: height (scaled) and square, id, completion sizes and heights
+    info = [(head_list[e], zi[v], zi[v] * zi[v], ids[v], less[v], more[v], zlo[v], zhi[v], li[e])
+            for e, v in enumerate(head_list)]
+    # state (step in, n, S1, S2, SL) -> (T, id prefix): of two states that differ only in T the one
     # with fewer turns always ends with the lower index (k*T counts 0.1 per turn), so only the
     # fewest turns are kept, and of those the lexicographically smallest prefix
     # a prefix is kept as a chain (last id, chain of the rest): extending it costs O(1), and it is
     # spelled out (ids from the start) only when two candidates for one state tie on turns
-    states: dict[int, dict[tuple, tuple[int, Any]]] = {v: {} for v in nodes}
-    states[s0][(-1, 1, zi[s0], zi[s0] ** 2, 0)] = (0, (idmap[s0], None))
+    states: list[Any] = [{} for _ in range(m)]
+    states[0][(-1, 1, zi[0], zi[0] ** 2, 0)] = (0, (ids[0], None))
     scale = wts.j * 1000 / dz
     wk, wi = wts.k, wts.i * 1000
     length_term = None if with_length else wi * best_length
-    for u in order:  # ascending distance from the start: a topological order of the DAG
-        here = states[u] if u == query.goal else states.pop(u)
+    sqrt = math.sqrt
+    for x in range(goal):  # ascending distance from the start: a topological order of the DAG
+        here = states[x]
+        states[x] = None
         if not here:
             continue
         items = list(here.items())
-        for v in succ[u]:
+        for j, e_out in enumerate(succ[x]):
+            v, zv, zz, idv, lo_m, hi_m, zl_v, zh_v, lv = info[e_out]
             nxt = states[v]
-            zv, zz, idv, lo_m, hi_m, zl_v, zh_v = info[v]
-            lv = li[u, v] if with_length else 0
-            sb = seg[u, v]
-            for (pu, n, s1, s2, sl), (t, prefix) in items:
-                tv = t
-                if pu >= 0:
-                    sa = seg[pu, u]
-                    if (sa[0] * sb[0] + sa[1] * sb[1] + sa[2] * sb[2]) / (sa[3] * sb[3]) < cos_tol:
-                        tv += 1
+            for (e_in, n, s1, s2, sl), (t, prefix) in items:
+                tv = t + turn[e_in][j]
                 n1, s1v, s2v, slv = n + 1, s1 + zv, s2 + zz, sl + lv
                 # sd_floor(n1, s1v, s2v, v), inlined where it has one or no m to consider
                 var_p = (n1 * s2v - s1v * s1v) / (n1 * n1)
@@ -338,33 +410,33 @@ def _rank_tied(query: RouteQuery, preds: dict[int, list[int]], order: list[int],
                     sd = sqrt(var_p) if var_p > 0.0 else 0.0
                 else:
                     mean = s1v / n1
-                    d = zl_v - mean
-                    e = mean - zh_v
-                    if e > d:
-                        d = e
-                    if d == 0.0 or d < 0.0 or hi_m - lo_m > 8:
-                        x = var_p * n1 / (n1 + hi_m)
-                        sd = sqrt(x) if x > 0.0 else 0.0
+                    dd = zl_v - mean
+                    ee = mean - zh_v
+                    if ee > dd:
+                        dd = ee
+                    if dd <= 0.0 or hi_m - lo_m > 8:
+                        y = var_p * n1 / (n1 + hi_m)
+                        sd = sqrt(y) if y > 0.0 else 0.0
                     elif lo_m == hi_m:
-                        x = var_p * n1 / (n1 + lo_m) + n1 * lo_m * d * d / (n1 + lo_m) ** 2
-                        sd = sqrt(x) if x > 0.0 else 0.0
+                        y = var_p * n1 / (n1 + lo_m) + n1 * lo_m * dd * dd / (n1 + lo_m) ** 2
+                        sd = sqrt(y) if y > 0.0 else 0.0
                     else:
                         sd = sd_floor(n1, s1v, s2v, v)
                 lower = wk * tv + scale * sd
                 lower += wi * (slv / dl) if length_term is None else length_term
                 if lower > bound:
                     continue
-                key = (u, n1, s1v, s2v, slv)
+                key = (e_out, n1, s1v, s2v, slv)
                 old = nxt.get(key)
                 if old is None or tv < old[0] or (tv == old[0] and _spelled((idv, prefix)) < _spelled(old[1])):
                     nxt[key] = (tv, (idv, prefix))
     ranked = [(round(index_of(n, s1, s2, sl, t), _INDEX_DIGITS), prefix)
-              for (_, n, s1, s2, sl), (t, prefix) in states[query.goal].items()]
+              for (_, n, s1, s2, sl), (t, prefix) in states[goal].items()]
     assert ranked  # the goal lies on the DAG of shortest routes
     low = min(r[0] for r in ranked)
     best = min(_spelled(prefix) for index, prefix in ranked if index == low)
-    index_of_id = {nid: v for v, nid in idmap.items()}  # ids are unique: every DAG node has its own
-    return [index_of_id[nid] for nid in best]
+    node_of_id = dict(zip(ids, nodes.tolist()))  # ids are unique: every DAG node has its own
+    return [node_of_id[nid] for nid in best]
 
 
 def _spelled(chain: Any) -> tuple[int, ...]:
