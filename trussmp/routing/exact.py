@@ -75,10 +75,10 @@ def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = Tr
     routes; without, it stops at the goal and returns the parent chain (kept for
     measuring what the ranking costs).
     """
-    found = _astar_search(query, use_h, rank_ties)
-    if found is None:
-        return _time_out(query, name, query.graph.n_nodes)
-    best, dist, closed, parent, expansions = found
+    if rank_ties:
+        best, dist, closed, settled, expansions = _astar_drain(query, use_h)
+    else:
+        best, dist, closed, parent, expansions = _astar_search(query, use_h, False)
     if expansions < 0:
         return _time_out(query, name, -expansions)
     goal = query.goal
@@ -89,14 +89,15 @@ def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = Tr
         while parent[route[-1]] >= 0:
             route.append(parent[route[-1]])
         return make_result(query, name, route[::-1], expansions=expansions)
-    route, n_tied = _best_tied(query, dist, closed)
+    route, n_tied = _best_tied(query, dist, closed, settled)
     return make_result(query, name, route, expansions=expansions, extra={"tied_routes": n_tied})
 
 
 def _astar_search(query: RouteQuery, use_h: bool, drain: bool):
     """The heap search of ``_astar_nodes``: (best, dist, closed, parent, expansions).
 
-    With ``drain`` it drains the plateau f == best (so that every tied route is closed).
+    With ``drain`` it drains the plateau f == best (so that every tied route is closed);
+    ``_astar_drain`` is the same search without parents, for the tie pass.
     A time-out gives expansions < 0.
     """
     g = query.graph
@@ -140,6 +141,56 @@ def _astar_search(query: RouteQuery, use_h: bool, drain: bool):
                 parent[v] = u
                 push(heap, (nd if hs is None else nd + hs[k], nd, v))
     return best, dist, closed, parent, expansions
+
+
+def _astar_drain(query: RouteQuery, use_h: bool):
+    """``_astar_search`` with ``drain``, for the tie pass: (best, dist, closed, settled, expansions).
+
+    The same expansions in the same order; it keeps no parents (the route comes from the tie
+    DAG) and lists the closed nodes with their distances, ``settled`` = (nodes, distances), in
+    the order it closed them. A time-out gives expansions < 0.
+    """
+    g = query.graph
+    indptr, indices, weights = g.indptr, g.indices, g.weights
+    unit = query.objective.kind == "steps"
+    h = _heuristic(query, use_h)
+    start, goal = query.start, query.goal
+    inf = math.inf
+    dist = [inf] * g.n_nodes
+    dist[start] = 0.0
+    closed = bytearray(g.n_nodes)
+    heap = [(0.0 if h is None else float(h[start]), 0.0, start)]
+    push, pop = heapq.heappush, heapq.heappop
+    settled: tuple[list[int], list[float]] = ([], [])
+    add_node, add_dist = settled[0].append, settled[1].append
+    expansions = 0
+    best = inf
+    tol = _tolerance(query)
+    while heap:
+        f, gu, u = pop(heap)
+        if f > best + tol:
+            break
+        if closed[u]:
+            continue
+        if u == goal:
+            best = gu
+            continue  # drain the plateau f == best so that every tied route is closed
+        closed[u] = 1
+        add_node(u)
+        add_dist(gu)
+        expansions += 1
+        if expansions % _CHECK_EVERY == 0 and query.out_of_time():
+            return best, dist, closed, settled, -expansions
+        a, b = int(indptr[u]), int(indptr[u + 1])
+        nb = indices[a:b]
+        nds = [gu + 1.0] * (b - a) if unit else (gu + weights[a:b]).tolist()
+        hs = h[nb].tolist() if h is not None else None
+        for k, v in enumerate(nb.tolist()):
+            nd = nds[k]
+            if nd < dist[v] and not closed[v]:
+                dist[v] = nd
+                push(heap, (nd if hs is None else nd + hs[k], nd, v))
+    return best, dist, closed, settled, expansions
 
 
 def _scipy_nodes(query: RouteQuery, name: str) -> RouteResult:

@@ -12,8 +12,6 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import breadth_first_order
 
 from .base import IndexWeights, RouteQuery
 
@@ -33,11 +31,13 @@ def _tolerance(query: RouteQuery) -> float:
     return _TIE_RTOL * max(1.0, span / (g.reach_max if query.objective.kind == "steps" else 1.0))
 
 
-def _best_tied(query: RouteQuery, dist: Any, closed: bytearray | None) -> tuple[list[int], int]:
+def _best_tied(query: RouteQuery, dist: Any, closed: bytearray | None,
+               settled: tuple[list[int], list[float]] | None = None) -> tuple[list[int], int]:
     """The tied-optimal route with the lowest Eq. 20 index, and how many routes tie.
 
     ``dist`` holds the search's distances (a list or an array indexed by node);
-    ``closed`` (or None: every node) marks the nodes whose distance is final.
+    ``closed`` (or None: every node) marks the nodes whose distance is final, and
+    ``settled`` lists them with their distances (made from ``closed`` when not given).
     """
     # the pass makes a few thousand short-lived containers and no reference cycles: with the cyclic
     # collector on, they would set off its scans (of the whole heap, now and then), which cost
@@ -49,52 +49,62 @@ def _best_tied(query: RouteQuery, dist: Any, closed: bytearray | None) -> tuple[
         if closed is None:
             nodes, heads, tails = _tie_dag_field(query, dist, tol)
         else:
-            nodes, heads, tails = _tie_dag_closed(query, dist, closed, tol)
+            if settled is None:
+                done = np.flatnonzero(np.frombuffer(closed, dtype=np.bool_)).tolist()
+                settled = done, [dist[i] for i in done]
+            nodes, heads, tails = _tie_dag_closed(query, dist[query.goal], closed, settled, tol)
         return _rank_dag(query, nodes, heads, tails)
     finally:
         if collecting:
             gc.enable()
 
 
-def _tie_dag_closed(query: RouteQuery, dist: list[float], closed: bytearray,
+def _tie_dag_closed(query: RouteQuery, goal_dist: float, closed: bytearray, settled: tuple[list[int], list[float]],
                     tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The tie DAG of a heap search, from the rows of its closed nodes in a few array passes.
 
     The tied predecessors of ``v`` are its closed neighbours ``u`` with ``dist[u] + w(u, v) == dist[v]``
-    within the tolerance; the DAG is what reaches the goal along such steps. Returns its nodes
-    (graph indices) in ascending distance (then index) and its steps as positions in that list,
-    ``heads[e]`` reached from ``tails[e]``, grouped by head in ascending node index and, within a
-    head, in the order of its CSR row (ascending index).
+    within the tolerance; the DAG is what reaches the goal along such steps. ``settled``: the
+    closed nodes and their distances. Returns the DAG's nodes (graph indices) in ascending
+    distance (then index) and its steps as positions in that list, ``heads[e]`` reached from
+    ``tails[e]``, those of one head in the order of its CSR row (ascending index).
     """
     g = query.graph
     indptr, indices = g.indptr, g.indices
-    goal = query.goal
     cl = np.frombuffer(closed, dtype=np.bool_)
-    cand = np.flatnonzero(cl)
-    k = int(np.searchsorted(cand, goal))  # the goal is never closed (the search does not expand it)
-    cand = np.insert(cand, k, goal)
+    # the closed nodes, then the goal (never closed: the search does not expand it); a last
+    # infinite distance for the neighbours that are not closed (index arrays are intp: faster)
+    cand = np.array(settled[0] + [query.goal], dtype=np.intp)
+    dc = np.array(settled[1] + [goal_dist, math.inf])
     m = len(cand)
-    dc = np.array([dist[i] for i in cand.tolist()])
+    k = m - 1
     a = indptr[cand]
     lens = indptr[cand + 1] - a
     rowpos = np.repeat(np.arange(m), lens)
     ent = np.arange(len(rowpos)) + np.repeat(a - (np.cumsum(lens) - lens), lens)
-    u = indices[ent]
-    sel = cl[u]  # predecessors are closed (so never the goal)
-    u, rowpos, ent = u[sel], rowpos[sel], ent[sel]
-    pos = np.empty(g.n_nodes, dtype=np.int64)
+    u = indices[ent].astype(np.intp)
+    pos = np.empty(g.n_nodes, dtype=np.intp)
     pos[cand] = np.arange(m)
-    up = pos[u]
+    up = np.where(cl[u], pos[u], m)  # predecessors are closed
     du, dv = dc[up], dc[rowpos]
     w: Any = 1.0 if query.objective.kind == "steps" else g.weights[ent]
-    tight = (du + w - dv <= tol) & (dv - du - w <= tol)  # the same float operations as the walk-back
+    tight = np.flatnonzero((du + w - dv <= tol) & (dv - du - w <= tol))  # the same float operations as the walk
     vp, upp = rowpos[tight], up[tight]
-    ip = np.zeros(m + 1, dtype=np.int64)
-    np.cumsum(np.bincount(vp, minlength=m), out=ip[1:])
-    back = csr_matrix((np.ones(len(vp)), upp, ip), shape=(m, m))
-    reached = np.sort(breadth_first_order(back, k, directed=True, return_predecessors=False))
-    order = reached[np.argsort(dc[reached], kind="stable")]
-    newpos = np.full(m, -1, dtype=np.int64)
+    # what reaches the goal along tight steps (tails of one head are contiguous: heads ascend)
+    ip = np.searchsorted(vp, np.arange(m + 1)).tolist()
+    tail_list = upp.tolist()
+    seen = bytearray(m)
+    seen[k] = 1
+    stack = [k]
+    while stack:
+        v = stack.pop()
+        for x in tail_list[ip[v]:ip[v + 1]]:
+            if not seen[x]:
+                seen[x] = 1
+                stack.append(x)
+    reached = np.flatnonzero(np.frombuffer(seen, dtype=np.bool_))
+    order = reached[np.lexsort((cand[reached], dc[reached]))]
+    newpos = np.full(m, -1, dtype=np.intp)
     newpos[order] = np.arange(len(order))
     heads = newpos[vp]
     keep = heads >= 0  # a head on the DAG has every tail on it
@@ -185,12 +195,11 @@ def _rank_dag(query: RouteQuery, nodes: np.ndarray, heads: np.ndarray,
         while ps := preds[rev[-1]]:
             rev.append(min(ps, key=ids.__getitem__))
         return [node_list[p] for p in reversed(rev)], total
-    first_nodes = [node_list[p] for p in first]
-    best_length = math.fsum(math.dist(a, b) for a, b in zip(g.xyz[first_nodes[:-1]].tolist(),
-                                                             g.xyz[first_nodes[1:]].tolist()))
+    pts = g.xyz[[node_list[p] for p in first]].tolist()
+    best_length = math.fsum(map(math.dist, pts, pts[1:]))
     if total <= _ENUMERATE_MAX:
         return _rank_enumerated(query, node_list, preds, best_length), total
-    return _rank_tied(query, nodes, heads, tails, best_length), total
+    return _rank_tied(query, nodes, heads, tails, count, best_length), total
 
 
 def _rank_enumerated(query: RouteQuery, nodes: list[int], preds: list[list[int]], best_length: float) -> list[int]:
@@ -242,7 +251,7 @@ def _exact_scale(values: list[float]) -> int:
 
 
 def _rank_tied(query: RouteQuery, nodes: np.ndarray, heads: np.ndarray, tails: np.ndarray,
-               best_length: float) -> list[int]:
+               count: list[int], best_length: float) -> list[int]:
     """The tied route with the lowest (Eq. 20 index, node ids), by dynamic programming over the DAG.
 
     Eq. 20 is I = i*L + j*h + k*T (L, h in mm). Along a route it depends only on the
@@ -255,8 +264,15 @@ def _rank_tied(query: RouteQuery, nodes: np.ndarray, heads: np.ndarray, tails: n
     The index is compared to ``_INDEX_DIGITS`` decimals, so that rounding noise does not
     decide: routes whose indices agree that far are ranked by their node ids. Turns are
     judged as ``route_metrics`` judges them (the same float operations, here on arrays).
-    Same answer as enumerating every tied route. DAG positions: 0 the start, the last the goal,
-    ``heads``/``tails`` the steps (see ``_tie_dag_closed``).
+    Same answer as enumerating every tied route.
+
+    Two shortcuts leave the answer as it is: a position with one route from the start
+    (``count`` 1) has one state, carried forward without a table; a position with one route
+    to the goal completes every state that reaches it at once (the sums of that route are
+    added), so the table is kept only for positions with several routes on both sides,
+    and bounds (greedy routes, completion sizes and heights) are computed only if one such
+    position is reached. DAG positions: 0 the start, the last the goal, ``heads``/``tails``
+    the steps (see ``_tie_dag_closed``).
     """
     g = query.graph
     wts = IndexWeights()
@@ -265,177 +281,215 @@ def _rank_tied(query: RouteQuery, nodes: np.ndarray, heads: np.ndarray, tails: n
     m, n_e = len(nodes), len(heads)
     goal = m - 1
     xyz = g.xyz[nodes]
-    heights, inv = np.unique(xyz[:, 2], return_inverse=True)
-    height_list = heights.tolist()
-    dz = _exact_scale(height_list)
-    base = int(height_list[0] * dz)
-    zu = [int(z * dz) - base for z in height_list]
-    zi = [zu[k] for k in inv.tolist()]
+    z_list = xyz[:, 2].tolist()
+    z_set = set(z_list)
+    dz = _exact_scale(list(z_set))
+    base = int(min(z_set) * dz)
+    z_int = {z: int(z * dz) - base for z in z_set}
+    zi = [z_int[z] for z in z_list]
     ids = g.truss.node_ids[nodes].tolist()
-    # the steps: (dx, dy, dz, length) by array operations that round as route_metrics' scalar ones
+    # the steps, numbered by tail (the steps out of x are ostart[x] .. ostart[x] + outdeg[x] - 1,
+    # heads in ascending node index), and their (dx, dy, dz, length) by array operations that
+    # round as route_metrics' scalar ones
+    perm = np.argsort(tails, kind="stable")
+    heads, tails = heads[perm], tails[perm]
+    outdeg = np.bincount(tails, minlength=m)
+    ostart_a = np.cumsum(outdeg) - outdeg
     d = xyz[heads] - xyz[tails]
     seg_len = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
     if with_length:
-        lengths, linv = np.unique(seg_len, return_inverse=True)
-        length_list = lengths.tolist()
-        dl = _exact_scale(length_list)
-        lu = [int(x * dl) for x in length_list]
-        li = [lu[k] for k in linv.tolist()]
+        len_list = seg_len.tolist()
+        len_set = set(len_list)
+        dl = _exact_scale(list(len_set))
+        l_int = {x: int(x * dl) for x in len_set}
+        li = [l_int[x] for x in len_list]
     else:
         dl, li = 1, [0] * n_e
-    # successors of each position (step ids, grouped by tail, heads in ascending node index)
-    out = np.argsort(tails, kind="stable")
-    outdeg = np.bincount(tails, minlength=m)
-    ostart = np.cumsum(outdeg) - outdeg
-    out_list = out.tolist()
-    bounds_o = np.cumsum(outdeg).tolist()
-    succ = [out_list[a - k:a] for a, k in zip(bounds_o, outdeg.tolist())]
     head_list = heads.tolist()
-    # turn flags of every (step in, step out) pair at a node, in one array pass
+    ostart, odeg = ostart_a.tolist(), outdeg.tolist()
+    # turn flags of every (step in, step out) pair at a node, in one array pass: the pairs of step e
+    # are flags[fp[e]] .. flags[fp[e] + odeg[head] - 1]; the start's (no turn) come last
     k_out = outdeg[heads]
+    fp_a = np.cumsum(k_out) - k_out
     pin = np.repeat(np.arange(n_e), k_out)
-    first_pair = np.cumsum(k_out) - k_out
-    pout = out[np.repeat(ostart[heads] - first_pair, k_out) + np.arange(len(pin))]
+    pout = np.repeat(ostart_a[heads] - fp_a, k_out) + np.arange(len(pin))
     a_, b_ = d[pin], d[pout]
     dot = a_[:, 0] * b_[:, 0] + a_[:, 1] * b_[:, 1] + a_[:, 2] * b_[:, 2]
-    flag_list = (dot / (seg_len[pin] * seg_len[pout]) < cos_tol).astype(np.int64).tolist()
-    ends = np.cumsum(k_out).tolist()
-    turn = [flag_list[a - k:a] for a, k in zip(ends, k_out.tolist())]
-    turn.append([0] * len(succ[0]))  # step in -1: the start, no turn there
+    flags = (dot / (seg_len[pin] * seg_len[pout]) < cos_tol).tolist()
+    fp = fp_a.tolist()
+    fp_start = len(flags)
+    flags += [False] * odeg[0]
 
     def index_of(n: int, s1: int, s2: int, sl: int, t: int) -> float:
         hsd = math.sqrt((n * s2 - s1 * s1) / (n * n)) / dz  # exact integers, one correctly rounded division
         length = sl / dl if with_length else best_length
         return wts.i * length * 1000 + wts.j * hsd * 1000 + wts.k * t  # Eq. 20
 
-    # branch and bound: an upper bound from a few greedy tied routes (each keeps to one height)
-    upper = math.inf
-    for z_ref in {zi[0], zi[goal]}:
-        x, e_in = 0, -1
-        n, s1, s2, sl, t = 1, zi[0], zi[0] * zi[0], 0, 0
-        while x != goal:
-            cands = succ[x]
-            j = 0
-            if len(cands) > 1:  # the successor nearest in height, then the smallest index
-                best_d = abs(zi[head_list[cands[0]]] - z_ref)
-                for jj in range(1, len(cands)):
-                    dc = abs(zi[head_list[cands[jj]]] - z_ref)
-                    if dc < best_d:
-                        j, best_d = jj, dc
-            e = cands[j]
-            t += turn[e_in][j]
-            x, e_in = head_list[e], e
-            z = zi[x]
-            n, s1, s2, sl = n + 1, s1 + z, s2 + z * z, sl + li[e]
-        upper = min(upper, index_of(n, s1, s2, sl, t))
-    bound = upper + 10.0 ** (1 - _INDEX_DIGITS)  # a margin above the rounding of the comparison
-    # most and fewest nodes any completion from a node can still add (an upper bound: the height
-    # spread of a prefix can shrink by adding points at its mean, at most to n / (n + m) of its
-    # variance), and the heights (scaled) every completion stays within
-    inf = math.inf
-    more, less = [0] * m, [0] * m
-    zlo, zhi = zi[:], zi[:]
+    # positions with one route to the goal, and the sums along it (nodes, heights, squares, lengths
+    # after it, turns after it)
+    single = [False] * m
+    single[goal] = True
+    s_n, s_1, s_2, s_l, s_t = [0] * m, [0] * m, [0] * m, [0] * m, [0] * m
+    s_n[goal], s_1[goal], s_2[goal] = 1, zi[goal], zi[goal] * zi[goal]
     for x in range(m - 2, -1, -1):
-        mo, le = -1, inf
-        lo, hi = inf, -inf
-        for e in succ[x]:
-            v = head_list[e]
-            mv, lv, z = more[v], less[v], zi[v]
-            if mv > mo:
-                mo = mv
-            if lv < le:
-                le = lv
-            zl, zh = zlo[v], zhi[v]
-            if z < lo:
-                lo = z
-            if zl < lo:
-                lo = zl
-            if z > hi:
-                hi = z
-            if zh > hi:
-                hi = zh
-        more[x], less[x] = 1 + mo, 1 + int(le)
-        zlo[x], zhi[x] = lo, hi
+        if odeg[x] == 1:
+            e = ostart[x]
+            y = head_list[e]
+            if single[y]:
+                single[x] = True
+                z = zi[x]
+                s_n[x], s_1[x], s_2[x] = s_n[y] + 1, s_1[y] + z, s_2[y] + z * z
+                s_l[x] = s_l[y] + li[e]
+                s_t[x] = s_t[y] + flags[fp[e]] if y != goal else 0  # s_t[goal] is 0
+    margin = 10.0 ** (1 - _INDEX_DIGITS)  # above the rounding of the comparison
+    upper = math.inf  # the lowest index of a complete route so far
+    low = math.inf  # its rounded value
+    done: list[tuple[Any, int]] = []  # (prefix chain, position it completes at) of the routes at ``low``
+    ranks: Any = None  # the bounds the table needs, made on first use
 
-    def sd_floor(n1: int, s1v: int, s2v: int, v: int) -> float:
-        """Lowest height spread (scaled) any completion of a prefix ending at v can reach.
+    def make_bounds() -> tuple[float, list[Any]]:
+        """Greedy upper bound and, per step, what the table reads of its head."""
+        best_upper = math.inf
+        for z_ref in {zi[0], zi[goal]}:  # greedy tied routes that each keep to one height
+            x, f_in = 0, fp_start
+            n, s1, s2, sl, t = 1, zi[0], zi[0] * zi[0], 0, 0
+            while x != goal:
+                a = ostart[x]
+                j = 0
+                if odeg[x] > 1:  # the successor nearest in height, then the smallest index
+                    best_d = abs(zi[head_list[a]] - z_ref)
+                    for jj in range(1, odeg[x]):
+                        dc = abs(zi[head_list[a + jj]] - z_ref)
+                        if dc < best_d:
+                            j, best_d = jj, dc
+                e = a + j
+                t += flags[f_in + j]
+                x, f_in = head_list[e], fp[e]
+                z = zi[x]
+                n, s1, s2, sl = n + 1, s1 + z, s2 + z * z, sl + li[e]
+            best_upper = min(best_upper, index_of(n, s1, s2, sl, t))
+        # most and fewest nodes any completion from a node can still add (the height spread of a
+        # prefix can shrink by adding points at its mean, at most to n / (n + m) of its variance),
+        # and the heights (scaled) every completion stays within
+        more, less = [0] * m, [0] * m
+        zlo, zhi = zi[:], zi[:]
+        for x in range(m - 2, -1, -1):
+            mo, le = -1, math.inf
+            lo, hi = math.inf, -math.inf
+            for v in head_list[ostart[x]:ostart[x] + odeg[x]]:
+                mv, lv, z = more[v], less[v], zi[v]
+                if mv > mo:
+                    mo = mv
+                if lv < le:
+                    le = lv
+                zl, zh = zlo[v], zhi[v]
+                lo = min(lo, z, zl)
+                hi = max(hi, z, zh)
+            more[x], less[x] = 1 + mo, 1 + int(le)
+            zlo[x], zhi[x] = lo, hi
+        info = [(zi[v], zi[v] * zi[v], ids[v], less[v], more[v], zlo[v], zhi[v]) for v in range(m)]
+        return best_upper, info
 
-        The m nodes still to come lie within [zlo, zhi]; the spread is least with all of them
-        at the prefix mean clamped to that interval: var = var_p n/N + n m d^2 / N^2 (N = n + m,
-        d = how far the mean lies outside the interval), minimised over the possible m.
-        The DP below inlines the cases with one or no m to consider.
+    def sd_floor(n1: int, s1v: int, s2v: int, lo: int, hi: int, zl: float, zh: float) -> float:
+        """Lowest height spread (scaled) any completion of a prefix can reach.
+
+        The m nodes still to come (lo <= m <= hi) lie within [zl, zh]; the spread is least with
+        all of them at the prefix mean clamped to that interval: var = var_p n/N + n m d^2 / N^2
+        (N = n + m, d = how far the mean lies outside the interval), minimised over m.
         """
         var_p = (n1 * s2v - s1v * s1v) / (n1 * n1)  # exact integers, one rounding
-        lo, hi = less[v], more[v]
-        if hi == 0:
-            return math.sqrt(max(0.0, var_p))
         mean = s1v / n1
-        d = max(zlo[v] - mean, mean - zhi[v], 0.0)
-        if d == 0.0 or hi - lo > 8:
+        dd = max(zl - mean, mean - zh, 0.0)
+        if dd == 0.0 or hi - lo > 8:
             return math.sqrt(max(0.0, var_p * n1 / (n1 + hi)))
-        if lo == hi:  # one possible m: the same expression as below, without the generator
-            return math.sqrt(max(0.0, var_p * n1 / (n1 + lo) + n1 * lo * d * d / (n1 + lo) ** 2))
-        return math.sqrt(max(0.0, min(var_p * n1 / (n1 + m) + n1 * m * d * d / (n1 + m) ** 2
-                                      for m in range(lo, hi + 1))))
+        return math.sqrt(max(0.0, min(var_p * n1 / (n1 + k) + n1 * k * dd * dd / (n1 + k) ** 2
+                                      for k in range(lo, hi + 1))))
 
-    # what the DP reads of each step's head: height (scaled) and square, id, completion sizes and heights
-    info = [(head_list[e], zi[v], zi[v] * zi[v], ids[v], less[v], more[v], zlo[v], zhi[v], li[e])
-            for e, v in enumerate(head_list)]
     # state (step in, n, S1, S2, SL) -> (T, id prefix): of two states that differ only in T the one
     # with fewer turns always ends with the lower index (k*T counts 0.1 per turn), so only the
     # fewest turns are kept, and of those the lexicographically smallest prefix
     # a prefix is kept as a chain (last id, chain of the rest): extending it costs O(1), and it is
     # spelled out (ids from the start) only when two candidates for one state tie on turns
-    states: list[Any] = [{} for _ in range(m)]
-    states[0][(-1, 1, zi[0], zi[0] ** 2, 0)] = (0, (ids[0], None))
+    one: list[Any] = [None] * m  # the state of a position with one route from the start
+    one[0] = ((fp_start, 1, zi[0], zi[0] * zi[0], 0), (0, (ids[0], None)))
+    table: dict[int, dict[tuple, tuple[int, Any]]] = {}
     scale = wts.j * 1000 / dz
-    wk, wi = wts.k, wts.i * 1000
-    length_term = None if with_length else wi * best_length
+    wi, wj, wk = wts.i, wts.j, wts.k
+    fixed = None if with_length else wi * best_length * 1000  # Eq. 20's first term, as index_of has it
     sqrt = math.sqrt
     for x in range(goal):  # ascending distance from the start: a topological order of the DAG
-        here = states[x]
-        states[x] = None
-        if not here:
-            continue
-        items = list(here.items())
-        for j, e_out in enumerate(succ[x]):
-            v, zv, zz, idv, lo_m, hi_m, zl_v, zh_v, lv = info[e_out]
-            nxt = states[v]
-            for (e_in, n, s1, s2, sl), (t, prefix) in items:
-                tv = t + turn[e_in][j]
+        if single[x]:
+            continue  # states are completed where they enter a single route
+        if count[x] == 1:
+            if one[x] is None:
+                continue
+            items = [one[x]]
+        else:
+            here = table.pop(x, None)
+            if not here:
+                continue
+            items = list(here.items())
+        a = ostart[x]
+        for j in range(odeg[x]):
+            e_out = a + j
+            v = head_list[e_out]
+            zv = zi[v]
+            lv = li[e_out]
+            if single[v]:  # every state ends along v's one route: its index at once (index_of, inlined)
+                tail_t = s_t[v] + (flags[fp[e_out]] if v != goal else 0)
+                sn, s1_, s2_, sl_ = s_n[v], s_1[v], s_2[v], lv + s_l[v]
+                for (f_in, n, s1, s2, sl), (t, prefix) in items:
+                    n += sn
+                    s1 += s1_
+                    hsd = sqrt((n * (s2 + s2_) - s1 * s1) / (n * n)) / dz
+                    first = wi * ((sl + sl_) / dl) * 1000 if fixed is None else fixed
+                    index = first + wj * hsd * 1000 + wk * (t + flags[f_in + j] + tail_t)  # Eq. 20
+                    if index > upper + margin:
+                        continue  # its rounded value is above the lowest one
+                    if index < upper:
+                        upper = index
+                    r = round(index, _INDEX_DIGITS)
+                    if r < low:
+                        low, done = r, [(prefix, v)]
+                    elif r == low:
+                        done.append((prefix, v))
+                continue
+            if count[v] == 1:  # v's one route runs through x: carry the one state on
+                (f_in, n, s1, s2, sl), (t, prefix) = items[0]
+                one[v] = ((fp[e_out], n + 1, s1 + zv, s2 + zv * zv, sl + lv), (t + flags[f_in + j], (ids[v], prefix)))
+                continue
+            if ranks is None:
+                greedy, ranks = make_bounds()
+                upper = min(upper, greedy)
+            _, zz, idv, lo_m, hi_m, zl_v, zh_v = ranks[v]
+            nxt = table.setdefault(v, {})
+            bound = upper + margin
+            f_out = fp[e_out]
+            for (f_in, n, s1, s2, sl), (t, prefix) in items:
+                tv = t + flags[f_in + j]
                 n1, s1v, s2v, slv = n + 1, s1 + zv, s2 + zz, sl + lv
-                # sd_floor(n1, s1v, s2v, v), inlined where it has one or no m to consider
-                var_p = (n1 * s2v - s1v * s1v) / (n1 * n1)
-                if hi_m == 0:
-                    sd = sqrt(var_p) if var_p > 0.0 else 0.0
-                else:
-                    mean = s1v / n1
-                    dd = zl_v - mean
-                    ee = mean - zh_v
-                    if ee > dd:
-                        dd = ee
-                    if dd <= 0.0 or hi_m - lo_m > 8:
-                        y = var_p * n1 / (n1 + hi_m)
-                        sd = sqrt(y) if y > 0.0 else 0.0
-                    elif lo_m == hi_m:
-                        y = var_p * n1 / (n1 + lo_m) + n1 * lo_m * dd * dd / (n1 + lo_m) ** 2
-                        sd = sqrt(y) if y > 0.0 else 0.0
-                    else:
-                        sd = sd_floor(n1, s1v, s2v, v)
-                lower = wk * tv + scale * sd
-                lower += wi * (slv / dl) if length_term is None else length_term
+                lower = wk * tv + scale * sd_floor(n1, s1v, s2v, lo_m, hi_m, zl_v, zh_v)
+                lower += wi * 1000 * (slv / dl) if fixed is None else fixed
                 if lower > bound:
                     continue
-                key = (e_out, n1, s1v, s2v, slv)
+                key = (f_out, n1, s1v, s2v, slv)
                 old = nxt.get(key)
                 if old is None or tv < old[0] or (tv == old[0] and _spelled((idv, prefix)) < _spelled(old[1])):
                     nxt[key] = (tv, (idv, prefix))
-    ranked = [(round(index_of(n, s1, s2, sl, t), _INDEX_DIGITS), prefix)
-              for (_, n, s1, s2, sl), (t, prefix) in states[goal].items()]
-    assert ranked  # the goal lies on the DAG of shortest routes
-    low = min(r[0] for r in ranked)
-    best = min(_spelled(prefix) for index, prefix in ranked if index == low)
+    assert done  # the goal lies on the DAG of shortest routes
     node_of_id = dict(zip(ids, nodes.tolist()))  # ids are unique: every DAG node has its own
+    best: tuple[int, ...] | None = None
+    for prefix, v in done:
+        rest = []
+        while True:
+            rest.append(ids[v])
+            if v == goal:
+                break
+            v = head_list[ostart[v]]
+        route = _spelled(prefix) + tuple(rest)
+        if best is None or route < best:
+            best = route
+    assert best is not None
     return [node_of_id[nid] for nid in best]
 
 
