@@ -76,7 +76,8 @@ def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = Tr
     measuring what the ranking costs).
     """
     if rank_ties:
-        best, dist, closed, settled, expansions = _astar_drain(query, use_h)
+        tol = _tolerance(query)
+        best, dist, closed, settled, expansions = _astar_drain(query, use_h, tol)
     else:
         best, dist, closed, parent, expansions = _astar_search(query, use_h, False)
     if expansions < 0:
@@ -89,7 +90,7 @@ def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = Tr
         while parent[route[-1]] >= 0:
             route.append(parent[route[-1]])
         return make_result(query, name, route[::-1], expansions=expansions)
-    route, n_tied = _best_tied(query, dist, closed, settled)
+    route, n_tied = _best_tied(query, dist, closed, settled, tol)
     return make_result(query, name, route, expansions=expansions, extra={"tied_routes": n_tied})
 
 
@@ -143,7 +144,7 @@ def _astar_search(query: RouteQuery, use_h: bool, drain: bool):
     return best, dist, closed, parent, expansions
 
 
-def _astar_drain(query: RouteQuery, use_h: bool):
+def _astar_drain(query: RouteQuery, use_h: bool, tol: float):
     """``_astar_search`` with ``drain``, for the tie pass: (best, dist, closed, settled, expansions).
 
     The same expansions in the same order; it keeps no parents (the route comes from the tie
@@ -165,7 +166,6 @@ def _astar_drain(query: RouteQuery, use_h: bool):
     add_node, add_dist = settled[0].append, settled[1].append
     expansions = 0
     best = inf
-    tol = _tolerance(query)
     while heap:
         f, gu, u = pop(heap)
         if f > best + tol:

@@ -22,6 +22,7 @@ _TIE_RTOL = 1e-12
 _ENUMERATE_MAX = 16
 #: Eq. 20 indices (mm-scaled, ~10^2..10^5) that agree to this many decimals rank as equal
 _INDEX_DIGITS = 6
+_WEIGHTS = IndexWeights()
 
 
 def _tolerance(query: RouteQuery) -> float:
@@ -32,12 +33,14 @@ def _tolerance(query: RouteQuery) -> float:
 
 
 def _best_tied(query: RouteQuery, dist: Any, closed: bytearray | None,
-               settled: tuple[list[int], list[float]] | None = None) -> tuple[list[int], int]:
+               settled: tuple[list[int], list[float]] | None = None,
+               tol: float | None = None) -> tuple[list[int], int]:
     """The tied-optimal route with the lowest Eq. 20 index, and how many routes tie.
 
     ``dist`` holds the search's distances (a list or an array indexed by node);
     ``closed`` (or None: every node) marks the nodes whose distance is final, and
-    ``settled`` lists them with their distances (made from ``closed`` when not given).
+    ``settled`` lists them with their distances (made from ``closed`` when not given);
+    ``tol``: ``_tolerance(query)``, if the caller has it.
     """
     # the pass makes a few thousand short-lived containers and no reference cycles: with the cyclic
     # collector on, they would set off its scans (of the whole heap, now and then), which cost
@@ -45,7 +48,8 @@ def _best_tied(query: RouteQuery, dist: Any, closed: bytearray | None,
     collecting = gc.isenabled()
     gc.disable()
     try:
-        tol = _tolerance(query)
+        if tol is None:
+            tol = _tolerance(query)
         if closed is None:
             nodes, heads, tails = _tie_dag_field(query, dist, tol)
         else:
@@ -195,11 +199,13 @@ def _rank_dag(query: RouteQuery, nodes: np.ndarray, heads: np.ndarray,
         while ps := preds[rev[-1]]:
             rev.append(min(ps, key=ids.__getitem__))
         return [node_list[p] for p in reversed(rev)], total
-    pts = g.xyz[[node_list[p] for p in first]].tolist()
+    xyz = g.xyz[nodes]
+    xyz_list = xyz.tolist()
+    pts = [xyz_list[p] for p in first]
     best_length = math.fsum(map(math.dist, pts, pts[1:]))
     if total <= _ENUMERATE_MAX:
         return _rank_enumerated(query, node_list, preds, best_length), total
-    return _rank_tied(query, nodes, heads, tails, count, best_length), total
+    return _rank_tied(query, nodes, xyz, heads, tails, count, best_length), total
 
 
 def _rank_enumerated(query: RouteQuery, nodes: list[int], preds: list[list[int]], best_length: float) -> list[int]:
@@ -208,7 +214,7 @@ def _rank_enumerated(query: RouteQuery, nodes: list[int], preds: list[list[int]]
     ``preds``: the tied predecessors of each DAG position (``nodes``: their graph indices; 0 is the start).
     """
     g = query.graph
-    wts = IndexWeights()
+    wts = _WEIGHTS
     with_length = query.objective.kind == "steps"
     cos_tol = query.objective.cos_tol - 1e-12
     routes: list[list[int]] = []
@@ -250,7 +256,7 @@ def _exact_scale(values: list[float]) -> int:
     return max((v.as_integer_ratio()[1] for v in values), default=1)
 
 
-def _rank_tied(query: RouteQuery, nodes: np.ndarray, heads: np.ndarray, tails: np.ndarray,
+def _rank_tied(query: RouteQuery, nodes: np.ndarray, xyz: np.ndarray, heads: np.ndarray, tails: np.ndarray,
                count: list[int], best_length: float) -> list[int]:
     """The tied route with the lowest (Eq. 20 index, node ids), by dynamic programming over the DAG.
 
@@ -275,12 +281,11 @@ def _rank_tied(query: RouteQuery, nodes: np.ndarray, heads: np.ndarray, tails: n
     the steps (see ``_tie_dag_closed``).
     """
     g = query.graph
-    wts = IndexWeights()
+    wts = _WEIGHTS
     with_length = query.objective.kind == "steps"
     cos_tol = query.objective.cos_tol - 1e-12
     m, n_e = len(nodes), len(heads)
     goal = m - 1
-    xyz = g.xyz[nodes]
     z_list = xyz[:, 2].tolist()
     z_set = set(z_list)
     dz = _exact_scale(list(z_set))
@@ -387,7 +392,7 @@ def _rank_tied(query: RouteQuery, nodes: np.ndarray, heads: np.ndarray, tails: n
                 hi = max(hi, z, zh)
             more[x], less[x] = 1 + mo, 1 + int(le)
             zlo[x], zhi[x] = lo, hi
-        info = [(zi[v], zi[v] * zi[v], ids[v], less[v], more[v], zlo[v], zhi[v]) for v in range(m)]
+        info = [(z * z, lo, hi, zl, zh) for z, lo, hi, zl, zh in zip(zi, less, more, zlo, zhi)]
         return best_upper, info
 
     def sd_floor(n1: int, s1v: int, s2v: int, lo: int, hi: int, zl: float, zh: float) -> float:
@@ -408,10 +413,11 @@ def _rank_tied(query: RouteQuery, nodes: np.ndarray, heads: np.ndarray, tails: n
     # state (step in, n, S1, S2, SL) -> (T, id prefix): of two states that differ only in T the one
     # with fewer turns always ends with the lower index (k*T counts 0.1 per turn), so only the
     # fewest turns are kept, and of those the lexicographically smallest prefix
-    # a prefix is kept as a chain (last id, chain of the rest): extending it costs O(1), and it is
-    # spelled out (ids from the start) only when two candidates for one state tie on turns
-    one: list[Any] = [None] * m  # the state of a position with one route from the start
-    one[0] = ((fp_start, 1, zi[0], zi[0] * zi[0], 0), (0, (ids[0], None)))
+    # a prefix is kept as a chain (last position, chain of the rest): extending it costs O(1), and it
+    # is spelled out (ids from the start) only when two candidates for one state tie on turns
+    # the state of a position with one route from the start: (step in, n, S1, S2, SL, T, prefix)
+    one: list[Any] = [None] * m
+    one[0] = (fp_start, 1, zi[0], zi[0] * zi[0], 0, 0, (0, None))
     table: dict[int, dict[tuple, tuple[int, Any]]] = {}
     scale = wts.j * 1000 / dz
     wi, wj, wk = wts.i, wts.j, wts.k
@@ -420,17 +426,44 @@ def _rank_tied(query: RouteQuery, nodes: np.ndarray, heads: np.ndarray, tails: n
     for x in range(goal):  # ascending distance from the start: a topological order of the DAG
         if single[x]:
             continue  # states are completed where they enter a single route
-        if count[x] == 1:
-            if one[x] is None:
+        a = ostart[x]
+        if count[x] == 1:  # its one state: to single routes and to positions with one route, directly
+            f_in, n, s1, s2, sl, t, prefix = one[x]
+            rest = []
+            for j in range(odeg[x]):
+                e_out = a + j
+                v = head_list[e_out]
+                tj = t + flags[f_in + j]
+                if single[v]:  # the route ends along v's one route: its index at once (index_of, inlined)
+                    nn, ss1 = n + s_n[v], s1 + s_1[v]
+                    hsd = sqrt((nn * (s2 + s_2[v]) - ss1 * ss1) / (nn * nn)) / dz
+                    first = wi * ((sl + li[e_out] + s_l[v]) / dl) * 1000 if fixed is None else fixed
+                    index = first + wj * hsd * 1000 + wk * (tj + s_t[v] + (flags[fp[e_out]] if v != goal else 0))
+                    if index > upper + margin:
+                        continue  # its rounded value is above the lowest one
+                    if index < upper:
+                        upper = index
+                    r = round(index, _INDEX_DIGITS)
+                    if r < low:
+                        low, done = r, [(prefix, v)]
+                    elif r == low:
+                        done.append((prefix, v))
+                elif count[v] == 1:  # v's one route runs through x
+                    zv = zi[v]
+                    one[v] = (fp[e_out], n + 1, s1 + zv, s2 + zv * zv, sl + li[e_out], tj, (v, prefix))
+                else:
+                    rest.append(j)
+            if not rest:
                 continue
-            items = [one[x]]
+            items = [((f_in, n, s1, s2, sl), (t, prefix))]
+            out_js = rest
         else:
             here = table.pop(x, None)
             if not here:
                 continue
             items = list(here.items())
-        a = ostart[x]
-        for j in range(odeg[x]):
+            out_js = range(odeg[x])
+        for j in out_js:
             e_out = a + j
             v = head_list[e_out]
             zv = zi[v]
@@ -454,14 +487,10 @@ def _rank_tied(query: RouteQuery, nodes: np.ndarray, heads: np.ndarray, tails: n
                     elif r == low:
                         done.append((prefix, v))
                 continue
-            if count[v] == 1:  # v's one route runs through x: carry the one state on
-                (f_in, n, s1, s2, sl), (t, prefix) = items[0]
-                one[v] = ((fp[e_out], n + 1, s1 + zv, s2 + zv * zv, sl + lv), (t + flags[f_in + j], (ids[v], prefix)))
-                continue
             if ranks is None:
                 greedy, ranks = make_bounds()
                 upper = min(upper, greedy)
-            _, zz, idv, lo_m, hi_m, zl_v, zh_v = ranks[v]
+            zz, lo_m, hi_m, zl_v, zh_v = ranks[v]
             nxt = table.setdefault(v, {})
             bound = upper + margin
             f_out = fp[e_out]
@@ -474,29 +503,33 @@ def _rank_tied(query: RouteQuery, nodes: np.ndarray, heads: np.ndarray, tails: n
                     continue
                 key = (f_out, n1, s1v, s2v, slv)
                 old = nxt.get(key)
-                if old is None or tv < old[0] or (tv == old[0] and _spelled((idv, prefix)) < _spelled(old[1])):
-                    nxt[key] = (tv, (idv, prefix))
+                if old is None or tv < old[0] or (tv == old[0] and _spelled((v, prefix), ids) < _spelled(old[1], ids)):
+                    nxt[key] = (tv, (v, prefix))
     assert done  # the goal lies on the DAG of shortest routes
-    node_of_id = dict(zip(ids, nodes.tolist()))  # ids are unique: every DAG node has its own
-    best: tuple[int, ...] | None = None
+    best: tuple[tuple[int, ...], list[int]] | None = None
     for prefix, v in done:
-        rest = []
+        route = []
+        while prefix is not None:
+            route.append(prefix[0])
+            prefix = prefix[1]
+        route.reverse()
         while True:
-            rest.append(ids[v])
+            route.append(v)
             if v == goal:
                 break
             v = head_list[ostart[v]]
-        route = _spelled(prefix) + tuple(rest)
-        if best is None or route < best:
-            best = route
+        key = tuple([ids[p] for p in route])
+        if best is None or key < best[0]:
+            best = key, route
     assert best is not None
-    return [node_of_id[nid] for nid in best]
+    node_list = nodes.tolist()
+    return [node_list[p] for p in best[1]]
 
 
-def _spelled(chain: Any) -> tuple[int, ...]:
-    """The ids of a prefix chain (last id, chain of the rest), from the start."""
+def _spelled(chain: Any, ids: list[int]) -> tuple[int, ...]:
+    """The ids of a prefix chain (last position, chain of the rest), from the start."""
     out = []
     while chain is not None:
-        out.append(chain[0])
+        out.append(ids[chain[0]])
         chain = chain[1]
     return tuple(reversed(out))
