@@ -273,8 +273,9 @@ def main() -> None:
               "Dijkstra = `plan_route(..., \"dijkstra\")` (scipy's single-source distance field, then the exact "
               "tie pass on the shortest-path DAG, validation and result); scipy = "
               "`scipy.sparse.csgraph.dijkstra(graph.csr, indices=start)` alone, same process. A* ranked / "
-              "unranked: the same search with the Eq. 20 tie ranking (plateau drained, tie DAG read back "
-              "from its nodes' neighbours, ranked), and stopping at the goal with whichever tied route it "
+              "unranked: the same search with the Eq. 20 tie ranking (plateau drained, no parents kept, tie "
+              "DAG read from the closed nodes' rows in array passes, ranked), and stopping at the goal with "
+              "whichever tied route it "
               f"met first; the two alternate on one query object in each process ({big[0]['tie_reps']} pairs "
               "at up to 181k nodes, 11 at 1M). Overhead = median ranked CPU time / median unranked CPU time - 1 "
               "(median over the processes, min-max over them); q1-q3 = quartiles of the per-pair ratio in the "
@@ -291,7 +292,7 @@ def main() -> None:
                      f"{' (cap)' if b['tied_routes'] >= tie_cap(b) else ''} |")
     lines += ["", "tied routes = the count the tie pass saw, capped at TIE_BREAK_MAX_WORK / route nodes + 1; at the "
               "cap (too many ties to rank by Eq. 20) the route is the one through the smallest-id tied "
-              "predecessors, so that row's overhead is the plateau drain, the walk-back and the counting alone."]
+              "predecessors, so that row's overhead is the plateau drain, the tie DAG and the counting alone."]
     if args.sizes:
         lines += ["", f"Prisms run: {args.sizes} (BAYSxLEVELS); the others of the full list were left out of this run."]
     lines += ["", "## A seeded sweep on 1 and 2 worker processes", "", *sweep_lines(sw)]
