@@ -300,3 +300,105 @@ def test_ranked_ladder_of_ties_matches_enumeration(bays):
         r = plan_route(g, 1, g.n_nodes, planner)
         assert r.extra["tied_routes"] == n
         assert r.nodes == g.truss.node_ids[best].tolist()
+
+
+# --- the tie pass against the previous one (tests/ties_reference.py), route for route ---------------
+
+
+@st.composite
+def tied_query(draw):
+    """A small truss with many equal-cost routes: a cubic lattice (unit steps, or with face diagonals)
+    or a prism, some nodes blocked, a free start and goal."""
+    from trussmp import cubic_lattice
+
+    if draw(st.booleans()):
+        t = cubic_lattice(draw(st.integers(2, 5)), draw(st.integers(2, 5)), draw(st.integers(1, 4)), 1.0)
+        hi = draw(st.sampled_from([1.0, 1.41, 1.8]))
+    else:
+        t = triangular_prism(draw(st.integers(1, 8)), draw(st.integers(1, 6)), draw(st.integers(1, 3)))
+        hi = draw(st.sampled_from([1.0, 1.41, 2.0]))
+    ids = t.node_ids.tolist()
+    s, g = draw(st.lists(st.sampled_from(ids), min_size=2, max_size=2, unique=True))
+    others = [i for i in ids if i not in (s, g)]
+    blocked = draw(st.sets(st.sampled_from(others), max_size=len(others) // 5)) if others else set()
+    return build_step_graph(t.with_blocked(blocked), 0, hi), s, g
+
+
+def _compare_with_previous_pass(graph, s, g, objective):
+    """The ranked A* and Dijkstra against the previous tie pass on the same search results; returns the tie count."""
+    import ties_reference
+    from scipy.sparse.csgraph import dijkstra as field_of
+
+    from trussmp.routing import make_query, ties
+    from trussmp.routing.exact import _astar_nodes, _astar_search, _scipy_nodes
+
+    query = make_query(graph, s, g, objective)
+    best, dist, closed, _, _ = _astar_search(query, True, True)
+    if math.isinf(best):
+        return 0
+    ref_route, ref_n = ties_reference._best_tied(query, dist, closed)
+    ids = graph.truss.node_ids
+    a = _astar_nodes(query, "astar", True)  # the parent-free drained search and the tie pass
+    assert a.nodes == ids[ref_route].tolist() and a.extra["tied_routes"] == ref_n
+    assert ties._best_tied(query, dist, closed) == (ref_route, ref_n)  # closed set from the flags
+    field = field_of(graph.csr, directed=True, indices=query.start, unweighted=objective == "steps")
+    assert ties._best_tied(query, field, None) == ties_reference._best_tied(query, field, None)
+    d = _scipy_nodes(query, "dijkstra")
+    assert d.nodes == a.nodes
+    return ref_n
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(tied_query(), st.sampled_from(["length", "steps"]))
+def test_tie_pass_returns_the_previous_pass_route(q, objective):
+    graph, s, g = q
+    _compare_with_previous_pass(graph, s, g, objective)
+
+
+def test_tie_pass_matches_previous_on_generated_prisms():
+    """Seeded random queries on generated prisms and a lattice (most with ties): same route and tie count."""
+    from trussmp import cubic_lattice
+
+    rng = np.random.default_rng(7)
+    tied = total = 0
+    for t in (triangular_prism(12, 12, 2), triangular_prism(8, 3, 3), triangular_prism(6, 6, 4),
+              cubic_lattice(5, 5, 4, 1.0)):
+        graph = build_step_graph(t, 0, 1.41)
+        ids = t.node_ids
+        for _ in range(25):
+            s, g = rng.choice(ids, 2, replace=False).tolist()
+            for objective in ("length", "steps"):
+                n = _compare_with_previous_pass(graph, s, g, objective)
+                total += n > 0
+                tied += n > 1
+    assert total == 200 and tied > 100  # the comparison ran, mostly on ties
+
+
+@pytest.mark.parametrize("objective", ["length", "steps"])
+def test_ranked_grid_with_ties_on_both_sides_matches_enumeration(objective):
+    """Corner to corner on a unit grid, 1,680 tied routes: most DAG nodes have several routes from the
+    start and to the goal, so the ranking runs its state table; brute force and the previous pass agree."""
+    from trussmp import cubic_lattice
+
+    graph = build_step_graph(cubic_lattice(4, 4, 4, 1.0), 0, 1.0)
+    best, n = enumerate_tied_best(graph, 0, graph.n_nodes - 1, objective)
+    assert n == 1680
+    assert _compare_with_previous_pass(graph, 1, graph.n_nodes, objective) == n
+    r = plan_route(graph, 1, graph.n_nodes, "astar", objective=objective)
+    assert r.nodes == graph.truss.node_ids[best].tolist()
+
+
+def test_parent_free_drained_search_is_the_drained_search():
+    """The ranked A* keeps no parents; it closes the same nodes with the same distances, and lists them."""
+    from trussmp.routing import make_query
+    from trussmp.routing.exact import _astar_drain, _astar_search
+    from trussmp.routing.ties import _tolerance
+
+    graph = build_step_graph(triangular_prism(15, 15, 2), 0, 1.41)
+    for s, g, objective in ((1, graph.n_nodes, "length"), (7, 300, "steps"), (250, 3, "length")):
+        query = make_query(graph, s, g, objective)
+        best, dist, closed, _, expansions = _astar_search(query, True, True)
+        best2, dist2, closed2, (nodes, dists), expansions2 = _astar_drain(query, True, _tolerance(query))
+        assert (best2, dist2, closed2, expansions2) == (best, dist, closed, expansions)
+        assert sorted(nodes) == np.flatnonzero(np.frombuffer(closed, dtype=np.uint8)).tolist()
+        assert dists == [dist[i] for i in nodes] and len(nodes) == expansions
