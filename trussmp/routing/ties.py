@@ -301,7 +301,8 @@ def _rank_tied(query: RouteQuery, nodes: np.ndarray, xyz: np.ndarray, heads: np.
     outdeg = np.bincount(tails, minlength=m)
     ostart_a = np.cumsum(outdeg) - outdeg
     d = xyz[heads] - xyz[tails]
-    seg_len = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
+    sq = d * d
+    seg_len = np.sqrt(sq[:, 0] + sq[:, 1] + sq[:, 2])  # (dx*dx + dy*dy) + dz*dz, as route_metrics sums
     if with_length:
         len_list = seg_len.tolist()
         len_set = set(len_list)
@@ -318,9 +319,8 @@ def _rank_tied(query: RouteQuery, nodes: np.ndarray, xyz: np.ndarray, heads: np.
     fp_a = np.cumsum(k_out) - k_out
     pin = np.repeat(np.arange(n_e), k_out)
     pout = np.repeat(ostart_a[heads] - fp_a, k_out) + np.arange(len(pin))
-    a_, b_ = d[pin], d[pout]
-    dot = a_[:, 0] * b_[:, 0] + a_[:, 1] * b_[:, 1] + a_[:, 2] * b_[:, 2]
-    flags = (dot / (seg_len[pin] * seg_len[pout]) < cos_tol).tolist()
+    prod = d[pin] * d[pout]
+    flags = ((prod[:, 0] + prod[:, 1] + prod[:, 2]) / (seg_len[pin] * seg_len[pout]) < cos_tol).tolist()
     fp = fp_a.tolist()
     fp_start = len(flags)
     flags += [False] * odeg[0]
