@@ -70,8 +70,8 @@ def _tie_dag_closed(query: RouteQuery, goal_dist: float, closed: bytearray, sett
     The tied predecessors of ``v`` are its closed neighbours ``u`` with ``dist[u] + w(u, v) == dist[v]``
     within the tolerance; the DAG is what reaches the goal along such steps. ``settled``: the
     closed nodes and their distances. Returns the DAG's nodes (graph indices) in ascending
-    distance (then index) and its steps as positions in that list, ``heads[e]`` reached from
-    ``tails[e]``, those of one head in the order of its CSR row (ascending index).
+    distance (a topological order) and its steps as positions in that list, ``heads[e]`` reached
+    from ``tails[e]``, those of one head together, in the order of its CSR row (ascending index).
     """
     g = query.graph
     indptr, indices = g.indptr, g.indices
@@ -95,7 +95,7 @@ def _tie_dag_closed(query: RouteQuery, goal_dist: float, closed: bytearray, sett
     tight = np.flatnonzero((du + w - dv <= tol) & (dv - du - w <= tol))  # the same float operations as the walk
     vp, upp = rowpos[tight], up[tight]
     # what reaches the goal along tight steps (tails of one head are contiguous: heads ascend)
-    ip = np.searchsorted(vp, np.arange(m + 1)).tolist()
+    ip = [0, *np.cumsum(np.bincount(vp, minlength=m)).tolist()]
     tail_list = upp.tolist()
     seen = bytearray(m)
     seen[k] = 1
@@ -106,13 +106,15 @@ def _tie_dag_closed(query: RouteQuery, goal_dist: float, closed: bytearray, sett
             if not seen[x]:
                 seen[x] = 1
                 stack.append(x)
-    reached = np.flatnonzero(np.frombuffer(seen, dtype=np.bool_))
-    order = reached[np.lexsort((cand[reached], dc[reached]))]
-    newpos = np.full(m, -1, dtype=np.intp)
+    on_dag = np.frombuffer(seen, dtype=np.bool_)
+    reached = np.flatnonzero(on_dag)
+    # ascending distance; equal distances (unrelated nodes) in the order the search closed them
+    order = reached[np.argsort(dc[reached], kind="stable")]
+    newpos = np.empty(m, dtype=np.intp)
     newpos[order] = np.arange(len(order))
-    heads = newpos[vp]
-    keep = heads >= 0  # a head on the DAG has every tail on it
-    return cand[order], heads[keep], newpos[upp[keep]]
+    keep = np.flatnonzero(on_dag[vp])  # a head on the DAG has every tail on it
+    heads = newpos[vp[keep]]
+    return cand[order], heads, newpos[upp[keep]]
 
 
 def _tie_dag_field(query: RouteQuery, dist: np.ndarray,
@@ -332,20 +334,17 @@ def _rank_tied(query: RouteQuery, nodes: np.ndarray, xyz: np.ndarray, heads: np.
 
     # positions with one route to the goal, and the sums along it (nodes, heights, squares, lengths
     # after it, turns after it)
-    single = [False] * m
-    single[goal] = True
-    s_n, s_1, s_2, s_l, s_t = [0] * m, [0] * m, [0] * m, [0] * m, [0] * m
-    s_n[goal], s_1[goal], s_2[goal] = 1, zi[goal], zi[goal] * zi[goal]
+    suffix: list[Any] = [None] * m  # (nodes, S1, S2, SL, T) of the one route on, or None
+    suffix[goal] = (1, zi[goal], zi[goal] * zi[goal], 0, 0)
     for x in range(m - 2, -1, -1):
         if odeg[x] == 1:
             e = ostart[x]
             y = head_list[e]
-            if single[y]:
-                single[x] = True
+            sy = suffix[y]
+            if sy is not None:
                 z = zi[x]
-                s_n[x], s_1[x], s_2[x] = s_n[y] + 1, s_1[y] + z, s_2[y] + z * z
-                s_l[x] = s_l[y] + li[e]
-                s_t[x] = s_t[y] + flags[fp[e]] if y != goal else 0  # s_t[goal] is 0
+                suffix[x] = (sy[0] + 1, sy[1] + z, sy[2] + z * z, sy[3] + li[e],
+                             sy[4] + flags[fp[e]] if y != goal else 0)  # no turn at the goal
     margin = 10.0 ** (1 - _INDEX_DIGITS)  # above the rounding of the comparison
     upper = math.inf  # the lowest index of a complete route so far
     low = math.inf  # its rounded value
@@ -424,7 +423,7 @@ def _rank_tied(query: RouteQuery, nodes: np.ndarray, xyz: np.ndarray, heads: np.
     fixed = None if with_length else wi * best_length * 1000  # Eq. 20's first term, as index_of has it
     sqrt = math.sqrt
     for x in range(goal):  # ascending distance from the start: a topological order of the DAG
-        if single[x]:
+        if suffix[x] is not None:
             continue  # states are completed where they enter a single route
         a = ostart[x]
         if count[x] == 1:  # its one state: to single routes and to positions with one route, directly
@@ -434,11 +433,12 @@ def _rank_tied(query: RouteQuery, nodes: np.ndarray, xyz: np.ndarray, heads: np.
                 e_out = a + j
                 v = head_list[e_out]
                 tj = t + flags[f_in + j]
-                if single[v]:  # the route ends along v's one route: its index at once (index_of, inlined)
-                    nn, ss1 = n + s_n[v], s1 + s_1[v]
-                    hsd = sqrt((nn * (s2 + s_2[v]) - ss1 * ss1) / (nn * nn)) / dz
-                    first = wi * ((sl + li[e_out] + s_l[v]) / dl) * 1000 if fixed is None else fixed
-                    index = first + wj * hsd * 1000 + wk * (tj + s_t[v] + (flags[fp[e_out]] if v != goal else 0))
+                sv = suffix[v]
+                if sv is not None:  # the route ends along v's one route: its index at once (index_of, inlined)
+                    nn, ss1 = n + sv[0], s1 + sv[1]
+                    hsd = sqrt((nn * (s2 + sv[2]) - ss1 * ss1) / (nn * nn)) / dz
+                    first = wi * ((sl + li[e_out] + sv[3]) / dl) * 1000 if fixed is None else fixed
+                    index = first + wj * hsd * 1000 + wk * (tj + sv[4] + (flags[fp[e_out]] if v != goal else 0))
                     if index > upper + margin:
                         continue  # its rounded value is above the lowest one
                     if index < upper:
@@ -468,9 +468,10 @@ def _rank_tied(query: RouteQuery, nodes: np.ndarray, xyz: np.ndarray, heads: np.
             v = head_list[e_out]
             zv = zi[v]
             lv = li[e_out]
-            if single[v]:  # every state ends along v's one route: its index at once (index_of, inlined)
-                tail_t = s_t[v] + (flags[fp[e_out]] if v != goal else 0)
-                sn, s1_, s2_, sl_ = s_n[v], s_1[v], s_2[v], lv + s_l[v]
+            sv = suffix[v]
+            if sv is not None:  # every state ends along v's one route: its index at once (index_of, inlined)
+                tail_t = sv[4] + (flags[fp[e_out]] if v != goal else 0)
+                sn, s1_, s2_, sl_ = sv[0], sv[1], sv[2], lv + sv[3]
                 for (f_in, n, s1, s2, sl), (t, prefix) in items:
                     n += sn
                     s1 += s1_
