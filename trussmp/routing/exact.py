@@ -12,10 +12,10 @@ Dijkstra for ``length`` and ``steps`` takes its distance field from scipy's
 ``csgraph.dijkstra`` (C); A* is a heap search in Python.
 
 Optimal routes are often not unique (the paper truss has two of exactly
-4509.902 mm from 9 to 21). The tie pass walks the shortest-path DAG back from the
+4509.902 mm from 9 to 21). The tie pass takes the shortest-path DAG that reaches the
 goal (the tied predecessors of ``v`` are the neighbours ``u`` with
-``dist[u] + w(u, v) == dist[v]`` within rounding, read from the neighbours of the
-DAG's nodes afterwards) and
+``dist[u] + w(u, v) == dist[v]`` within rounding: for A* read from the rows of the
+nodes it closed, for Dijkstra's distance field walked back from the goal) and
 returns the tied route with the lowest Eq. 20 index (then the smallest node ids) —
 or, with too many ties to rank, the one through the smallest-id tied predecessors.
 The ranking lives in ``ties.py``. The DAG is the same whichever search filled
@@ -71,9 +71,9 @@ def _astar_nodes(query: RouteQuery, name: str, use_h: bool, rank_ties: bool = Tr
     """Heap search over nodes on the CSR arrays (A* with ``use_h``, else Dijkstra in Python).
 
     With ``rank_ties`` it drains the plateau f == best (so that every node of a tied
-    route is closed), reads the tied predecessors back from the DAG and ranks the tied
-    routes; without, it stops at the goal and returns the parent chain (kept for
-    measuring what the ranking costs).
+    route is closed; ``_astar_drain``, which keeps no parents), takes the tie DAG from
+    the closed nodes and ranks the tied routes; without, it stops at the goal and
+    returns the parent chain (kept for measuring what the ranking costs).
     """
     if rank_ties:
         tol = _tolerance(query)

@@ -1,14 +1,18 @@
 """Ranking of equal-cost routes: the tied route with the lowest Eq. 20 index, then the smallest node ids.
 
-The tied routes form the shortest-path DAG back from the goal; ``_tie_dag`` spans it
-(by reading each node's neighbours), ``_rank_dag``
-counts its routes and lists (few) or ranks them by dynamic programming with bounds (many).
+The tied routes form the shortest-path DAG that reaches the goal. ``_tie_dag_closed`` takes it
+from a heap search's closed nodes (their CSR rows tested in a few array passes, then what
+reaches the goal), ``_tie_dag_field`` from a full distance field (walked back from the goal);
+``_rank_dag`` counts its routes and lists (few) or ranks them by dynamic programming with
+bounds (many), ``_rank_tied``. Both DAG builders apply the same test, so A* and Dijkstra rank
+the same routes.
 """
 
 from __future__ import annotations
 
 import gc
 import math
+from operator import itemgetter
 from typing import Any
 
 import numpy as np
@@ -376,7 +380,8 @@ def _rank_tied(query: RouteQuery, nodes: np.ndarray, xyz: np.ndarray, heads: np.
         # prefix can shrink by adding points at its mean, at most to n / (n + m) of its variance),
         # and the heights (scaled) every completion stays within
         more, less = [0] * m, [0] * m
-        zlo, zhi = zi[:], zi[:]
+        zlo: list[Any] = zi[:]  # the goal's: its own height (never read)
+        zhi = zlo[:]
         for x in range(m - 2, -1, -1):
             mo, le = -1, math.inf
             lo, hi = math.inf, -math.inf
@@ -456,7 +461,7 @@ def _rank_tied(query: RouteQuery, nodes: np.ndarray, xyz: np.ndarray, heads: np.
             if not rest:
                 continue
             items = [((f_in, n, s1, s2, sl), (t, prefix))]
-            out_js = rest
+            out_js: Any = rest
         else:
             here = table.pop(x, None)
             if not here:
@@ -519,12 +524,13 @@ def _rank_tied(query: RouteQuery, nodes: np.ndarray, xyz: np.ndarray, heads: np.
             if v == goal:
                 break
             v = head_list[ostart[v]]
-        key = tuple([ids[p] for p in route])
+        if len(done) == 1:
+            return nodes[route].tolist()
+        key = itemgetter(*route)(ids)  # routes have two nodes at least: a tuple of ids
         if best is None or key < best[0]:
             best = key, route
     assert best is not None
-    node_list = nodes.tolist()
-    return [node_list[p] for p in best[1]]
+    return nodes[best[1]].tolist()
 
 
 def _spelled(chain: Any, ids: list[int]) -> tuple[int, ...]:
