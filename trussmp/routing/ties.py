@@ -1,13 +1,18 @@
 """Ranking of equal-cost routes: the tied route with the lowest Eq. 20 index, then the smallest node ids.
 
-The tied routes form the shortest-path DAG back from the goal; ``_tie_dag`` spans it
-(by reading each node's neighbours), ``_rank_dag``
-counts its routes and lists (few) or ranks them by dynamic programming with bounds (many).
+The tied routes form the shortest-path DAG that reaches the goal. ``_tie_dag_closed`` takes it
+from a heap search's closed nodes (their CSR rows tested in a few array passes, then what
+reaches the goal), ``_tie_dag_field`` from a full distance field (walked back from the goal);
+``_rank_dag`` counts its routes and lists (few) or ranks them by dynamic programming with
+bounds (many), ``_rank_tied``. Both DAG builders apply the same test, so A* and Dijkstra rank
+the same routes.
 """
 
 from __future__ import annotations
 
+import gc
 import math
+from operator import itemgetter
 from typing import Any
 
 import numpy as np
@@ -21,6 +26,7 @@ _TIE_RTOL = 1e-12
 _ENUMERATE_MAX = 16
 #: Eq. 20 indices (mm-scaled, ~10^2..10^5) that agree to this many decimals rank as equal
 _INDEX_DIGITS = 6
+_WEIGHTS = IndexWeights()
 
 
 def _tolerance(query: RouteQuery) -> float:
@@ -30,28 +36,102 @@ def _tolerance(query: RouteQuery) -> float:
     return _TIE_RTOL * max(1.0, span / (g.reach_max if query.objective.kind == "steps" else 1.0))
 
 
-def _best_tied(query: RouteQuery, dist: Any, closed: bytearray | None) -> tuple[list[int], int]:
+def _best_tied(query: RouteQuery, dist: Any, closed: bytearray | None,
+               settled: tuple[list[int], list[float]] | None = None,
+               tol: float | None = None) -> tuple[list[int], int]:
     """The tied-optimal route with the lowest Eq. 20 index, and how many routes tie.
 
     ``dist`` holds the search's distances (a list or an array indexed by node);
-    ``closed`` (or None: every node) marks the nodes whose distance is final.
+    ``closed`` (or None: every node) marks the nodes whose distance is final, and
+    ``settled`` lists them with their distances (made from ``closed`` when not given);
+    ``tol``: ``_tolerance(query)``, if the caller has it.
     """
-    preds, dd = _tie_dag(query, dist, closed)
-    return _rank_dag(query, preds, dd)
+    # the pass makes a few thousand short-lived containers and no reference cycles: with the cyclic
+    # collector on, they would set off its scans (of the whole heap, now and then), which cost
+    # more than the pass itself
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        if tol is None:
+            tol = _tolerance(query)
+        if closed is None:
+            nodes, heads, tails = _tie_dag_field(query, dist, tol)
+        else:
+            if settled is None:
+                done = np.flatnonzero(np.frombuffer(closed, dtype=np.bool_)).tolist()
+                settled = done, [dist[i] for i in done]
+            nodes, heads, tails = _tie_dag_closed(query, dist[query.goal], closed, settled, tol)
+        return _rank_dag(query, nodes, heads, tails)
+    finally:
+        if collecting:
+            gc.enable()
 
 
-def _tie_dag(query: RouteQuery, dist: Any, closed: bytearray | None) -> tuple[dict[int, list[int]], dict[int, float]]:
-    """The tie DAG back from the goal: each of its nodes -> its tied predecessors (ascending), and its distance.
+def _tie_dag_closed(query: RouteQuery, goal_dist: float, closed: bytearray, settled: tuple[list[int], list[float]],
+                    tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The tie DAG of a heap search, from the rows of its closed nodes in a few array passes.
 
-    The tied predecessors of ``v`` are the neighbours ``u`` with ``dist[u] + w(u, v) == dist[v]``
-    within the tolerance, read from v's row of the CSR arrays (one pass, each DAG node once).
+    The tied predecessors of ``v`` are its closed neighbours ``u`` with ``dist[u] + w(u, v) == dist[v]``
+    within the tolerance; the DAG is what reaches the goal along such steps. ``settled``: the
+    closed nodes and their distances. Returns the DAG's nodes (graph indices) in ascending
+    distance (a topological order) and its steps as positions in that list, ``heads[e]`` reached
+    from ``tails[e]``, those of one head together, in the order of its CSR row (ascending index).
+    """
+    g = query.graph
+    indptr, indices = g.indptr, g.indices
+    cl = np.frombuffer(closed, dtype=np.bool_)
+    # the closed nodes, then the goal (never closed: the search does not expand it); a last
+    # infinite distance for the neighbours that are not closed (index arrays are intp: faster)
+    cand = np.array(settled[0] + [query.goal], dtype=np.intp)
+    dc = np.array(settled[1] + [goal_dist, math.inf])
+    m = len(cand)
+    k = m - 1
+    a = indptr[cand]
+    lens = indptr[cand + 1] - a
+    rowpos = np.repeat(np.arange(m), lens)
+    ent = np.arange(len(rowpos)) + np.repeat(a - (np.cumsum(lens) - lens), lens)
+    u = indices[ent].astype(np.intp)
+    pos = np.empty(g.n_nodes, dtype=np.intp)
+    pos[cand] = np.arange(m)
+    up = np.where(cl[u], pos[u], m)  # predecessors are closed
+    du, dv = dc[up], dc[rowpos]
+    w: Any = 1.0 if query.objective.kind == "steps" else g.weights[ent]
+    tight = np.flatnonzero((du + w - dv <= tol) & (dv - du - w <= tol))  # the same float operations as the walk
+    vp, upp = rowpos[tight], up[tight]
+    # what reaches the goal along tight steps (tails of one head are contiguous: heads ascend)
+    ip = [0, *np.cumsum(np.bincount(vp, minlength=m)).tolist()]
+    tail_list = upp.tolist()
+    seen = bytearray(m)
+    seen[k] = 1
+    stack = [k]
+    while stack:
+        v = stack.pop()
+        for x in tail_list[ip[v]:ip[v + 1]]:
+            if not seen[x]:
+                seen[x] = 1
+                stack.append(x)
+    on_dag = np.frombuffer(seen, dtype=np.bool_)
+    reached = np.flatnonzero(on_dag)
+    # ascending distance; equal distances (unrelated nodes) in the order the search closed them
+    order = reached[np.argsort(dc[reached], kind="stable")]
+    newpos = np.empty(m, dtype=np.intp)
+    newpos[order] = np.arange(len(order))
+    keep = np.flatnonzero(on_dag[vp])  # a head on the DAG has every tail on it
+    heads = newpos[vp[keep]]
+    return cand[order], heads, newpos[upp[keep]]
+
+
+def _tie_dag_field(query: RouteQuery, dist: np.ndarray,
+                   tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``_tie_dag_closed`` for a full distance field (every node final): walked back from the goal.
+
+    A distance field settles the whole graph, so the walk reads only the rows of the DAG's nodes
+    (each once; one comparison rules out most neighbours). Same return value.
     """
     g = query.graph
     indptr, indices, weights = g.indptr, g.indices, g.weights
     unit = query.objective.kind == "steps"
-    tol = _tolerance(query)
     start, goal = query.start, query.goal
-    listed = isinstance(dist, list)
     dd: dict[int, float] = {goal: float(dist[goal])}
     preds: dict[int, list[int]] = {}
     stack = [goal]
@@ -63,86 +143,93 @@ def _tie_dag(query: RouteQuery, dist: Any, closed: bytearray | None) -> tuple[di
             continue
         a, b = int(indptr[v]), int(indptr[v + 1])
         row = indices[a:b]
-        nb = row.tolist()
         ws = [1.0] * (b - a) if unit else weights[a:b].tolist()
         dv = dd[v]
-        # du + w <= dv + 2 tol follows from the test below (the subtraction of near values is exact):
-        # one comparison rules out most neighbours
-        reach = dv + 2 * tol
         ps = []
-        if listed:
-            for u, w in zip(nb, ws):
-                du = dist[u]
-                if du + w <= reach and du + w - dv <= tol and dv - du - w <= tol and (closed is None or closed[u]):
-                    ps.append(u)  # nb is sorted, so is ps
-                    if u not in dd:
-                        dd[u] = du
-                        push(u)
-        else:
-            for u, du, w in zip(nb, dist[row].tolist(), ws):
-                if du + w - dv <= tol and dv - du - w <= tol and (closed is None or closed[u]):
-                    ps.append(u)
-                    if u not in dd:
-                        dd[u] = du
-                        push(u)
+        for u, du, w in zip(row.tolist(), dist[row].tolist(), ws):
+            if du + w - dv <= tol and dv - du - w <= tol:
+                ps.append(u)
+                if u not in dd:
+                    dd[u] = du
+                    push(u)
         preds[v] = ps
-    return preds, dd
+    nodes = sorted(preds, key=lambda x: (dd[x], x))
+    at = {v: i for i, v in enumerate(nodes)}
+    heads, tails = [], []
+    for v in sorted(preds):
+        for u in preds[v]:
+            heads.append(at[v])
+            tails.append(at[u])
+    return np.array(nodes, dtype=np.int64), np.array(heads, dtype=np.int64), np.array(tails, dtype=np.int64)
 
 
-def _rank_dag(query: RouteQuery, preds: dict[int, list[int]], dd: dict[int, float]) -> tuple[list[int], int]:
-    """The ranking half of ``_best_tied``, over the DAG ``preds`` (node -> tied predecessors) back from the goal."""
+def _rank_dag(query: RouteQuery, nodes: np.ndarray, heads: np.ndarray,
+              tails: np.ndarray) -> tuple[list[int], int]:
+    """The ranking half of ``_best_tied``, over the DAG of ``_tie_dag_closed`` (positions 0 = start .. last = goal)."""
     g = query.graph
-    goal = query.goal
+    m = len(nodes)
+    node_list = nodes.tolist()
+    if len(heads) == m - 1:  # every node but the start has one tied predecessor: the DAG is one path
+        one = [0] * m
+        for v, u in zip(heads.tolist(), tails.tolist()):
+            one[v] = u
+        rev = [m - 1]
+        while rev[-1]:
+            rev.append(one[rev[-1]])
+        return [node_list[p] for p in reversed(rev)], 1
+    preds: list[list[int]] = [[] for _ in range(m)]
+    for v, u in zip(heads.tolist(), tails.tolist()):
+        preds[v].append(u)
     # the first route: smallest-index tied predecessor at each node
-    rev = [goal]
+    rev = [m - 1]
     while ps := preds[rev[-1]]:
         rev.append(ps[0])
     first = rev[::-1]
-    if not any(len(ps) > 1 for ps in preds.values()):  # the DAG is one path
-        return first, 1
     cap = TIE_BREAK_MAX_WORK // max(1, len(first)) + 1
-    count: dict[int, int] = {}
-    order = sorted(preds, key=dd.__getitem__)  # tied predecessors are strictly closer to the start
-    get = count.__getitem__
-    for v in order:
+    count = [1] * m  # positions are in ascending distance: a topological order
+    for v in range(1, m):
         ps = preds[v]
-        if not ps:
-            count[v] = 1
-        elif len(ps) == 1:
+        if len(ps) == 1:
             count[v] = count[ps[0]]
         else:
-            c = sum(map(get, ps))
+            c = 0
+            for p in ps:
+                c += count[p]
             count[v] = c if c < cap else cap
-    total = count[goal]
-    if total <= 1:
-        return first, total
-    ids = g.truss.node_ids
+    total = count[m - 1]
     if total >= cap:
         # too many to rank: follow the smallest-id tied predecessor back from the goal,
         # which does not depend on the search order either
-        rev = [goal]
+        ids = g.truss.node_ids[nodes].tolist()
+        rev = [m - 1]
         while ps := preds[rev[-1]]:
-            rev.append(min(ps, key=lambda p: ids[p]))
-        return rev[::-1], total
-    best_length = math.fsum(math.dist(a, b) for a, b in zip(g.xyz[first[:-1]].tolist(), g.xyz[first[1:]].tolist()))
+            rev.append(min(ps, key=ids.__getitem__))
+        return [node_list[p] for p in reversed(rev)], total
+    xyz = g.xyz[nodes]
+    xyz_list = xyz.tolist()
+    pts = [xyz_list[p] for p in first]
+    best_length = math.fsum(map(math.dist, pts, pts[1:]))
     if total <= _ENUMERATE_MAX:
-        return _rank_enumerated(query, preds, best_length), total
-    return _rank_tied(query, preds, order, best_length), total
+        return _rank_enumerated(query, node_list, preds, best_length), total
+    return _rank_tied(query, nodes, xyz, heads, tails, count, best_length), total
 
 
-def _rank_enumerated(query: RouteQuery, preds: dict[int, list[int]], best_length: float) -> list[int]:
-    """The few-ties case of ``_rank_tied``: list the tied routes and rank each by the same exact index."""
+def _rank_enumerated(query: RouteQuery, nodes: list[int], preds: list[list[int]], best_length: float) -> list[int]:
+    """The few-ties case of ``_rank_tied``: list the tied routes and rank each by the same exact index.
+
+    ``preds``: the tied predecessors of each DAG position (``nodes``: their graph indices; 0 is the start).
+    """
     g = query.graph
-    wts = IndexWeights()
+    wts = _WEIGHTS
     with_length = query.objective.kind == "steps"
     cos_tol = query.objective.cos_tol - 1e-12
     routes: list[list[int]] = []
-    partial = [[query.goal]]
+    partial = [[len(nodes) - 1]]
     while partial:
         rev = partial.pop()
         ps = preds[rev[-1]]
         if not ps:
-            routes.append(rev[::-1])
+            routes.append([nodes[p] for p in reversed(rev)])
         partial.extend([*rev, p] for p in ps)
     best_key = None
     best_route: list[int] = []
@@ -175,202 +262,281 @@ def _exact_scale(values: list[float]) -> int:
     return max((v.as_integer_ratio()[1] for v in values), default=1)
 
 
-def _rank_tied(query: RouteQuery, preds: dict[int, list[int]], order: list[int], best_length: float) -> list[int]:
+def _rank_tied(query: RouteQuery, nodes: np.ndarray, xyz: np.ndarray, heads: np.ndarray, tails: np.ndarray,
+               count: list[int], best_length: float) -> list[int]:
     """The tied route with the lowest (Eq. 20 index, node ids), by dynamic programming over the DAG.
 
     Eq. 20 is I = i*L + j*h + k*T (L, h in mm). Along a route it depends only on the
     node count n, the sums of the heights and of their squares (h^2 = S2/n - (S1/n)^2),
     the turn count T and (for ``steps``, whose ties differ in length) the summed
     length. Those sums are kept as exact integers (heights and lengths scaled by a
-    power of two), so routes with the same signature have bit-identical indices
-    whatever their order, and of those only the lexicographically smallest id prefix
-    can win; a state is (node, previous node, signature). The index is compared
-    to ``_INDEX_DIGITS`` decimals, so that rounding noise does not decide: routes whose
-    indices agree that far are ranked by their node ids. Turns are judged as
-    ``route_metrics`` judges them. Same answer as enumerating every tied route.
+    power of two, heights less the lowest: n*S2 - S1^2 does not change), so routes with
+    the same signature have bit-identical indices whatever their order, and of those only
+    the lexicographically smallest id prefix can win; a state is (step in, signature).
+    The index is compared to ``_INDEX_DIGITS`` decimals, so that rounding noise does not
+    decide: routes whose indices agree that far are ranked by their node ids. Turns are
+    judged as ``route_metrics`` judges them (the same float operations, here on arrays).
+    Same answer as enumerating every tied route.
+
+    Two shortcuts leave the answer as it is: a position with one route from the start
+    (``count`` 1) has one state, carried forward without a table; a position with one route
+    to the goal completes every state that reaches it at once (the sums of that route are
+    added), so the table is kept only for positions with several routes on both sides,
+    and bounds (greedy routes, completion sizes and heights) are computed only if one such
+    position is reached. DAG positions: 0 the start, the last the goal, ``heads``/``tails``
+    the steps (see ``_tie_dag_closed``).
     """
     g = query.graph
-    wts = IndexWeights()
+    wts = _WEIGHTS
     with_length = query.objective.kind == "steps"
     cos_tol = query.objective.cos_tol - 1e-12
-    nodes = sorted(preds)
-    pos_list = g.xyz[nodes].tolist()
-    dz = _exact_scale([p[2] for p in pos_list])
-    idmap = dict(zip(nodes, g.truss.node_ids[nodes].tolist()))
-    pos = dict(zip(nodes, pos_list))
-    zi = {v: int(p[2] * dz) for v, p in zip(nodes, pos_list)}
-    # the DAG's edges u -> v: (dx, dy, dz, sqrt(dx*dx + dy*dy + dz*dz)), each a correctly rounded
-    # IEEE operation, so every length is bit-identical to route_metrics' array pass
-    ends = []
-    seg: dict[tuple[int, int], tuple[float, float, float, float]] = {}
-    succ: dict[int, list[int]] = {v: [] for v in nodes}
-    sqrt = math.sqrt
-    for v in nodes:  # v ascending, so every successor list is sorted
-        xv, yv, zv = pos[v]
-        for u in preds[v]:
-            xu, yu, zu = pos[u]
-            dx, dy, dzv = xv - xu, yv - yu, zv - zu
-            seg[u, v] = (dx, dy, dzv, sqrt(dx * dx + dy * dy + dzv * dzv))
-            succ[u].append(v)
-            if with_length:
-                ends.append((u, v))
+    m, n_e = len(nodes), len(heads)
+    goal = m - 1
+    z_list = xyz[:, 2].tolist()
+    z_set = set(z_list)
+    dz = _exact_scale(list(z_set))
+    base = int(min(z_set) * dz)
+    z_int = {z: int(z * dz) - base for z in z_set}
+    zi = [z_int[z] for z in z_list]
+    ids = g.truss.node_ids[nodes].tolist()
+    # the steps, numbered by tail (the steps out of x are ostart[x] .. ostart[x] + outdeg[x] - 1,
+    # heads in ascending node index), and their (dx, dy, dz, length) by array operations that
+    # round as route_metrics' scalar ones
+    perm = np.argsort(tails, kind="stable")
+    heads, tails = heads[perm], tails[perm]
+    outdeg = np.bincount(tails, minlength=m)
+    ostart_a = np.cumsum(outdeg) - outdeg
+    d = xyz[heads] - xyz[tails]
+    sq = d * d
+    seg_len = np.sqrt(sq[:, 0] + sq[:, 1] + sq[:, 2])  # (dx*dx + dy*dy) + dz*dz, as route_metrics sums
     if with_length:
-        len_list = [seg[e][3] for e in ends]
-        dl = _exact_scale(len_list)
-        li = {e: int(x * dl) for e, x in zip(ends, len_list)}
+        len_list = seg_len.tolist()
+        len_set = set(len_list)
+        dl = _exact_scale(list(len_set))
+        l_int = {x: int(x * dl) for x in len_set}
+        li = [l_int[x] for x in len_list]
     else:
-        dl, li = 1, {}
-    s0 = query.start
+        dl, li = 1, [0] * n_e
+    head_list = heads.tolist()
+    ostart, odeg = ostart_a.tolist(), outdeg.tolist()
+    # turn flags of every (step in, step out) pair at a node, in one array pass: the pairs of step e
+    # are flags[fp[e]] .. flags[fp[e] + odeg[head] - 1]; the start's (no turn) come last
+    k_out = outdeg[heads]
+    fp_a = np.cumsum(k_out) - k_out
+    pin = np.repeat(np.arange(n_e), k_out)
+    pout = np.repeat(ostart_a[heads] - fp_a, k_out) + np.arange(len(pin))
+    prod = d[pin] * d[pout]
+    flags = ((prod[:, 0] + prod[:, 1] + prod[:, 2]) / (seg_len[pin] * seg_len[pout]) < cos_tol).tolist()
+    fp = fp_a.tolist()
+    fp_start = len(flags)
+    flags += [False] * odeg[0]
 
     def index_of(n: int, s1: int, s2: int, sl: int, t: int) -> float:
         hsd = math.sqrt((n * s2 - s1 * s1) / (n * n)) / dz  # exact integers, one correctly rounded division
         length = sl / dl if with_length else best_length
         return wts.i * length * 1000 + wts.j * hsd * 1000 + wts.k * t  # Eq. 20
 
-    # branch and bound: an upper bound from a few greedy tied routes (each keeps to one height)
-    upper = math.inf
-    for z_ref in {zi[s0], zi[query.goal]}:
-        route = [s0]
-        cands = succ[s0]
-        while cands:
-            pick = cands[0]
-            if len(cands) > 1:  # the successor nearest in height, then the smallest index
-                best_d = abs(zi[pick] - z_ref)
-                for c in cands[1:]:
-                    dc = abs(zi[c] - z_ref)
-                    if dc < best_d:
-                        pick, best_d = c, dc
-            route.append(pick)
-            cands = succ[pick]
-        zs = [zi[v] for v in route]
-        turns = 0
-        for a, b, c in zip(route, route[1:], route[2:]):
-            sa, sb = seg[a, b], seg[b, c]
-            if (sa[0] * sb[0] + sa[1] * sb[1] + sa[2] * sb[2]) / (sa[3] * sb[3]) < cos_tol:
-                turns += 1
-        sl = sum(li.get(e, 0) for e in zip(route, route[1:])) if with_length else 0
-        upper = min(upper, index_of(len(zs), sum(zs), sum(z * z for z in zs), sl, turns))
-    bound = upper + 10.0 ** (1 - _INDEX_DIGITS)  # a margin above the rounding of the comparison
-    # most nodes any completion from v can still add: the height spread of a prefix can shrink
-    # by adding points at its mean, at most to n / (n + m) of its variance
-    more = dict.fromkeys(nodes, 0)
-    # fewest nodes any completion adds, and the heights (scaled) every completion stays within
-    less = dict.fromkeys(nodes, 0)
-    zlo: dict[int, float] = {}
-    zhi: dict[int, float] = {}
-    inf = math.inf
-    for u in reversed(order):
-        su = succ[u]
-        if su:
-            mo, le = -1, inf
-            lo, hi = inf, -inf
-            for v in su:
+    # positions with one route to the goal, and the sums along it (nodes, heights, squares, lengths
+    # after it, turns after it)
+    suffix: list[Any] = [None] * m  # (nodes, S1, S2, SL, T) of the one route on, or None
+    suffix[goal] = (1, zi[goal], zi[goal] * zi[goal], 0, 0)
+    for x in range(m - 2, -1, -1):
+        if odeg[x] == 1:
+            e = ostart[x]
+            y = head_list[e]
+            sy = suffix[y]
+            if sy is not None:
+                z = zi[x]
+                suffix[x] = (sy[0] + 1, sy[1] + z, sy[2] + z * z, sy[3] + li[e],
+                             sy[4] + flags[fp[e]] if y != goal else 0)  # no turn at the goal
+    margin = 10.0 ** (1 - _INDEX_DIGITS)  # above the rounding of the comparison
+    upper = math.inf  # the lowest index of a complete route so far
+    low = math.inf  # its rounded value
+    done: list[tuple[Any, int]] = []  # (prefix chain, position it completes at) of the routes at ``low``
+    ranks: Any = None  # the bounds the table needs, made on first use
+
+    def make_bounds() -> tuple[float, list[Any]]:
+        """Greedy upper bound and, per step, what the table reads of its head."""
+        best_upper = math.inf
+        for z_ref in {zi[0], zi[goal]}:  # greedy tied routes that each keep to one height
+            x, f_in = 0, fp_start
+            n, s1, s2, sl, t = 1, zi[0], zi[0] * zi[0], 0, 0
+            while x != goal:
+                a = ostart[x]
+                j = 0
+                if odeg[x] > 1:  # the successor nearest in height, then the smallest index
+                    best_d = abs(zi[head_list[a]] - z_ref)
+                    for jj in range(1, odeg[x]):
+                        dc = abs(zi[head_list[a + jj]] - z_ref)
+                        if dc < best_d:
+                            j, best_d = jj, dc
+                e = a + j
+                t += flags[f_in + j]
+                x, f_in = head_list[e], fp[e]
+                z = zi[x]
+                n, s1, s2, sl = n + 1, s1 + z, s2 + z * z, sl + li[e]
+            best_upper = min(best_upper, index_of(n, s1, s2, sl, t))
+        # most and fewest nodes any completion from a node can still add (the height spread of a
+        # prefix can shrink by adding points at its mean, at most to n / (n + m) of its variance),
+        # and the heights (scaled) every completion stays within
+        more, less = [0] * m, [0] * m
+        zlo: list[Any] = zi[:]  # the goal's: its own height (never read)
+        zhi = zlo[:]
+        for x in range(m - 2, -1, -1):
+            mo, le = -1, math.inf
+            lo, hi = math.inf, -math.inf
+            for v in head_list[ostart[x]:ostart[x] + odeg[x]]:
                 mv, lv, z = more[v], less[v], zi[v]
                 if mv > mo:
                     mo = mv
                 if lv < le:
                     le = lv
-                zl, zh = zlo.get(v, z), zhi.get(v, z)
-                if z < lo:
-                    lo = z
-                if zl < lo:
-                    lo = zl
-                if z > hi:
-                    hi = z
-                if zh > hi:
-                    hi = zh
-            more[u], less[u] = 1 + mo, 1 + int(le)
-            zlo[u], zhi[u] = lo, hi
-    # what the DP reads of each node: its height (scaled) and square, id, completion sizes and heights
-    info = {v: (zi[v], zi[v] * zi[v], idmap[v], less[v], more[v], zlo.get(v, 0), zhi.get(v, 0)) for v in nodes}
+                zl, zh = zlo[v], zhi[v]
+                lo = min(lo, z, zl)
+                hi = max(hi, z, zh)
+            more[x], less[x] = 1 + mo, 1 + int(le)
+            zlo[x], zhi[x] = lo, hi
+        info = [(z * z, lo, hi, zl, zh) for z, lo, hi, zl, zh in zip(zi, less, more, zlo, zhi)]
+        return best_upper, info
 
-    def sd_floor(n1: int, s1v: int, s2v: int, v: int) -> float:
-        """Lowest height spread (scaled) any completion of a prefix ending at v can reach.
+    def sd_floor(n1: int, s1v: int, s2v: int, lo: int, hi: int, zl: float, zh: float) -> float:
+        """Lowest height spread (scaled) any completion of a prefix can reach.
 
-        The m nodes still to come lie within [zlo, zhi]; the spread is least with all of them
-        at the prefix mean clamped to that interval: var = var_p n/N + n m d^2 / N^2 (N = n + m,
-        d = how far the mean lies outside the interval), minimised over the possible m.
-        The DP below inlines the cases with one or no m to consider.
+        The m nodes still to come (lo <= m <= hi) lie within [zl, zh]; the spread is least with
+        all of them at the prefix mean clamped to that interval: var = var_p n/N + n m d^2 / N^2
+        (N = n + m, d = how far the mean lies outside the interval), minimised over m.
         """
         var_p = (n1 * s2v - s1v * s1v) / (n1 * n1)  # exact integers, one rounding
-        lo, hi = less[v], more[v]
-        if hi == 0:
-            return math.sqrt(max(0.0, var_p))
         mean = s1v / n1
-        d = max(zlo[v] - mean, mean - zhi[v], 0.0)
-        if d == 0.0 or hi - lo > 8:
+        dd = max(zl - mean, mean - zh, 0.0)
+        if dd == 0.0 or hi - lo > 8:
             return math.sqrt(max(0.0, var_p * n1 / (n1 + hi)))
-        if lo == hi:  # one possible m: the same expression as below, without the generator
-            return math.sqrt(max(0.0, var_p * n1 / (n1 + lo) + n1 * lo * d * d / (n1 + lo) ** 2))
-        return math.sqrt(max(0.0, min(var_p * n1 / (n1 + m) + n1 * m * d * d / (n1 + m) ** 2
-                                      for m in range(lo, hi + 1))))
+        return math.sqrt(max(0.0, min(var_p * n1 / (n1 + k) + n1 * k * dd * dd / (n1 + k) ** 2
+                                      for k in range(lo, hi + 1))))
 
-    # state (prev, n, S1, S2, SL) -> (T, id prefix): of two states that differ only in T the one
+    # state (step in, n, S1, S2, SL) -> (T, id prefix): of two states that differ only in T the one
     # with fewer turns always ends with the lower index (k*T counts 0.1 per turn), so only the
     # fewest turns are kept, and of those the lexicographically smallest prefix
-    # a prefix is kept as a chain (last id, chain of the rest): extending it costs O(1), and it is
-    # spelled out (ids from the start) only when two candidates for one state tie on turns
-    states: dict[int, dict[tuple, tuple[int, Any]]] = {v: {} for v in nodes}
-    states[s0][(-1, 1, zi[s0], zi[s0] ** 2, 0)] = (0, (idmap[s0], None))
+    # a prefix is kept as a chain (last position, chain of the rest): extending it costs O(1), and it
+    # is spelled out (ids from the start) only when two candidates for one state tie on turns
+    # the state of a position with one route from the start: (step in, n, S1, S2, SL, T, prefix)
+    one: list[Any] = [None] * m
+    one[0] = (fp_start, 1, zi[0], zi[0] * zi[0], 0, 0, (0, None))
+    table: dict[int, dict[tuple, tuple[int, Any]]] = {}
     scale = wts.j * 1000 / dz
-    wk, wi = wts.k, wts.i * 1000
-    length_term = None if with_length else wi * best_length
-    for u in order:  # ascending distance from the start: a topological order of the DAG
-        here = states[u] if u == query.goal else states.pop(u)
-        if not here:
-            continue
-        items = list(here.items())
-        for v in succ[u]:
-            nxt = states[v]
-            zv, zz, idv, lo_m, hi_m, zl_v, zh_v = info[v]
-            lv = li[u, v] if with_length else 0
-            sb = seg[u, v]
-            for (pu, n, s1, s2, sl), (t, prefix) in items:
-                tv = t
-                if pu >= 0:
-                    sa = seg[pu, u]
-                    if (sa[0] * sb[0] + sa[1] * sb[1] + sa[2] * sb[2]) / (sa[3] * sb[3]) < cos_tol:
-                        tv += 1
-                n1, s1v, s2v, slv = n + 1, s1 + zv, s2 + zz, sl + lv
-                # sd_floor(n1, s1v, s2v, v), inlined where it has one or no m to consider
-                var_p = (n1 * s2v - s1v * s1v) / (n1 * n1)
-                if hi_m == 0:
-                    sd = sqrt(var_p) if var_p > 0.0 else 0.0
+    wi, wj, wk = wts.i, wts.j, wts.k
+    fixed = None if with_length else wi * best_length * 1000  # Eq. 20's first term, as index_of has it
+    sqrt = math.sqrt
+    for x in range(goal):  # ascending distance from the start: a topological order of the DAG
+        if suffix[x] is not None:
+            continue  # states are completed where they enter a single route
+        a = ostart[x]
+        if count[x] == 1:  # its one state: to single routes and to positions with one route, directly
+            f_in, n, s1, s2, sl, t, prefix = one[x]
+            rest = []
+            for j in range(odeg[x]):
+                e_out = a + j
+                v = head_list[e_out]
+                tj = t + flags[f_in + j]
+                sv = suffix[v]
+                if sv is not None:  # the route ends along v's one route: its index at once (index_of, inlined)
+                    nn, ss1 = n + sv[0], s1 + sv[1]
+                    hsd = sqrt((nn * (s2 + sv[2]) - ss1 * ss1) / (nn * nn)) / dz
+                    first = wi * ((sl + li[e_out] + sv[3]) / dl) * 1000 if fixed is None else fixed
+                    index = first + wj * hsd * 1000 + wk * (tj + sv[4] + (flags[fp[e_out]] if v != goal else 0))
+                    if index > upper + margin:
+                        continue  # its rounded value is above the lowest one
+                    if index < upper:
+                        upper = index
+                    r = round(index, _INDEX_DIGITS)
+                    if r < low:
+                        low, done = r, [(prefix, v)]
+                    elif r == low:
+                        done.append((prefix, v))
+                elif count[v] == 1:  # v's one route runs through x
+                    zv = zi[v]
+                    one[v] = (fp[e_out], n + 1, s1 + zv, s2 + zv * zv, sl + li[e_out], tj, (v, prefix))
                 else:
-                    mean = s1v / n1
-                    d = zl_v - mean
-                    e = mean - zh_v
-                    if e > d:
-                        d = e
-                    if d == 0.0 or d < 0.0 or hi_m - lo_m > 8:
-                        x = var_p * n1 / (n1 + hi_m)
-                        sd = sqrt(x) if x > 0.0 else 0.0
-                    elif lo_m == hi_m:
-                        x = var_p * n1 / (n1 + lo_m) + n1 * lo_m * d * d / (n1 + lo_m) ** 2
-                        sd = sqrt(x) if x > 0.0 else 0.0
-                    else:
-                        sd = sd_floor(n1, s1v, s2v, v)
-                lower = wk * tv + scale * sd
-                lower += wi * (slv / dl) if length_term is None else length_term
+                    rest.append(j)
+            if not rest:
+                continue
+            items = [((f_in, n, s1, s2, sl), (t, prefix))]
+            out_js: Any = rest
+        else:
+            here = table.pop(x, None)
+            if not here:
+                continue
+            items = list(here.items())
+            out_js = range(odeg[x])
+        for j in out_js:
+            e_out = a + j
+            v = head_list[e_out]
+            zv = zi[v]
+            lv = li[e_out]
+            sv = suffix[v]
+            if sv is not None:  # every state ends along v's one route: its index at once (index_of, inlined)
+                tail_t = sv[4] + (flags[fp[e_out]] if v != goal else 0)
+                sn, s1_, s2_, sl_ = sv[0], sv[1], sv[2], lv + sv[3]
+                for (f_in, n, s1, s2, sl), (t, prefix) in items:
+                    n += sn
+                    s1 += s1_
+                    hsd = sqrt((n * (s2 + s2_) - s1 * s1) / (n * n)) / dz
+                    first = wi * ((sl + sl_) / dl) * 1000 if fixed is None else fixed
+                    index = first + wj * hsd * 1000 + wk * (t + flags[f_in + j] + tail_t)  # Eq. 20
+                    if index > upper + margin:
+                        continue  # its rounded value is above the lowest one
+                    if index < upper:
+                        upper = index
+                    r = round(index, _INDEX_DIGITS)
+                    if r < low:
+                        low, done = r, [(prefix, v)]
+                    elif r == low:
+                        done.append((prefix, v))
+                continue
+            if ranks is None:
+                greedy, ranks = make_bounds()
+                upper = min(upper, greedy)
+            zz, lo_m, hi_m, zl_v, zh_v = ranks[v]
+            nxt = table.setdefault(v, {})
+            bound = upper + margin
+            f_out = fp[e_out]
+            for (f_in, n, s1, s2, sl), (t, prefix) in items:
+                tv = t + flags[f_in + j]
+                n1, s1v, s2v, slv = n + 1, s1 + zv, s2 + zz, sl + lv
+                lower = wk * tv + scale * sd_floor(n1, s1v, s2v, lo_m, hi_m, zl_v, zh_v)
+                lower += wi * 1000 * (slv / dl) if fixed is None else fixed
                 if lower > bound:
                     continue
-                key = (u, n1, s1v, s2v, slv)
+                key = (f_out, n1, s1v, s2v, slv)
                 old = nxt.get(key)
-                if old is None or tv < old[0] or (tv == old[0] and _spelled((idv, prefix)) < _spelled(old[1])):
-                    nxt[key] = (tv, (idv, prefix))
-    ranked = [(round(index_of(n, s1, s2, sl, t), _INDEX_DIGITS), prefix)
-              for (_, n, s1, s2, sl), (t, prefix) in states[query.goal].items()]
-    assert ranked  # the goal lies on the DAG of shortest routes
-    low = min(r[0] for r in ranked)
-    best = min(_spelled(prefix) for index, prefix in ranked if index == low)
-    index_of_id = {nid: v for v, nid in idmap.items()}  # ids are unique: every DAG node has its own
-    return [index_of_id[nid] for nid in best]
+                if old is None or tv < old[0] or (tv == old[0] and _spelled((v, prefix), ids) < _spelled(old[1], ids)):
+                    nxt[key] = (tv, (v, prefix))
+    assert done  # the goal lies on the DAG of shortest routes
+    best: tuple[tuple[int, ...], list[int]] | None = None
+    for prefix, v in done:
+        route = []
+        while prefix is not None:
+            route.append(prefix[0])
+            prefix = prefix[1]
+        route.reverse()
+        while True:
+            route.append(v)
+            if v == goal:
+                break
+            v = head_list[ostart[v]]
+        if len(done) == 1:
+            return nodes[route].tolist()
+        key = itemgetter(*route)(ids)  # routes have two nodes at least: a tuple of ids
+        if best is None or key < best[0]:
+            best = key, route
+    assert best is not None
+    return nodes[best[1]].tolist()
 
 
-def _spelled(chain: Any) -> tuple[int, ...]:
-    """The ids of a prefix chain (last id, chain of the rest), from the start."""
+def _spelled(chain: Any, ids: list[int]) -> tuple[int, ...]:
+    """The ids of a prefix chain (last position, chain of the rest), from the start."""
     out = []
     while chain is not None:
-        out.append(chain[0])
+        out.append(ids[chain[0]])
         chain = chain[1]
     return tuple(reversed(out))
