@@ -1,8 +1,9 @@
 """Truss families x shipped robots: how often a plan is found, and what it costs.
 
-Run: python benchmarks/bench_families.py [--pairs N] [--sizes small,large] [--robots biped,7dof]
+Run: python benchmarks/bench_families.py [--pairs N] [--sizes small,large] [--robots biped,7dof,compact]
                                         [--families cubic,octet,mast,ring,prism] [--tag NAME]
-                                        [--max-replans N] [--precheck] [--reach-max M] [--only 0,3,7]
+                                        [--max-replans N] [--precheck] [--lookahead] [--reach-max M]
+                                        [--only 0,3,7]
                                         [--merge TAG,TAG]
 Writes benchmarks/results/families_TAG.csv (one row per query) and families_TAG.md.
 
@@ -44,7 +45,8 @@ SIZES = {
              lambda: tm.ring_segment(333, radius=100.0, angle_deg=191.0)),
     "prism": (lambda: tm.triangular_prism(9, 4, 2), lambda: tm.triangular_prism(24, 19, 2)),
 }
-ROBOTS = {"biped": "default", "7dof": str(tm.models_dir() / "cellular_7dof.yaml")}
+ROBOTS = {"biped": "default", "7dof": str(tm.models_dir() / "cellular_7dof.yaml"),
+          "compact": str(tm.models_dir() / "cellular_compact.yaml")}
 
 
 def pairs(truss: tm.Truss, n: int) -> list[tuple[int, int]]:
@@ -70,6 +72,8 @@ def main() -> None:
                     help="route replans per query before giving up (default: the planner's)")
     ap.add_argument("--precheck", action="store_true",
                     help="RefineOptions(precheck=True): screen each route step's class for a docked pose first")
+    ap.add_argument("--lookahead", action="store_true",
+                    help="RefineOptions(lookahead=True): plan the grip approaches along each route first")
     ap.add_argument("--only", default="",
                     help="comma-separated pair indices to run (0 = corner), e.g. to split a row over invocations")
     ap.add_argument("--reach-max", type=float, default=None,
@@ -96,13 +100,15 @@ def main() -> None:
                         continue
                     t0 = time.perf_counter()
                     reach = None if args.reach_max is None else (0.0, args.reach_max)
-                    opts = RefineOptions(max_replans=args.max_replans, precheck=args.precheck)
+                    opts = RefineOptions(max_replans=args.max_replans, precheck=args.precheck,
+                                         lookahead=args.lookahead)
                     mp = plan_motion(truss, a, b, robot, rng=i, reach=reach, options=opts)
                     wall = time.perf_counter() - t0
                     ok = None
                     if mp.found:
                         ok = check_trajectory(mp.trajectory, truss, robot).ok
-                    row = {"family": fam, "precheck": args.precheck, "reach_max": args.reach_max or "", "size": size,
+                    row = {"family": fam, "precheck": args.precheck, "lookahead": args.lookahead,
+                           "reach_max": args.reach_max or "", "size": size,
                            "truss": truss.name, "nodes": truss.n_nodes, "robot": rname,
                            "pair": "corner" if i == 0 else f"random{i}", "start": a, "goal": b,
                            "status": str(mp.status), "verified": ok, "routes_tried": len(mp.routes_tried),
@@ -127,6 +133,7 @@ def read_rows(path: Path) -> list[dict]:
         r["duration_s"] = float(r["duration_s"]) if r["duration_s"] else ""
         r["verified"] = {"True": True, "False": False}.get(r["verified"])
         r.setdefault("precheck", "False")
+        r.setdefault("lookahead", "False")
         r.setdefault("reach_max", "")
     return rows
 
@@ -149,7 +156,8 @@ def report(rows: list[dict], args: argparse.Namespace) -> str:
               "command that made it)" if args.merge else
               f"Command: `python benchmarks/bench_families.py --pairs {args.pairs} --sizes {args.sizes} "
              f"--robots {args.robots} --families {args.families} --max-replans {args.max_replans}"
-             f"{' --precheck' if args.precheck else ''}{f' --only {args.only}' if args.only else ''}"
+             f"{' --precheck' if args.precheck else ''}{' --lookahead' if args.lookahead else ''}"
+             f"{f' --only {args.only}' if args.only else ''}"
              f"{f' --reach-max {args.reach_max:g}' if args.reach_max is not None else ''}"
              f" --tag {args.tag}`") + "; random pairs from numpy seed 0 "
              "per truss, plan seed = pair index; every found plan checked by check_trajectory.", "",
@@ -159,9 +167,10 @@ def report(rows: list[dict], args: argparse.Namespace) -> str:
     groups: dict[tuple, list[dict]] = {}
     for r in rows:
         pre = str(r.get("precheck", False)) == "True"
+        look = " +lookahead" if str(r.get("lookahead", False)) == "True" else ""
         reach = f" reach {r['reach_max']} m" if r.get("reach_max") else ""
-        groups.setdefault((r["family"], r["truss"], r["nodes"], r["robot"] + (" +precheck" if pre else "") + reach),
-                          []).append(r)
+        label = r["robot"] + (" +precheck" if pre else "") + look + reach
+        groups.setdefault((r["family"], r["truss"], r["nodes"], label), []).append(r)
     for (fam, name, n, robot), rs in groups.items():
         found = [r for r in rs if r["status"] == "FOUND"]
         ver = sum(1 for r in found if r["verified"])

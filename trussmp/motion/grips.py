@@ -214,7 +214,8 @@ def rotate_in_plane(a: np.ndarray, step: np.ndarray, angle_deg: float) -> np.nda
 def landing_candidates(truss: Truss, holding_approach: np.ndarray, holding_node: int, target_node: int,
                        tilts: tuple[float, ...] = DEFAULT_TILTS, plane_bound: bool = True,
                        min_angle_deg: float = MIN_STRUT_ANGLE, limit: int = MAX_CANDIDATES,
-                       next_node: int | None = None, prefer: np.ndarray | None = None) -> list[np.ndarray]:
+                       next_node: int | None = None, prefer: np.ndarray | None = None,
+                       first: np.ndarray | None = None) -> list[np.ndarray]:
     """Approach directions for docking on ``target_node``, at most ``limit``, in order of preference.
 
     Plane-bound robots: rotations of the holding approach in the plane of it and the
@@ -226,8 +227,9 @@ def landing_candidates(truss: Truss, holding_approach: np.ndarray, holding_node:
     :data:`AWAY_ANGLE` deg away from the next step (the robot would stand on the far
     side of the ball from it) go last. With ``prefer`` (e.g. a holding approach known to let
     the robot make the next step), candidates are ordered by their angle to it in bands of
-    :data:`PREFER_BAND` deg, the order above kept within a band. Every candidate is at least ``min_angle_deg``
-    from each strut at the target and clear of obstacles.
+    :data:`PREFER_BAND` deg, the order above kept within a band. With ``first`` (an approach planned
+    ahead, :mod:`trussmp.motion.lookahead`), the candidate within 1 deg of it goes first.
+    Every candidate is at least ``min_angle_deg`` from each strut at the target and clear of obstacles.
     """
     p_h = truss.xyz[truss.index(holding_node)]
     p_t = truss.xyz[truss.index(target_node)]
@@ -250,11 +252,14 @@ def landing_candidates(truss: Truss, holding_approach: np.ndarray, holding_node:
         lim = math.cos(math.radians(AWAY_ANGLE))
         return [a for a in cands if a @ nxt >= lim] + [a for a in cands if a @ nxt < lim]
 
+    def put_first(cands: list[np.ndarray]) -> list[np.ndarray]:
+        return cands if first is None else hinted_first(cands, first)
+
     degenerate = np.linalg.norm(np.cross(h, step)) < 1e-6 * np.linalg.norm(step)
     if plane_bound and not degenerate:
         preferred = [rotate_in_plane(h, step, t) for t in tilts]
         pref = np.array(preferred).reshape(-1, 3)
-        first = [a for a, good in zip(preferred, ok(pref) if len(pref) else []) if good]
+        first_tilts = [a for a, good in zip(preferred, ok(pref) if len(pref) else []) if good]
         angles = np.arange(-180.0 + PLANE_STEP, 180.0 + 1e-9, PLANE_STEP)
         ring = np.array([rotate_in_plane(h, step, t) for t in angles])
         good = ok(ring)
@@ -262,12 +267,22 @@ def landing_candidates(truss: Truss, holding_approach: np.ndarray, holding_node:
         clr = strut_clearance(truss, target_node, ring) if len(ring) else np.zeros(0)
         score = np.abs(angles) - CLEARANCE_WEIGHT * clr
         rest = ring[np.argsort(score, kind="stable")]
-        return demote(_pick(rest, first, limit, MIN_SEPARATION))
+        return put_first(demote(_pick(rest, first_tilts, limit, MIN_SEPARATION)))
     dirs, clr = free_directions(truss, target_node, min_angle_deg)
     if len(dirs) == 0:
         return []
     score = _angle_deg(dirs, h).ravel() - CLEARANCE_WEIGHT * clr
-    return demote(_pick(dirs[np.argsort(score, kind="stable")], [], limit, MIN_SEPARATION))
+    return put_first(demote(_pick(dirs[np.argsort(score, kind="stable")], [], limit, MIN_SEPARATION)))
+
+
+def hinted_first(cands: list[np.ndarray], hint: np.ndarray | None, tol_deg: float = 1.0) -> list[np.ndarray]:
+    """``cands`` with the one within ``tol_deg`` of ``hint`` moved to the front (unchanged if none is)."""
+    if hint is None or not cands:
+        return cands
+    h = np.asarray(hint, float) / np.linalg.norm(hint)
+    ang = _angle_deg(np.array(cands), h).ravel()
+    i = int(np.argmin(ang))
+    return cands if ang[i] > tol_deg else [cands[i], *cands[:i], *cands[i + 1:]]
 
 
 def start_candidates(truss: Truss, node: int, min_angle_deg: float = MIN_STRUT_ANGLE,

@@ -31,6 +31,9 @@ class RefineOptions:
     :mod:`trussmp.motion.context`). precheck: before a route is refined, test each of
     its steps' classes for a collision-free docked pose from any free approach
     (:mod:`trussmp.motion.feasibility`) and route around the classes that have none.
+    lookahead: before a route is refined, search a sequence of grip approaches along it
+    whose docked poses are free (:mod:`trussmp.motion.lookahead`), try those approaches
+    first, and route around the step where no sequence goes on.
     timing: time law of the swings (:data:`trussmp.motion.timing.TIMING_LAWS`): "topp"
     (blended corners, TOPP-RA, rests at release, retreat/approach corners and grip),
     "quintic" or "step" (rest-to-rest at every waypoint).
@@ -53,6 +56,7 @@ class RefineOptions:
     max_backtrack: int = 2
     learn: bool = True
     precheck: bool = False
+    lookahead: bool = False
     timing: str = DEFAULT_TIMING
     retreat_max_jump: float = 0.6
     retreat_ik_restarts: int = 3

@@ -57,6 +57,7 @@ from .failures import (
 )
 from .feasibility import StepScreen
 from .grips import Grip, approaches_plane_bound, grip_pose, landing_candidates, start_candidates
+from .lookahead import ApproachLookahead, screen_route, with_start_hint
 from .options import RefineOptions
 from .release import releasable
 from .stow import first_free_stow, stow_candidates
@@ -184,7 +185,7 @@ class _Refiner:
 
     def run(self) -> list[_Swing] | None:
         n0 = self.route[0]
-        starts = start_candidates(self.truss, n0)
+        starts = with_start_hint(start_candidates(self.truss, n0), self.hint, self.route)
         if not starts:
             self.failure = StepFailure(n0, self.route[1], START_BLOCKED, f"{NO_FREE_APPROACH} at node {n0}: "
                                        f"{boxed_in(n0)}")
@@ -316,8 +317,9 @@ class _Refiner:
         any_ik = False
         next_node = route[k + 1] if k + 1 < len(route) else None
         prefer = self.hint(t_node, next_node) if self.hint is not None and next_node is not None else None
+        ex = getattr(self.hint, "exact", False)  # a planned approach (lookahead): that one first
         cands = landing_candidates(self.truss, holding_approach, h_node, t_node, self.opt.tilts, self.plane_bound,
-                                   next_node=next_node, prefer=prefer)
+                                   next_node=next_node, prefer=None if ex else prefer, first=prefer if ex else None)
         if not cands:
             self._fail(k, NO_FREE_APPROACH, f"node {t_node}: {boxed_in(t_node)}")
             return None
@@ -537,6 +539,7 @@ def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path |
         return MotionPlan(status, res, traj, failures, tried, time.perf_counter() - t0, msg, reach_info)
 
     feasible = StepScreen(scene, robot, truss, memory, options) if options.precheck else None
+    ahead = ApproachLookahead.for_options(scene, robot, truss, memory, options)
     screens = 0
     replans = 0
     while replans <= options.max_replans:
@@ -555,13 +558,13 @@ def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path |
             res = plan_route(full.without_steps(exact), start, goal, route_planner, route_options, rng=gen,
                              objective=objective)
         assert res is not None
-        if res.found and feasible is not None:
-            bad = feasible.screen(res.nodes, learn_twins)
-            if bad:  # a step no history can make: drop it (and its class) before refining; not a replan
+        if res.found and (feasible is not None or ahead is not None):
+            bad, limit = screen_route(res.nodes, feasible, ahead, learn_twins)
+            if bad:  # a step that cannot be made (by class, or along this route): drop it; not a replan
                 failures.extend(bad)
                 exact.extend((f.holding, f.target) for f in bad)
                 screens += 1
-                if screens <= feasible.max_screens:
+                if screens <= limit:
                     continue
         if not res.found:
             if failures:
@@ -571,7 +574,7 @@ def plan_motion(truss: Truss, start: int, goal: int, robot: Robot | str | Path |
         tried.append(res.nodes)
         replans += 1
         traj, fail = refine_route(truss, res.nodes, robot, scene, options, gen, res, on_swing, memory,
-                                  feasible.hint if feasible is not None else None)
+                                  ahead or (feasible.hint if feasible is not None else None))
         if traj is not None:
             return done(MotionStatus.FOUND, traj, "" if not failures else
                         "replanned around: " + "; ".join(map(str, failures)))
