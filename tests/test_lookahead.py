@@ -61,7 +61,7 @@ def test_lookahead_plans_coplanar_free_approaches_along_an_edge_and_down_a_face(
 
 def test_lookahead_names_the_step_no_sequence_makes(compact):
     t = cubic_lattice(4, 4, 3)
-    route = [_node(0, 0, 2), _node(1, 0, 2), _node(2, 1, 2)]  # a 1.414 m face diagonal: beyond the 1.2 m chain
+    route = [_node(0, 0, 2), _node(1, 0, 2), _node(3, 0, 2)]  # 2 m: beyond the chain's 1.82 m
     la = ApproachLookahead(Scene(t, compact, 0.005), compact, t, None, 0.08)
     bad = la.screen(route)
     assert len(bad) == 1 and (bad[0].holding, bad[0].target) == (route[1], route[2])
@@ -81,10 +81,12 @@ def test_shipped_compact_robot_and_urdf(compact):
     assert 1.0 < r < 2**0.5  # a 1 m cubic lattice's edges are steps at its own reach, its face diagonals not
 
 
-def test_compact_robot_with_lookahead_reaches_the_centre_of_a_cubic_lattice(compact):
-    t = cubic_lattice(3, 3, 3)
-    centre = _node(1, 1, 1, 3, 3)  # the interior node: six struts
-    mp = plan_motion(t, 1, centre, compact, rng=0, options=RefineOptions(lookahead=True))
+def test_compact_robot_with_lookahead_walks_inside_a_cubic_lattice(compact):
+    t = cubic_lattice(4, 4, 4)
+    a, b = _node(1, 1, 1), _node(2, 2, 2)  # interior nodes: six struts each
+    mp = plan_motion(t, a, b, compact, rng=0, options=RefineOptions(lookahead=True))
     assert mp.found, mp.message
-    assert mp.route.nodes[-1] == centre and len(mp.route.nodes) == 4
+    deg = np.bincount(t.strut_indices.ravel(), minlength=t.n_nodes)
+    assert all(deg[t.index(n)] == 6 for n in mp.route.nodes)  # every grip between six struts
+    assert np.isclose(mp.route.length, 3.0)  # edge steps only at the robot's own reach
     assert check_trajectory(mp.trajectory, t, compact).ok

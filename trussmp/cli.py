@@ -174,7 +174,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     route_options = _parse_options(args.planner, args.option, {"ants": args.ants, "iterations": args.iterations})
     options = RefineOptions(swing=SwingOptions(planner=args.swing_planner, max_checks=args.swing_checks,
                                                time_limit=args.swing_time),
-                            timing=args.timing, precheck=args.precheck)
+                            timing=args.timing, precheck=args.precheck, lookahead=args.lookahead)
     from .motion.swing import check_planner
 
     check_planner(args.swing_planner)
@@ -402,6 +402,8 @@ def build_parser() -> argparse.ArgumentParser:
                          "TIME_LIMIT (default 60)")
     pl.add_argument("--precheck", action="store_true",
                     help="test each route step's class for a docked pose before refining it (masts, octet lattices)")
+    pl.add_argument("--lookahead", action="store_true",
+                    help="plan the grip approaches along each route before refining it (cubic and octet lattices)")
     pl.add_argument("--timing", choices=("topp", "quintic", "step"), default="topp",
                     help="time law: topp (blended path, TOPP-RA; default), quintic or step (rest at every waypoint)")
     add_reach(pl)
