@@ -19,11 +19,15 @@ Each docking test is memoised by the step's translation-invariant context key
 steps are tested once. The result, one approach per route node, is handed to the
 refinement as a hint: that approach is tried first (start grip and every landing).
 If no sequence reaches the goal, the step where the beam died is reported (with its
-reason) and removed from the step graph before the route is planned again; only that
-step, since whether it can be made depends on the route before it.
+reason) and removed from the step graph before the route is planned again (only that
+step). Its message tells a geometric impossibility (no first-grip approach at the
+holding node docks on the target: whatever came before, the step cannot be made)
+from a route at fault (some approach there docks, but none this route arrives with);
+after :data:`MAX_HISTORY_BANS` removals of the second kind, a route whose beam dies is
+refined with the approaches planned up to that step instead.
 
-Budgets count docking tests (:data:`MAX_TESTS` per route), never seconds; seeds of the
-IK solves derive from the memo key, so a result does not depend on the test order.
+Budgets count docking tests (:data:`MAX_TESTS` per route), never seconds; IK seeds
+derive from the memo key, so the same inputs give the same approaches.
 Swings are not planned here: a found sequence can still fail in the refinement.
 """
 
