@@ -168,8 +168,35 @@ class TaskRun:
                                         "base": np.concatenate(d["base"])} for n, d in out.items()}
 
 
-def _depot_pose(truss: Truss, node: int, offset: tuple[float, float, float]) -> np.ndarray:
-    return Depot(f"rack_{node}", node=node, offset=offset).member_pose(truss)
+#: a rack holds its members side by side: slot k's centre is slot 0's (the rack pose) + k x the slot spacing
+#: along this world direction (horizontal, across the racked member's axis, world x)
+RACK_SLOT_AXIS = (0.0, 1.0, 0.0)
+
+
+def rack_spacing(member_radius: float, jaw_radius: float, margin: float) -> float:
+    """Centre to centre distance of two rack slots: a closing gripper's jaws (``jaw_radius``, the grab cell's)
+    round a member fit between it and its neighbour, each with the collision margin to spare."""
+    return 2.0 * (member_radius + jaw_radius + margin)
+
+
+def _depot_pose(truss: Truss, node: int, offset: tuple[float, float, float], slot: int = 0,
+                spacing: float = 0.0) -> np.ndarray:
+    P = Depot(f"rack_{node}", node=node, offset=offset).member_pose(truss)
+    P[:3, 3] += slot * spacing * np.asarray(RACK_SLOT_AXIS, float)
+    return P
+
+
+def rack_poses(lives: dict[str, Any], truss: Truss, offset: tuple[float, float, float], spacing: float
+               ) -> dict[str, np.ndarray]:
+    """Each member's pose in its rack: the members of one depot in their lives' order (the order they are
+    picked), the k-th in slot k (:data:`RACK_SLOT_AXIS`)."""
+    count: dict[int, int] = {}
+    out = {}
+    for name, lf in lives.items():
+        k = count.get(lf.depot, 0)
+        count[lf.depot] = k + 1
+        out[name] = _depot_pose(truss, lf.depot, offset, k, spacing)
+    return out
 
 
 def _reach(robot: Any) -> float:
@@ -291,7 +318,8 @@ class Executor:
         tr = arr.traj
         arr.t0 = self.clock
         self.leaving.pop(n, None)
-        self.segments.append(Segment(n, "walk", f"task {step.index} (walk)", tr.t - tr.t[0] + self.clock, tr.q,
+        label = f"task {step.index} (walk)" if step.land is None else f"re-docking on node {step.nodes[-1]}"
+        self.segments.append(Segment(n, "walk", label, tr.t - tr.t[0] + self.clock, tr.q,
                                      "refined", list(tr.stance), [int(v) for v in tr.stance_node], tr.base_pose,
                                      (arr.stance, arr.node, arr.base)))
         self.clock += float(tr.t[-1] - tr.t[0])
@@ -428,4 +456,5 @@ def lives_of(search: SiteSearch, life: MemberLife, actors: dict[str, Actor], dep
                      f"poses, {search.samples} handover samples tried)")
 
 
-__all__ = ["Executor", "MotionFailed", "Segment", "TaskOptions", "TaskRun", "Unsolvable", "lives_of"]
+__all__ = ["RACK_SLOT_AXIS", "Executor", "MotionFailed", "Segment", "TaskOptions", "TaskRun", "Unsolvable", "lives_of",
+           "rack_poses", "rack_spacing"]

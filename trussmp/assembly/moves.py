@@ -91,14 +91,39 @@ def plan_walk(truss: Truss, actor: Actor, nodes: list[int], others: list[Pose], 
                    int(traj.stance_node[-1]))
 
 
-def _refiner_from(base: np.ndarray, q: np.ndarray, leaving: bool) -> Any:
+def _refiner_from(base: np.ndarray, q: np.ndarray, leaving: bool, land: np.ndarray | None = None) -> Any:
     from ..motion.failures import START_BLOCKED, StepFailure
     from ..motion.refine import _Refiner
 
     class FromPose(_Refiner):
         """The refinement's grip and swing search, started from a robot already docked: the holding
         gripper's docking frame ``base`` on the route's first node and the joints ``q`` (no start grip
-        or stowed pose is chosen)."""
+        or stowed pose is chosen). ``land``: the approach the last swing must dock with (the only
+        landing candidate it tries; it must lie in the plane of the holding approach and the step)."""
+
+        landing = False
+
+        def _swing(self, k: int, holder: str, base: np.ndarray, q_prev: np.ndarray,
+                   left_approach: np.ndarray | None, done: list) -> Any:
+            if land is None or k != len(self.route) - 1:
+                return super()._swing(k, holder, base, q_prev, left_approach, done)
+            h = base[:3, 2] / np.linalg.norm(base[:3, 2])
+            nrm = np.cross(h, self.p(self.route[k]) - self.p(self.route[k - 1]))
+            nrm /= max(float(np.linalg.norm(nrm)), 1e-12)
+            tilt = float(np.degrees(np.arctan2(land @ np.cross(nrm, h), land @ h)))  # rotate_in_plane's angle
+            saved = self.opt
+            self.opt, self.landing = dataclasses.replace(saved, tilts=(tilt,)), True
+            try:
+                return super()._swing(k, holder, base, q_prev, left_approach, done)
+            finally:
+                self.opt, self.landing = saved, False
+
+        def ik(self, holder: str, base: np.ndarray, target: np.ndarray, approach: np.ndarray, q0: Any, n: int,
+               restarts: int) -> list[np.ndarray]:
+            if (self.landing and land is not None and np.allclose(target, self.p(self.route[-1]), atol=1e-9)
+                    and float(np.asarray(approach) @ land) < np.cos(np.radians(LAND_TOL_DEG))):
+                return []  # the last landing docks with the approach asked for, no other
+            return super().ik(holder, base, target, approach, q0, n, restarts)
 
         def run(self) -> Any:
             self.start_at_approach, self.reached = False, 0
@@ -114,13 +139,16 @@ def _refiner_from(base: np.ndarray, q: np.ndarray, leaving: bool) -> Any:
     return FromPose
 
 
+#: a landing asked for (``plan_walk_from(land=...)``) accepts an approach within this angle of it (deg)
+LAND_TOL_DEG = 0.5
+
 #: routes tried by a walk from a docked pose (each failing step leaves the step graph before the next)
 WALK_REPLANS = 8
 
 
 def plan_walk_from(truss: Truss, actor: Actor, q: np.ndarray, nodes: list[int], obstacles: list, taken: set[int],
                    reach: tuple[float, float], margin: float, swing_checks: int, seed: int,
-                   leaving: int | None = None) -> Arrival | str:
+                   leaving: int | None = None, land: np.ndarray | None = None) -> Arrival | str:
     """A walk after arm tasks: ``actor`` docked on ``actor.node`` with gripper ``actor.stance`` at its
     fixed base ``actor.base``, its joints at ``q``, walks through ``nodes`` over ``truss`` (the structure
     as built so far); ``obstacles``: the other robots' bodies, the members they hold and the racked ones;
@@ -129,7 +157,9 @@ def plan_walk_from(truss: Truss, actor: Actor, q: np.ndarray, nodes: list[int], 
     (up to :data:`WALK_REPLANS` routes). A robot standing on gripper B is planned as its mirror image on
     gripper A (:func:`trussmp.mission.motion.mirror_signs`). ``leaving``: the node the free gripper is
     still docked on (a robot that walked and walks again before any arm motion): the first swing then
-    backs off it along its approach, as the gait does. The reason if no walk is found."""
+    backs off it along its approach, as the gait does. ``land``: the approach (world, unit) of the last landing
+    (a re-docking walk out and back, :mod:`trussmp.assembly.redock`; world directions: the mirror image of a
+    robot standing on gripper B lands with the same one). The reason if no walk is found."""
     from ..mission.motion import mirror_signs, mirrored
     from ..motion.refine import _recursion_room, _trajectory
     from ..motion.swing import ompl_seeded
@@ -156,7 +186,7 @@ def plan_walk_from(truss: Truss, actor: Actor, q: np.ndarray, nodes: list[int], 
     scene = Scene(tr, actor.robot, margin)
     graph = build_step_graph(tr, *reach)
     removed: list[tuple[int, int]] = []
-    cls = _refiner_from(actor.base, q, leaving is not None)
+    cls = _refiner_from(actor.base, q, leaving is not None, None if land is None else np.asarray(land, float))
     head = [] if leaving is None else [leaving]
     gen = np.random.default_rng(seed)
     why = ""

@@ -30,6 +30,8 @@ class Step:
     other: str | None = None  # the taker of a handover
     other_index: int | None = None
     nodes: tuple[int, ...] = ()  # a walk: the nodes of its moves, in order
+    #: a re-docking walk (trussmp.assembly.redock): the approach (world, unit) its last landing docks with
+    land: tuple[float, float, float] | None = None
 
 
 @dataclass
@@ -115,12 +117,20 @@ def schedule(tasks: dict[str, tuple[Task, ...]], order: list[str], truss: Any, s
     roles = {(lf.picker, lf.roles[0][1]): lf for lf in lives.values()}
     walks = {r: _walk_runs(ts, len(leading_moves(ts))) for r, ts in tasks.items()}
 
-    def gate(r: str, i: int, done: set[tuple[str, int]]) -> tuple[str, int] | None:
-        """A walk that must come before the pick (r, i): one of its life's robots walks before its part."""
+    def gate(r: str, i: int, done: set[tuple[str, int]], soft: bool = True) -> tuple[str, int] | None:
+        """A walk that must come before the pick (r, i): one of its life's robots walks before its part.
+        ``soft``: also any earlier task of those robots (each holds nothing and stands still when the life
+        is solved, so that it may re-dock for it; motions are played one at a time, so this order costs no
+        time), given up when no task could run otherwise."""
         for x, k in roles[(r, i)].roles:
             for j in walks[x]:
                 if j < k and (x, j) not in done:
                     return x, j
+        if soft:
+            for x, k in roles[(r, i)].roles:
+                for j in range(k):
+                    if (x, j) not in done:
+                        return x, -1 - j
         return None
 
     steps, lives = _run(tasks, order, truss, specs, free, stands, gate)
@@ -158,8 +168,10 @@ def _run(tasks: dict[str, tuple[Task, ...]], order: list[str], truss: Any, specs
 
     blocked: tuple[str, int, tuple[str, int]] | None = None
     total = sum(len(ts) for ts in tasks.values())
+    hard = False  # the soft gate given up for one step (no task could run with it)
     while len(done) < total:
         progressed = False
+        soft_blocked = False
         for r in order:
             if ptr[r] >= len(tasks[r]) or not ready(r):
                 continue
@@ -203,9 +215,12 @@ def _run(tasks: dict[str, tuple[Task, ...]], order: list[str], truss: Any, specs
             if t.kind == "pick":
                 assert t.node is not None
                 if gate is not None:
-                    w = gate(r, i, done)
+                    w = gate(r, i, done, not hard)
                     if w is not None:
-                        blocked = blocked or (r, i, w)
+                        if w[1] >= 0:
+                            blocked = blocked or (r, i, w)
+                        else:
+                            soft_blocked = True
                         continue
                 if isinstance(t.member, str):
                     raise AssemblyInputError(f"{_where(r, i)}.pick: member kinds are named by the assembly planner "
@@ -235,6 +250,11 @@ def _run(tasks: dict[str, tuple[Task, ...]], order: list[str], truss: Any, specs
             ptr[r] += 1
             progressed = True
             break
+        if not progressed and soft_blocked and not hard:
+            hard = True
+            blocked = None
+            continue
+        hard = False
         if not progressed:
             if blocked is not None:
                 r, i, (x, j) = blocked

@@ -28,12 +28,14 @@ from .execute import (
     TaskOptions,
     TaskRun,
     Unsolvable,
-    _depot_pose,
     _place_idle,
     lives_of,
+    rack_poses,
+    rack_spacing,
 )
 from .member import Member, MemberError, check_holdable
 from .moves import Arrival, plan_walk, plan_walk_from
+from .redock import redock
 from .scenes import Pose, SafetyStop, with_strut
 from .schedule import leading_moves, schedule
 from .sites import Actor, Life, SiteSearch
@@ -63,13 +65,22 @@ def _validate(mission: Any, truss: Truss, robots: dict[str, Any], actors: dict[s
 
 
 def _first_sites(lives: dict[str, Any], truss: Truss, actors: dict[str, Actor], stands: dict[str, np.ndarray],
-                 margin: float, rng: np.random.Generator, o: TaskOptions) -> None:
+                 margin: float, rng: np.random.Generator, o: TaskOptions, racked: dict[str, np.ndarray]) -> None:
     """Solve every life once (first candidates): the bases of the robots that stay where they start."""
     current = truss
-    for life in _upfront(lives).values():
+    for name, life in _upfront(lives).items():
         search = SiteSearch(current, actors, stands, margin, rng, o.handover_samples)
-        next(lives_of(search, life, actors, _depot_pose(truss, life.depot, o.depot_offset)))
+        next(lives_of(search, life, actors, racked[name]))
         current = with_strut(current, *life.ends)
+
+
+def _racked(lives: dict[str, Any], truss: Truss, actors: dict[str, Actor], o: TaskOptions, mission: Any
+            ) -> dict[str, np.ndarray]:
+    """Every member's rack slot pose (:func:`~trussmp.assembly.execute.rack_poses`), the slots spaced for the
+    widest jaws of the team's grippers."""
+    jaw = max(float(c.radius) for a in actors.values() for c in (a.robot.spec.modules[0], a.robot.spec.modules[-1]))
+    radius = max((lf.member.radius for lf in lives.values()), default=truss.strut_radius)
+    return rack_poses(lives, truss, o.depot_offset, rack_spacing(radius, jaw, mission.margin))
 
 
 def _upfront(lives: dict[str, Any]) -> dict[str, Any]:
@@ -128,7 +139,7 @@ def plan_task_mission(mission: Any, seed: int, options: TaskOptions | None = Non
     run.walks = {n: ws for n, ws in run.walks.items() if ws}
     run.lead = {w.name for w in walks}
     run.initial, run.q0 = ex.initial, ex.q0
-    run.events.sort(key=lambda e: (e["t"], ["grasp", "handover", "install", "release"].index(e["event"])))
+    run.events.sort(key=lambda e: (e["t"], ["redock", "grasp", "handover", "install", "release"].index(e["event"])))
     _fill(plan, run, mission, robots)
     plan.time_s = time.perf_counter() - t_start
     plan.timings = {"total": plan.time_s}
@@ -162,7 +173,7 @@ def _walks(mission: Any, truss: Truss, actors: dict[str, Actor], movers: list[st
     for n in movers:
         actors[n].node = lead[n][-1]
     try:
-        _first_sites(lives, truss, actors, stands, mission.margin, rng, o)
+        _first_sites(lives, truss, actors, stands, mission.margin, rng, o, _racked(lives, truss, actors, o, mission))
     finally:
         for n in movers:
             actors[n].node, actors[n].base = starts[n], None
@@ -225,21 +236,23 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
     upfront = _upfront(lives)
     pos0 = {n: (a.stance, a.node) for n, a in actors.items()}
     base0: dict[str, Any] = {}
-    racks = {n: (lf.member, _depot_pose(truss, lf.depot, o.depot_offset)) for n, lf in lives.items()}
+    slots = _racked(lives, truss, actors, o, mission)
+    racks = {n: (lf.member, slots[n]) for n, lf in lives.items()}
     index = {n: i for i, n in enumerate(actors)}
     cache: dict[tuple, Arrival | str] = {}
 
     def walker(ex: Executor, st: Any) -> Arrival | str:
         n = st.robot
         a = ex.actors[n]
-        key = (n, st.index, ex.truss.struts.tobytes(), tuple(sorted(ex.racked)),
+        key = (n, st.index, st.nodes, st.land, ex.truss.struts.tobytes(), tuple(sorted(ex.racked)),
                tuple((m, b.stance, b.node, np.asarray(b.base).tobytes(), ex.q[m].tobytes(), ex.leaving.get(m),
                       None if ex.holding[m] is None else ex.holding[m].member.name)  # type: ignore[union-attr]
                      for m, b in ex.actors.items()))
         if key not in cache:
             wseed = int(np.random.SeedSequence([seed, index[n], st.index]).generate_state(1)[0])
             cache[key] = plan_walk_from(ex.truss, a, ex.q[n], list(st.nodes), ex.obstacles(n), ex.taken(n),
-                                        mission.reach, mission.margin, o.swing_checks, wseed, ex.leaving.get(n))
+                                        mission.reach, mission.margin, o.swing_checks, wseed, ex.leaving.get(n),
+                                        None if st.land is None else np.asarray(st.land, float))
         got = cache[key]
         return got if isinstance(got, str) else copy.deepcopy(got)
 
@@ -247,19 +260,28 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
     while True:
         try:
             current = truss
-            for name in upfront:
+            for name in list(upfront):
                 life = lives[name]
                 if name not in solved:
                     if name not in gens:
                         search = SiteSearch(current, actors, stands, mission.margin, rng, o.handover_samples)
-                        gens[name] = lives_of(search, life, actors, _depot_pose(truss, life.depot, o.depot_offset))
+                        gens[name] = lives_of(search, life, actors, slots[name])
                     try:
                         solved[name] = next(gens[name])
-                    except StopIteration:
+                    except (StopIteration, Unsolvable) as exc:
+                        if name != names[0] and all(actors[r].base is not None for r in life.stands):
+                            # the bases earlier lives chose do not serve it: solved when its turn comes, its
+                            # robots free to re-dock then (trussmp.assembly.redock)
+                            log.info("member %s: not solved with the bases of the earlier lives (%s)", name, exc)
+                            upfront = {k: v for k, v in upfront.items() if names.index(k) < names.index(name)}
+                            gens.pop(name, None)
+                            break
+                        if isinstance(exc, Unsolvable):
+                            raise
                         raise Unsolvable(f"member {name}: no site left after {attempts} failed motion plans") from None
                     after[name] = {n: a.base for n, a in actors.items()}
                 current = with_strut(current, *life.ends)
-            _predict_bases(lives, upfront, current, actors, xyz, rng, o, mission, truss)
+            _predict_bases(lives, upfront, current, actors, xyz, rng, o, mission, slots)
             _place_idle(actors, truss, xyz)
             for a in actors.values():
                 a.q_stow = SiteSearch(truss, actors, stands, mission.margin, rng)._stow(a, a.base)  # type: ignore
@@ -286,7 +308,7 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
             for st in steps:
                 if st.kind != "walk" and st.member not in solved:
                     _solve_now(st.member, lives[st.member], ex, actors, gens, solved, after, xyz, rng, o, mission,
-                               truss, attempts)
+                               slots, attempts)
                 ex.run(st)
             return ex, solved
         except MotionFailed as exc:
@@ -307,7 +329,7 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
 
 def _predict_bases(lives: dict[str, Any], upfront: dict[str, Any], current: Truss, actors: dict[str, Actor],
                    xyz: dict[int, np.ndarray], rng: np.random.Generator, o: TaskOptions, mission: Any,
-                   truss: Truss) -> None:
+                   slots: dict[str, np.ndarray]) -> None:
     """Bases of the robots no life solved before any motion chose, from a first solve of the later lives:
     a robot that walks before its part stands (base free) on the node its walk goes to, the others where
     they are; the bases kept are those of the robots that had none and stand where they start (a robot
@@ -326,7 +348,7 @@ def _predict_bases(lives: dict[str, Any], upfront: dict[str, Any], current: Trus
         chosen: dict[str, Any] = {}
         try:
             search = SiteSearch(current, actors, here, mission.margin, rng, o.handover_samples)
-            next(lives_of(search, life, actors, _depot_pose(truss, life.depot, o.depot_offset)))
+            next(lives_of(search, life, actors, slots[name]))
             chosen = {r: actors[r].base for r in free}
         except (Unsolvable, StopIteration):
             pass
@@ -339,7 +361,7 @@ def _predict_bases(lives: dict[str, Any], upfront: dict[str, Any], current: Trus
 
 def _solve_now(name: str, life: Any, ex: Executor, actors: dict[str, Actor], gens: dict[str, Any],
                solved: dict[str, Life], after: dict[str, Any], xyz: dict[int, np.ndarray], rng: np.random.Generator,
-               o: TaskOptions, mission: Any, truss: Truss, attempts: int) -> None:
+               o: TaskOptions, mission: Any, slots: dict[str, np.ndarray], attempts: int) -> None:
     """Solve a life when its first step comes: its robots stand where their latest walks took them (the
     schedule's stands for this life), every base fixed, over the structure as built so far."""
     for r, node in life.stands.items():
@@ -353,11 +375,22 @@ def _solve_now(name: str, life: Any, ex: Executor, actors: dict[str, Actor], gen
     if name not in gens:
         here = {n: xyz[a.node] for n, a in actors.items()}
         search = SiteSearch(ex.truss, actors, here, mission.margin, rng, o.handover_samples)
-        gens[name] = lives_of(search, life, actors, _depot_pose(truss, life.depot, o.depot_offset))
+        gens[name] = lives_of(search, life, actors, slots[name])
     try:
         solved[name] = next(gens[name])
     except StopIteration:
         raise Unsolvable(f"member {name}: no site left after {attempts} failed motion plans") from None
+    except Unsolvable as exc:  # with the bases its robots have: one that holds nothing may re-dock
+        def search() -> SiteSearch:
+            return SiteSearch(ex.truss, actors, {n: xyz[a.node] for n, a in actors.items()}, mission.margin, rng,
+                              o.handover_samples)
+
+        got = redock(ex, name, life, slots[name], search, mission.reach)
+        if isinstance(got, str):
+            raise Unsolvable(f"{exc}; {got}") from None
+        solved[name], _gen, event = got  # not kept: a retry re-docks from where the robots then are
+        gens.pop(name, None)
+        ex.events.append(event)
     after[name] = {n: a.base for n, a in actors.items()}
 
 
