@@ -281,6 +281,10 @@ def _cmd_mission(args: argparse.Namespace) -> int:
         for r in plan.robots:
             print(f"{r.name}: " + " -> ".join(map(str, r.route)) + f"  done at {r.end_s:.1f} s "
                   f"(alone {r.solo_duration_s:.1f} s; waits {r.wait_s:.1f} s; {r.resolved_by})")
+        for e in out.get("events", []):
+            if e["event"] == "redock":  # a robot changed its base on its stand for the next member
+                print(f"{e['robot']} re-docks on node {e['node']} via node {e['via']} at {e['t']:.1f} s "
+                      f"(approach turned {e['turn_deg']:.1f} deg) for member {e['member']}")
         print(f"makespan {plan.makespan:.1f} s, sum of durations {plan.sum_of_durations:.1f} s "
               f"({plan.sum_of_durations / plan.lower_bound:.3f} x the lower bound); {len(plan.conflicts)} conflicts "
               f"resolved ({plan.method}); planned in {plan.time_s:.1f} s")

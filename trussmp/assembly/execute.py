@@ -168,9 +168,15 @@ class TaskRun:
                                         "base": np.concatenate(d["base"])} for n, d in out.items()}
 
 
-#: a rack holds its members side by side: slot k's centre is slot 0's (the rack pose) + k x the slot spacing
-#: along this world direction (horizontal, across the racked member's axis, world x)
+#: a rack holds its members side by side, centre out: slot k's centre is slot 0's (the rack pose) + j x the slot
+#: spacing along this world direction (horizontal, across the racked member's axis, world x), j = 0, +1, -1,
+#: +2, -2, ... for k = 0, 1, 2, 3, 4, ... (:func:`slot_offset`)
 RACK_SLOT_AXIS = (0.0, 1.0, 0.0)
+
+
+def slot_offset(k: int) -> int:
+    """Rack slot ``k``'s place in spacings from the rack pose, centre out: 0, 1, -1, 2, -2, ..."""
+    return (k + 1) // 2 if k % 2 else -(k // 2)
 
 
 def rack_spacing(member_radius: float, jaw_radius: float, margin: float) -> float:
@@ -182,7 +188,7 @@ def rack_spacing(member_radius: float, jaw_radius: float, margin: float) -> floa
 def _depot_pose(truss: Truss, node: int, offset: tuple[float, float, float], slot: int = 0,
                 spacing: float = 0.0) -> np.ndarray:
     P = Depot(f"rack_{node}", node=node, offset=offset).member_pose(truss)
-    P[:3, 3] += slot * spacing * np.asarray(RACK_SLOT_AXIS, float)
+    P[:3, 3] += slot_offset(slot) * spacing * np.asarray(RACK_SLOT_AXIS, float)
     return P
 
 
@@ -352,8 +358,16 @@ class Executor:
         elif step.kind == "handover":
             ho = next(h for h in life.handovers if h.giver == n and h.taker == step.other)
             tk = ho.taker
-            self.move(n, ho.q_giver, "swing", label)
-            self.move(tk, ho.q_taker_pre, "swing", f"task {step.other_index} (handover {m.name})")
+            tlabel = f"task {step.other_index} (handover {m.name})"
+            try:
+                self.move(n, ho.q_giver, "swing", label)
+                self.move(tk, ho.q_taker_pre, "swing", tlabel)
+            except MotionFailed:  # the giver's handover pose meets the taker where it waits: the taker first
+                if not np.array_equal(self.q[n], ho.q_giver):
+                    self.move(tk, ho.q_taker_pre, "swing", tlabel)
+                    self.move(n, ho.q_giver, "swing", label)
+                else:
+                    raise
             t_a, t_h = self.move(tk, ho.q_taker, "approach", f"task {step.other_index} (handover {m.name})",
                                  straight=True, skip_member=m.name)
             pg = HoldingRobot(self.actors[n].robot, HeldMember(m, ho.grasp_giver))
@@ -457,4 +471,4 @@ def lives_of(search: SiteSearch, life: MemberLife, actors: dict[str, Actor], dep
 
 
 __all__ = ["RACK_SLOT_AXIS", "Executor", "MotionFailed", "Segment", "TaskOptions", "TaskRun", "Unsolvable", "lives_of",
-           "rack_poses", "rack_spacing"]
+           "rack_poses", "rack_spacing", "slot_offset"]

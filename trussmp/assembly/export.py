@@ -140,9 +140,62 @@ def write_mission(folder: Path, plan: Any, problem: Any, seed: int = 1) -> dict[
     late = sorted(r for r, ts in lists.items() if any("move" in t and any("move" not in u for u in ts[:i])
                                                       for i, t in enumerate(ts)))
     return {"mission": MISSION_FILE, "truss": TRUSS_FILE, "ball_heads_in_advance": brought,
+            "rack_slots": rack_slots(doc, truss, problem),
             "robots_moving_after_arm_tasks": late,
             "robots_without_tasks": sorted(r for r in plan.robots if r not in lists)}
 
 
-__all__ = ["MISSION_FILE", "TRUSS_FILE", "mission_document", "mission_truss", "mission_yaml", "task_lists",
-           "write_mission"]
+#: the collision margin of the exported mission (the mission format's default; the rack slots are spaced for it)
+MISSION_MARGIN = 0.005
+
+
+def rack_slots(doc: dict[str, Any], truss: Any, problem: Any) -> list[dict[str, Any]]:
+    """Where the executor racks each member the file's picks take (docs/assembly.md, "Rack slots"): per pick in
+    the executor's order of lives at each depot, its slot, the slot's centre and its distance from the picker's
+    stand (the route level's pick range is measured to slot 0, the rack pose)."""
+    import numpy as np
+
+    from ..robot import load_robot
+    from .execute import TaskOptions, _depot_pose, rack_spacing
+
+    robot = load_robot(problem.robot)
+    jaw = max(float(c.radius) for c in (robot.spec.modules[0], robot.spec.modules[-1]))
+    spacing = rack_spacing(truss.strut_radius, jaw, MISSION_MARGIN)
+    picks = [(r["name"], i, t) for r in doc["robots"] for i, t in enumerate(r["tasks"]) if "pick" in t]
+    count: dict[int, int] = {}
+    out = []
+    for name, i, t in _pick_order(doc, picks, truss, robot.spec):
+        k = count.get(t["depot"], 0)
+        count[t["depot"]] = k + 1
+        c = _depot_pose(truss, t["depot"], TaskOptions().depot_offset, k, spacing)[:3, 3]  # as the executor racks it
+        stand = truss.xyz[truss.index(_stand(doc, name, i))]
+        out.append({"robot": name, "task": i, "depot": t["depot"], "slot": k,
+                    "centre_m": [round(float(x), 6) for x in c],
+                    "from_stand_m": round(float(np.linalg.norm(c - stand)), 6)})
+    return out
+
+
+def _stand(doc: dict[str, Any], name: str, i: int) -> int:
+    r = next(x for x in doc["robots"] if x["name"] == name)
+    at = int(r["start"])
+    for t in r["tasks"][:i]:
+        at = int(t["move"]) if "move" in t else at
+    return at
+
+
+def _pick_order(doc: dict[str, Any], picks: list, truss: Any, spec: Any) -> list:
+    """The picks in the order the executor plays them (trussmp.assembly.schedule over the file's lists)."""
+    from .schedule import schedule
+    from .tasks import parse_tasks
+
+    lists = {r["name"]: parse_tasks(r["tasks"], f"robots.{r['name']}") for r in doc["robots"]}
+    robots = [r["name"] for r in sorted(doc["robots"], key=lambda r: (r["start"], r["name"]))]
+    free = {r["name"]: "B" if r.get("holding", "A") == "A" else "A" for r in doc["robots"]}
+    steps, _ = schedule(lists, robots, truss, dict.fromkeys(lists, spec), free,
+                        {r["name"]: int(r["start"]) for r in doc["robots"]})
+    by = {(name, i): (name, i, t) for name, i, t in picks}
+    return [by[(s.robot, s.index)] for s in steps if s.kind == "pick"]
+
+
+__all__ = ["MISSION_FILE", "MISSION_MARGIN", "TRUSS_FILE", "mission_document", "mission_truss", "mission_yaml",
+           "rack_slots", "task_lists", "write_mission"]

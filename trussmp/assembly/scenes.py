@@ -118,7 +118,12 @@ def plan_motion(scene: Scene, pose: Pose, q_goal: np.ndarray, kind: str, options
             raise SafetyStop(f"{kind} of {pose.name}: an OMPL attempt ran past its {options.time_limit:.0f} s "
                              "wall-clock safety limit (the plan would depend on the machine's load)")
     if not res.ok:
-        return None, res.message or "no path"
+        ends = ""
+        if not (straight or path is not None):  # say whether the ends themselves are free
+            goal = "free" if checker.is_valid(q_goal) else "in collision: " + "; ".join(
+                map(str, checker.report(q_goal)[:2]))
+            ends = f"; start {'free' if checker.is_valid(pose.q) else 'in collision'}, goal {goal}"
+        return None, (res.message or "no path") + ends
     t, q = time_parameterise(res.path, r.max_velocity * 0.99, r.max_acceleration * 0.99, 0.0, MAX_STEP, "quintic")
     return Motion(pose.name, kind, res.path, t, q, res.method, res.checks), ""
 

@@ -289,8 +289,9 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
                     raise Unsolvable(f"robot {a.name!r}: no collision-free stowed pose on node {a.node}")
             base0 = {n: a.base for n, a in actors.items()}
             depots = {n: racks[n] for n in lives}
+            # one seed for every attempt: the motions before the life that failed replay as they were
             ex = Executor(truss, actors, solved, depots, mission.margin, SwingOptions(max_checks=o.swing_checks),
-                          seed + 1000 * attempts, walker)
+                          seed, walker)
             ex.initial = {n: (a.stance, a.node, np.asarray(a.base).copy()) for n, a in actors.items()}
             for r in actors:  # the first life that set a robot's base chose it
                 chose = next((m for m in upfront if after.get(m, {}).get(r) is not None), None)
