@@ -171,7 +171,7 @@ class TaskRun:
 #: a rack holds its members side by side, centre out: slot k's centre is slot 0's (the rack pose) + j x the slot
 #: spacing along this world direction (horizontal, across the racked member's axis, world x), j = 0, +1, -1,
 #: +2, -2, ... for k = 0, 1, 2, 3, 4, ... (:func:`slot_offset`)
-RACK_SLOT_AXIS = (0.0, 1.0, 0.0)
+RACK_SLOT_AXIS = (0.0, -1.0, 0.0)
 
 
 def slot_offset(k: int) -> int:
@@ -260,6 +260,10 @@ class Executor:
         scene = scene_for(truss or self.truss, p.robot, self.obstacles(n, skip_member, skip_rack), self.margin)
         with ompl_seeded(int(self.rng.integers(1, 2**31 - 1))):  # each motion its own seed: same plan, same bytes
             mo, why = plan_motion(scene, p, np.asarray(q_goal, float), kind, self.swing, straight, path)
+        if mo is None and log.isEnabledFor(logging.DEBUG):  # diagnosis: without the other robots and racks
+            bare = scene_for(truss or self.truss, p.robot, [], self.margin)
+            mo2, why2 = plan_motion(bare, p, np.asarray(q_goal, float), kind, self.swing, straight, path)
+            log.debug("robot %s %s without the other robots and racks: %s", n, label, "found" if mo2 else why2)
         if mo is None:
             raise MotionFailed(f"robot {n!r}, {label}: no collision-free {kind} ({why})", self.member)
         return self._append(n, mo, label)

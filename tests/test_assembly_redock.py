@@ -1,0 +1,98 @@
+"""Rack slots (members of one depot side by side), the pick order that lets robots re-dock, and the
+re-docking walk out and back that lands with the approach asked for."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import trussmp as tm
+from trussmp.assembly.execute import RACK_SLOT_AXIS, _depot_pose, rack_poses, rack_spacing, slot_offset
+from trussmp.assembly.member import Member
+from trussmp.assembly.schedule import MemberLife, schedule
+from trussmp.assembly.tasks import parse_tasks
+
+PAPER = tm.load_truss("paper")
+
+
+def test_rack_slots_lie_side_by_side_centre_out():
+    assert [slot_offset(k) for k in range(5)] == [0, 1, -1, 2, -2]
+    sp = rack_spacing(0.015, 0.045, 0.005)
+    assert sp == pytest.approx(0.13)
+    m = Member("m", 0.99144, radius=0.015, seat_radius=0.04)
+    lives = {f"m{k}": MemberLife(m, 4, "r1") for k in range(3)} | {"x": MemberLife(m, 6, "r1")}
+    P = rack_poses(lives, PAPER, (0.0, 0.0, 0.3), sp)
+    base = _depot_pose(PAPER, 4, (0.0, 0.0, 0.3))
+    ax = np.asarray(RACK_SLOT_AXIS)
+    assert abs(ax @ base[:3, 0]) < 1e-12  # across the racked member's axis
+    for k, j in ((0, 0), (1, 1), (2, -1)):
+        assert np.allclose(P[f"m{k}"][:3, :3], base[:3, :3])
+        assert np.allclose(P[f"m{k}"][:3, 3], base[:3, 3] + j * sp * ax)
+    assert np.allclose(P["x"], _depot_pose(PAPER, 6, (0.0, 0.0, 0.3)))  # another depot: its own slot 0
+    # two neighbouring tubes leave a gripper's jaws room between them
+    assert np.linalg.norm(P["m1"][:3, 3] - P["m0"][:3, 3]) - 2 * 0.015 >= 2 * (0.045 + 0.005) - 1e-12
+
+
+def _lists(raw: dict[str, list[dict]]) -> dict[str, tuple]:
+    return {r: parse_tasks(ts, f"robots.{r}") for r, ts in raw.items()}
+
+
+TWO = {"r1": [{"pick": 0.99144, "depot": 4}, {"handover": "r2"}, {"pick": 0.99144, "depot": 4}, {"handover": "r2"}],
+       "r2": [{"handover": "r1"}, {"install": [13, 20], "after": ["r1", 0]}, {"release": True}, {"handover": "r1"},
+              {"install": [14, 19]}, {"release": True}]}
+
+
+def _steps(raw):
+    spec = tm.load_robot("default").spec
+    steps, _ = schedule(_lists(raw), ["r1", "r2"], PAPER, {"r1": spec, "r2": spec}, {"r1": "B", "r2": "B"},
+                        {"r1": 7, "r2": 12})
+    return [(s.kind, s.member) for s in steps]
+
+
+def test_a_pick_waits_until_the_robots_of_its_life_are_idle_unless_nothing_could_run():
+    got = _steps(TWO)
+    assert got == [("pick", "m1"), ("handover", "m1"), ("install", "m1"), ("release", "m1"), ("pick", "m2"),
+                   ("handover", "m2"), ("install", "m2"), ("release", "m2")]
+    # the first install waits for the second pick: the wait for idle robots is given up, no dead lock
+    raw = {k: [dict(t) for t in v] for k, v in TWO.items()}
+    raw["r2"][1]["after"] = ["r1", 2]
+    got = _steps(raw)
+    assert got.index(("pick", "m2")) < got.index(("install", "m1"))
+
+
+def test_a_walk_out_and_back_lands_with_the_approach_asked_for():
+    from trussmp.assembly.moves import LAND_TOL_DEG, plan_walk_from
+    from trussmp.assembly.sites import Actor
+    from trussmp.assembly.taskplan import _start_pose
+    from trussmp.motion.grips import landing_candidates
+
+    robot = tm.load_robot("default")
+    a = Actor("r", robot, "A", 8)
+    base, q = _start_pose(PAPER, a, PAPER)
+    a.base = base
+    a_s = base[:3, 2]
+    via = 21
+    wanted = [c for c in landing_candidates(PAPER, a_s, via, 8) if np.degrees(np.arccos(np.clip(c @ a_s, -1, 1))) > 20]
+    assert wanted
+    arr = None
+    for c in wanted[:4]:
+        arr = plan_walk_from(PAPER, a, q, [via, 8], [], set(), (0.0, 1.545), 0.005, 10000, 1, land=c)
+        if not isinstance(arr, str):
+            break
+    assert not isinstance(arr, str), arr
+    assert arr.node == 8 and arr.stance == "A" and arr.leaving == via
+    assert float(arr.base[:3, 2] @ c) >= np.cos(np.radians(LAND_TOL_DEG))
+    assert np.degrees(np.arccos(np.clip(arr.base[:3, 2] @ a_s, -1, 1))) > 20  # its base did change
+    assert list(arr.traj.route) == [8, via, 8]
+    # an approach out of the plane of the present one and the step: no landing takes it
+    off = np.cross(a_s, PAPER.xyz[PAPER.index(via)] - PAPER.xyz[PAPER.index(8)])
+    off /= np.linalg.norm(off)
+    bad = plan_walk_from(PAPER, a, q, [via, 8], [], set(), (0.0, 1.545), 0.005, 2000, 1, land=off)
+    assert isinstance(bad, str)
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "trussmp", *args], capture_output=True, text=True)
