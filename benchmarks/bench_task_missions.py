@@ -27,7 +27,29 @@ from pathlib import Path
 from _common import RESULTS, atomic_write, machine, spread, versions
 
 ROOT = Path(__file__).resolve().parent.parent
-MISSIONS = ["sec5_mission.yaml", "walk_mission.yaml", "walk_handover_mission.yaml"]
+MISSIONS = ["sec5_mission.yaml", "walk_mission.yaml", "walk_handover_mission.yaml", "assembled_relay"]
+#: the generated row: `trussmp assemble` on the paper truss without these struts (rack at node 4, robots on 7
+#: and 12), its mission.yaml planned as the other rows
+ASSEMBLED_MISSING = ((13, 20), (14, 19))
+
+
+def _assembled(tmp: Path) -> Path:
+    """Write the start truss and run `trussmp assemble` on it: the exported mission.yaml."""
+    import numpy as np
+
+    sys.path.insert(0, str(ROOT))
+    import trussmp as tm
+    from trussmp.truss import Truss, save_truss
+
+    paper = tm.load_truss("paper")
+    keep = [e for e in paper.struts.tolist() if tuple(sorted(e)) not in ASSEMBLED_MISSING]
+    start = Truss(paper.node_ids, paper.xyz, np.array(keep), node_radius=paper.node_radius,
+                  strut_radius=paper.strut_radius, name="paper_less")
+    save_truss(start, tmp / "assembled_start.json")
+    subprocess.run([sys.executable, "-m", "trussmp", "assemble", "--truss", str(tmp / "assembled_start.json"),
+                    "--target", "paper", "--depot", "4", "--robots", "7,12", "--out", str(tmp / "assembled")],
+                   env=dict(os.environ, PYTHONPATH=str(ROOT)), check=True, capture_output=True)
+    return tmp / "assembled" / "mission.yaml"
 
 
 def _run(code: Path, mission: Path, out: Path) -> dict:
@@ -78,10 +100,12 @@ def main() -> None:
     rows: dict[str, dict] = {m: {"plan": [], "check": [], "digests": set(), "makespan": None} for m in MISSIONS}
     base_lines = []
     with tempfile.TemporaryDirectory() as tmp:
+        src = {m: ROOT / "models" / m for m in MISSIONS if m != "assembled_relay"}
+        src["assembled_relay"] = _assembled(Path(tmp))
         for k in range(args.runs):
             for m in MISSIONS:
                 out = Path(tmp) / f"{m}_{k}"
-                doc = _run(ROOT, ROOT / "models" / m, out)
+                doc = _run(ROOT, src[m], out)
                 assert doc["status"] == "FOUND", doc
                 t0 = time.perf_counter()
                 ok = check_mission(out).ok
@@ -90,9 +114,11 @@ def main() -> None:
                 rows[m]["plan"].append(float(doc["timings_s"]["total"]))
                 rows[m]["digests"].add(_digest(out))
                 rows[m]["makespan"] = doc["makespan_s"]
+                rows[m]["members"] = len(doc.get("members", []))
+                rows[m]["redocks"] = sum(1 for e in doc.get("events", []) if e["event"] == "redock")
                 print(m, k, f"{rows[m]['plan'][-1]:.2f} s", flush=True)
         if args.base is not None:
-            for m in MISSIONS:
+            for m in MISSIONS[:-1]:
                 src = args.base / "models" / m
                 if not src.is_file():
                     base_lines.append(f"| {m} | not in {args.base} |")
@@ -106,13 +132,17 @@ def main() -> None:
              f"Command: `python benchmarks/bench_task_missions.py --runs {args.runs}"
              + (" --base MAIN" if args.base else "") + "`; each plan in a fresh process, missions alternated; "
              "seeds as in the mission files.", "",
-             "| mission | plan time median (min-max), s | check time median, s | makespan, s | distinct folders |",
-             "|---|---|---|---|---|"]
+             "| mission | members | re-dockings | plan time median (min-max), s | check time median, s | makespan, s "
+             "| distinct folders |",
+             "|---|---|---|---|---|---|---|"]
     for m, r in rows.items():
         p, c = spread(r["plan"]), spread(r["check"])
         ms = r["makespan"]
-        lines.append(f"| {m} | {p['median']:.2f} ({p['min']:.2f}-{p['max']:.2f}) | {c['median']:.2f} | "
+        lines.append(f"| {m} | {r.get('members', '?')} | {r.get('redocks', '?')} | {p['median']:.2f} ({p['min']:.2f}-{p['max']:.2f}) | {c['median']:.2f} | "
                      f"{'?' if ms is None else f'{float(ms):.1f}'} | {len(r['digests'])} of {args.runs} runs |")
+    lines += ["", "`assembled_relay`: `trussmp assemble --truss START --target paper --depot 4 --robots 7,12` with START the "
+              f"paper truss without struts {', '.join(f'{a}-{b}' for a, b in ASSEMBLED_MISSING)}; its mission.yaml "
+              "(a relay of both members by the same two robots) planned as the rows above."]
     if base_lines:
         lines += ["", "Output of the other checkout (`--base`) against this one's first run:", "",
                   "| mission | folder |", "|---|---|", *base_lines, "",

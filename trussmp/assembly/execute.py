@@ -169,7 +169,8 @@ class TaskRun:
 
 
 #: a rack holds its members side by side, centre out: slot k's centre is slot 0's (the rack pose) + j x the slot
-#: spacing along this world direction (horizontal, across the racked member's axis, world x), j = 0, +1, -1,
+#: spacing along this world direction (horizontal, across the racked member's axis, world x; -y: from a rack at
+#: the paper truss's node 4 over the truss rather than away from it), j = 0, +1, -1,
 #: +2, -2, ... for k = 0, 1, 2, 3, 4, ... (:func:`slot_offset`)
 RACK_SLOT_AXIS = (0.0, -1.0, 0.0)
 

@@ -190,7 +190,7 @@ def plan_walk_from(truss: Truss, actor: Actor, q: np.ndarray, nodes: list[int], 
     head = [] if leaving is None else [leaving]
     gen = np.random.default_rng(seed)
     why = ""
-    for _ in range(WALK_REPLANS):
+    for _ in range(WALK_REPLANS if land is None else 1):  # a re-docking walk: the direct route or none
         g = graph.without_steps(removed)
         route = [actor.node]
         for n in nodes:

@@ -30,8 +30,8 @@ from .sites import Life, SiteSearch
 log = logging.getLogger(__name__)
 
 #: neighbouring ball heads tried per robot, and landing approaches per neighbour
-NEIGHBOURS = 4
-APPROACHES = 3
+NEIGHBOURS = 6
+APPROACHES = 4
 #: task index given to a re-docking walk's step (no task of a list: lists hold at most 10,000)
 REDOCK_INDEX = 1_000_000
 
