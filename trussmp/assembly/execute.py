@@ -235,6 +235,7 @@ class Executor:
         self.member = ""
         self.leaving: dict[str, int] = {}  # robot -> node its free gripper still touches (after a walk)
         self.before_install = truss  # the truss before the latest install (the release backs off in it)
+        self.lives_all: dict[str, Any] = {}  # every member's life as scheduled (trussmp.assembly.schedule)
 
     def pose(self, n: str) -> Pose:
         a, h = self.actors[n], self.holding[n]

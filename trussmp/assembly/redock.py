@@ -85,6 +85,7 @@ def redock(ex: Executor, name: str, life: Any, rack_pose: np.ndarray, search: Ca
                 step = Step("walk", r, REDOCK_INDEX, "", nodes=(v, s), land=tuple(float(x) for x in c))
                 arr = ex.walker(ex, step)
                 if isinstance(arr, str):
+                    log.info("re-docking %s on node %d via %d: %s", r, s, v, arr)
                     why.append(arr)
                     continue
                 if arr.node != s or arr.stance != a.stance:
@@ -106,7 +107,7 @@ def redock(ex: Executor, name: str, life: Any, rack_pose: np.ndarray, search: Ca
                 log.info("robot %s re-docks on node %d via node %d (approach turned %.1f deg) for member %s",
                          r, s, v, turn, name)
                 return got, gen, ev
-    tail = "; ".join(w[:100] for w in why[:3])
+    tail = "; ".join(w[:240] for w in why[:2])
     return f"no re-docking of {', '.join(map(repr, robots)) or 'a robot holding nothing'} solves it ({tail})"
 
 

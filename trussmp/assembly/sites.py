@@ -100,8 +100,11 @@ class SiteSearch:
     """Backward search of one member's life (see the module docstring)."""
 
     def __init__(self, truss: Truss, robots: dict[str, Actor], node_xyz: dict[str, np.ndarray], margin: float,
-                 rng: np.random.Generator, handover_samples: int = 60) -> None:
+                 rng: np.random.Generator, handover_samples: int = 60, racked: list[tuple[str, Any]] = ()) -> None:
         self.truss, self.robots, self.xyz, self.margin, self.rng = truss, robots, node_xyz, margin, rng
+        #: (member name, rack obstacle) of every racked member, in the order they are picked: a pick is
+        #: checked against those picked after it (still in their rack slots then)
+        self.racked = list(racked)
         self.budget = handover_samples
         self.samples = 0
 
@@ -261,6 +264,8 @@ class SiteSearch:
         P = depot_pose
         u = P[:3, 0]
         dep = member_obstacle(m, P, "depot member")
+        names = [n for n, _o in self.racked]
+        later = [o for n, o in self.racked[names.index(m.name) + 1:]] if m.name in names else []
         if grasp is None:  # the picker installs the member itself: any grasp
             cands = [(off, on_axis(r.robot, r.stance, P[:3, 3] + off * u, u))
                      for off in self._grasp_offsets(m, r.robot, r.free)]
@@ -271,10 +276,11 @@ class SiteSearch:
                                                               sg * u, a_dock)) for sg in (1.0, -1.0)]
         for _off, f in cands:
             for sol in solve_pose(r.robot, r.stance, self.xyz[name], base, f, self.rng, starts=8, max_solutions=3):
-                if not self._valid(r.robot, r, sol.base, sol.q, []):
+                if not self._valid(r.robot, r, sol.base, sol.q, later):
                     continue
                 q_pre = backed_off(r.robot, r.stance, sol.base, sol.q, APPROACH_M, u)
-                if q_pre is None or not self._valid(r.robot, r, sol.base, q_pre, [dep]):
+                if q_pre is None or not self._valid(r.robot, r, sol.base, q_pre, [dep, *later]) \
+                        or (later and not self._valid(r.robot, r, sol.base, q_pre, later, q2=sol.q)):
                     continue
                 D = r.robot.dock_pose(sol.q, r.stance, sol.base)
                 g = Grasp.from_poses(m, r.free, D, P) if grasp is None else grasp

@@ -69,7 +69,7 @@ def _first_sites(lives: dict[str, Any], truss: Truss, actors: dict[str, Actor], 
     """Solve every life once (first candidates): the bases of the robots that stay where they start."""
     current = truss
     for name, life in _upfront(lives).items():
-        search = SiteSearch(current, actors, stands, margin, rng, o.handover_samples)
+        search = SiteSearch(current, actors, stands, margin, rng, o.handover_samples, _rack_list(lives, racked))
         next(lives_of(search, life, actors, racked[name]))
         current = with_strut(current, *life.ends)
 
@@ -81,6 +81,14 @@ def _racked(lives: dict[str, Any], truss: Truss, actors: dict[str, Actor], o: Ta
     jaw = max(float(c.radius) for a in actors.values() for c in (a.robot.spec.modules[0], a.robot.spec.modules[-1]))
     radius = max((lf.member.radius for lf in lives.values()), default=truss.strut_radius)
     return rack_poses(lives, truss, o.depot_offset, rack_spacing(radius, jaw, mission.margin))
+
+
+def _rack_list(lives: dict[str, Any], slots: dict[str, np.ndarray]) -> list[tuple[str, Any]]:
+    """The racked members as obstacles, in the order they are picked (SiteSearch checks a pick against the
+    members still racked then)."""
+    from .scenes import member_obstacle
+
+    return [(n, member_obstacle(lf.member, slots[n], f"rack:{n}")) for n, lf in lives.items()]
 
 
 def _upfront(lives: dict[str, Any]) -> dict[str, Any]:
@@ -264,7 +272,8 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
                 life = lives[name]
                 if name not in solved:
                     if name not in gens:
-                        search = SiteSearch(current, actors, stands, mission.margin, rng, o.handover_samples)
+                        search = SiteSearch(current, actors, stands, mission.margin, rng, o.handover_samples,
+                                            _rack_list(lives, slots))
                         gens[name] = lives_of(search, life, actors, slots[name])
                     try:
                         solved[name] = next(gens[name])
@@ -292,6 +301,7 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
             # one seed for every attempt: the motions before the life that failed replay as they were
             ex = Executor(truss, actors, solved, depots, mission.margin, SwingOptions(max_checks=o.swing_checks),
                           seed, walker)
+            ex.lives_all = lives
             ex.initial = {n: (a.stance, a.node, np.asarray(a.base).copy()) for n, a in actors.items()}
             for r in actors:  # the first life that set a robot's base chose it
                 chose = next((m for m in upfront if after.get(m, {}).get(r) is not None), None)
@@ -348,7 +358,8 @@ def _predict_bases(lives: dict[str, Any], upfront: dict[str, Any], current: Trus
         here = {n: xyz[a.node] for n, a in actors.items()}
         chosen: dict[str, Any] = {}
         try:
-            search = SiteSearch(current, actors, here, mission.margin, rng, o.handover_samples)
+            search = SiteSearch(current, actors, here, mission.margin, rng, o.handover_samples,
+                                _rack_list(lives, slots))
             next(lives_of(search, life, actors, slots[name]))
             chosen = {r: actors[r].base for r in free}
         except (Unsolvable, StopIteration):
@@ -375,7 +386,8 @@ def _solve_now(name: str, life: Any, ex: Executor, actors: dict[str, Actor], gen
             raise Unsolvable(f"robot {r!r} on node {node} after its walk: {exc}") from None
     if name not in gens:
         here = {n: xyz[a.node] for n, a in actors.items()}
-        search = SiteSearch(ex.truss, actors, here, mission.margin, rng, o.handover_samples)
+        search = SiteSearch(ex.truss, actors, here, mission.margin, rng, o.handover_samples,
+                            _rack_list(ex.lives_all, slots))
         gens[name] = lives_of(search, life, actors, slots[name])
     try:
         solved[name] = next(gens[name])
@@ -384,7 +396,7 @@ def _solve_now(name: str, life: Any, ex: Executor, actors: dict[str, Actor], gen
     except Unsolvable as exc:  # with the bases its robots have: one that holds nothing may re-dock
         def search() -> SiteSearch:
             return SiteSearch(ex.truss, actors, {n: xyz[a.node] for n, a in actors.items()}, mission.margin, rng,
-                              o.handover_samples)
+                              o.handover_samples, _rack_list(ex.lives_all, slots))
 
         got = redock(ex, name, life, slots[name], search, mission.reach)
         if isinstance(got, str):
