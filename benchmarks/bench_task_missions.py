@@ -105,7 +105,13 @@ def main() -> None:
         for k in range(args.runs):
             for m in MISSIONS:
                 out = Path(tmp) / f"{m}_{k}"
+                w0 = time.perf_counter()
                 doc = _run(ROOT, src[m], out)
+                if m == "assembled_relay" and doc["status"] != "FOUND":  # said so in the table, not a crash
+                    rows[m]["plan"].append(time.perf_counter() - w0)  # the process's wall clock: imports too
+                    rows[m]["status"] = f"{doc['status']}: {doc.get('message', '')}"
+                    print(m, k, doc["status"], flush=True)
+                    continue
                 assert doc["status"] == "FOUND", doc
                 t0 = time.perf_counter()
                 ok = check_mission(out).ok
@@ -136,11 +142,18 @@ def main() -> None:
              "| distinct folders |",
              "|---|---|---|---|---|---|---|"]
     for m, r in rows.items():
+        if "status" in r:
+            p = spread(r["plan"])
+            lines.append(f"| {m} | 2 | - | {p['median']:.2f} ({p['min']:.2f}-{p['max']:.2f}), process wall clock | - "
+                         f"| - | {r['status'][:300]} |")
+            continue
         p, c = spread(r["plan"]), spread(r["check"])
         ms = r["makespan"]
-        lines.append(f"| {m} | {r.get('members', '?')} | {r.get('redocks', '?')} | {p['median']:.2f} ({p['min']:.2f}-{p['max']:.2f}) | {c['median']:.2f} | "
+        lines.append(f"| {m} | {r.get('members', '?')} | {r.get('redocks', '?')} | "
+                     f"{p['median']:.2f} ({p['min']:.2f}-{p['max']:.2f}) | {c['median']:.2f} | "
                      f"{'?' if ms is None else f'{float(ms):.1f}'} | {len(r['digests'])} of {args.runs} runs |")
-    lines += ["", "`assembled_relay`: `trussmp assemble --truss START --target paper --depot 4 --robots 7,12` with START the "
+    lines += ["", "`assembled_relay`: `trussmp assemble --truss START --target paper --depot 4 --robots 7,12` with "
+              "START the "
               f"paper truss without struts {', '.join(f'{a}-{b}' for a, b in ASSEMBLED_MISSING)}; its mission.yaml "
               "(a relay of both members by the same two robots) planned as the rows above."]
     if base_lines:
