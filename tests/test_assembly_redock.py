@@ -96,3 +96,25 @@ def test_a_walk_out_and_back_lands_with_the_approach_asked_for():
 
 def _cli(*args):
     return subprocess.run([sys.executable, "-m", "trussmp", *args], capture_output=True, text=True)
+
+
+def test_the_export_records_the_rack_slots_the_executor_uses(tmp_path):
+    import json
+
+    from trussmp.truss import Truss, save_truss
+
+    keep = [e for e in PAPER.struts.tolist() if tuple(sorted(e)) not in {(13, 20), (14, 19)}]
+    start = Truss(PAPER.node_ids, PAPER.xyz, np.array(keep), node_radius=PAPER.node_radius,
+                  strut_radius=PAPER.strut_radius, name="start")
+    save_truss(start, tmp_path / "start.json")
+    r = _cli("assemble", "--truss", str(tmp_path / "start.json"), "--target", "paper", "--depot", "4",
+             "--robots", "7,12", "--out", str(tmp_path / "o"))
+    assert r.returncode == 0, r.stderr
+    slots = json.loads((tmp_path / "o" / "assembly.json").read_text())["export"]["rack_slots"]
+    assert [(s["robot"], s["task"], s["slot"]) for s in slots] == [("r1", 0, 0), ("r1", 2, 1)]
+    sp = rack_spacing(PAPER.strut_radius, 0.045, 0.005)
+    for s in slots:
+        c = _depot_pose(PAPER, 4, (0.0, 0.0, 0.3), s["slot"], sp)[:3, 3]
+        assert np.allclose(s["centre_m"], c, atol=1e-6)
+        assert s["from_stand_m"] == pytest.approx(np.linalg.norm(c - PAPER.xyz[PAPER.index(7)]), abs=1e-6)
+    assert np.linalg.norm(np.subtract(slots[1]["centre_m"], slots[0]["centre_m"])) == pytest.approx(sp, abs=1e-6)
