@@ -339,7 +339,8 @@ class Executor:
         a.stance, a.node, a.base = arr.stance, arr.node, arr.base
         self.q[n] = arr.q.copy()
         self.leaving[n] = arr.leaving
-        a.q_stow = SiteSearch(self.truss, self.actors, {}, self.margin, self.rng)._stow(a, arr.base)
+        still = [(k, member_obstacle(m, P, f"rack:{k}")) for k, (m, P) in sorted(self.racked.items())]
+        a.q_stow = SiteSearch(self.truss, self.actors, {}, self.margin, self.rng, racked=still)._stow(a, arr.base)
         if a.q_stow is None:
             raise Unsolvable(f"robot {n!r}: no collision-free stowed pose on node {a.node} after its walk")
         self.walks.append(arr)

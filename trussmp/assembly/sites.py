@@ -131,8 +131,9 @@ class SiteSearch:
     def _stow(self, r: Actor, base: np.ndarray) -> np.ndarray | None:
         from ..motion.stow import stow_candidates
 
+        racks = [o for _n, o in self.racked]  # the stowed pose clears every racked member too
         for q in stow_candidates(r.robot):
-            if self._valid(r.robot, r, base, q, []):
+            if self._valid(r.robot, r, base, q, racks):
                 return q
         return None
 

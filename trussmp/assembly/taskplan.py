@@ -293,7 +293,8 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
             _predict_bases(lives, upfront, current, actors, xyz, rng, o, mission, slots)
             _place_idle(actors, truss, xyz)
             for a in actors.values():
-                a.q_stow = SiteSearch(truss, actors, stands, mission.margin, rng)._stow(a, a.base)  # type: ignore
+                a.q_stow = SiteSearch(truss, actors, stands, mission.margin, rng,  # type: ignore
+                                      racked=_rack_list(lives, slots))._stow(a, a.base)
                 if a.q_stow is None:
                     raise Unsolvable(f"robot {a.name!r}: no collision-free stowed pose on node {a.node}")
             base0 = {n: a.base for n, a in actors.items()}
