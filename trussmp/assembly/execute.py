@@ -168,8 +168,42 @@ class TaskRun:
                                         "base": np.concatenate(d["base"])} for n, d in out.items()}
 
 
-def _depot_pose(truss: Truss, node: int, offset: tuple[float, float, float]) -> np.ndarray:
-    return Depot(f"rack_{node}", node=node, offset=offset).member_pose(truss)
+#: a rack holds its members side by side, centre out: slot k's centre is slot 0's (the rack pose) + j x the slot
+#: spacing along this world direction (horizontal, across the racked member's axis, world x; -y: from a rack at
+#: the paper truss's node 4 over the truss rather than away from it), j = 0, +1, -1,
+#: +2, -2, ... for k = 0, 1, 2, 3, 4, ... (:func:`slot_offset`)
+RACK_SLOT_AXIS = (0.0, -1.0, 0.0)
+
+
+def slot_offset(k: int) -> int:
+    """Rack slot ``k``'s place in spacings from the rack pose, centre out: 0, 1, -1, 2, -2, ..."""
+    return (k + 1) // 2 if k % 2 else -(k // 2)
+
+
+def rack_spacing(member_radius: float, jaw_radius: float, margin: float) -> float:
+    """Centre to centre distance of two rack slots: a closing gripper's jaws (``jaw_radius``, the grab cell's)
+    round a member fit between it and its neighbour, each with the collision margin to spare."""
+    return 2.0 * (member_radius + jaw_radius + margin)
+
+
+def _depot_pose(truss: Truss, node: int, offset: tuple[float, float, float], slot: int = 0,
+                spacing: float = 0.0) -> np.ndarray:
+    P = Depot(f"rack_{node}", node=node, offset=offset).member_pose(truss)
+    P[:3, 3] += slot_offset(slot) * spacing * np.asarray(RACK_SLOT_AXIS, float)
+    return P
+
+
+def rack_poses(lives: dict[str, Any], truss: Truss, offset: tuple[float, float, float], spacing: float
+               ) -> dict[str, np.ndarray]:
+    """Each member's pose in its rack: the members of one depot in their lives' order (the order they are
+    picked), the k-th in slot k (:data:`RACK_SLOT_AXIS`)."""
+    count: dict[int, int] = {}
+    out = {}
+    for name, lf in lives.items():
+        k = count.get(lf.depot, 0)
+        count[lf.depot] = k + 1
+        out[name] = _depot_pose(truss, lf.depot, offset, k, spacing)
+    return out
 
 
 def _reach(robot: Any) -> float:
@@ -201,6 +235,7 @@ class Executor:
         self.member = ""
         self.leaving: dict[str, int] = {}  # robot -> node its free gripper still touches (after a walk)
         self.before_install = truss  # the truss before the latest install (the release backs off in it)
+        self.lives_all: dict[str, Any] = {}  # every member's life as scheduled (trussmp.assembly.schedule)
 
     def pose(self, n: str) -> Pose:
         a, h = self.actors[n], self.holding[n]
@@ -227,6 +262,10 @@ class Executor:
         scene = scene_for(truss or self.truss, p.robot, self.obstacles(n, skip_member, skip_rack), self.margin)
         with ompl_seeded(int(self.rng.integers(1, 2**31 - 1))):  # each motion its own seed: same plan, same bytes
             mo, why = plan_motion(scene, p, np.asarray(q_goal, float), kind, self.swing, straight, path)
+        if mo is None and log.isEnabledFor(logging.DEBUG):  # diagnosis: without the other robots and racks
+            bare = scene_for(truss or self.truss, p.robot, [], self.margin)
+            mo2, why2 = plan_motion(bare, p, np.asarray(q_goal, float), kind, self.swing, straight, path)
+            log.debug("robot %s %s without the other robots and racks: %s", n, label, "found" if mo2 else why2)
         if mo is None:
             raise MotionFailed(f"robot {n!r}, {label}: no collision-free {kind} ({why})", self.member)
         return self._append(n, mo, label)
@@ -291,7 +330,8 @@ class Executor:
         tr = arr.traj
         arr.t0 = self.clock
         self.leaving.pop(n, None)
-        self.segments.append(Segment(n, "walk", f"task {step.index} (walk)", tr.t - tr.t[0] + self.clock, tr.q,
+        label = f"task {step.index} (walk)" if step.land is None else f"re-docking on node {step.nodes[-1]}"
+        self.segments.append(Segment(n, "walk", label, tr.t - tr.t[0] + self.clock, tr.q,
                                      "refined", list(tr.stance), [int(v) for v in tr.stance_node], tr.base_pose,
                                      (arr.stance, arr.node, arr.base)))
         self.clock += float(tr.t[-1] - tr.t[0])
@@ -299,7 +339,8 @@ class Executor:
         a.stance, a.node, a.base = arr.stance, arr.node, arr.base
         self.q[n] = arr.q.copy()
         self.leaving[n] = arr.leaving
-        a.q_stow = SiteSearch(self.truss, self.actors, {}, self.margin, self.rng)._stow(a, arr.base)
+        still = [(k, member_obstacle(m, P, f"rack:{k}")) for k, (m, P) in sorted(self.racked.items())]
+        a.q_stow = SiteSearch(self.truss, self.actors, {}, self.margin, self.rng, racked=still)._stow(a, arr.base)
         if a.q_stow is None:
             raise Unsolvable(f"robot {n!r}: no collision-free stowed pose on node {a.node} after its walk")
         self.walks.append(arr)
@@ -324,8 +365,16 @@ class Executor:
         elif step.kind == "handover":
             ho = next(h for h in life.handovers if h.giver == n and h.taker == step.other)
             tk = ho.taker
-            self.move(n, ho.q_giver, "swing", label)
-            self.move(tk, ho.q_taker_pre, "swing", f"task {step.other_index} (handover {m.name})")
+            tlabel = f"task {step.other_index} (handover {m.name})"
+            try:
+                self.move(n, ho.q_giver, "swing", label)
+                self.move(tk, ho.q_taker_pre, "swing", tlabel)
+            except MotionFailed:  # the giver's handover pose meets the taker where it waits: the taker first
+                if not np.array_equal(self.q[n], ho.q_giver):
+                    self.move(tk, ho.q_taker_pre, "swing", tlabel)
+                    self.move(n, ho.q_giver, "swing", label)
+                else:
+                    raise
             t_a, t_h = self.move(tk, ho.q_taker, "approach", f"task {step.other_index} (handover {m.name})",
                                  straight=True, skip_member=m.name)
             pg = HoldingRobot(self.actors[n].robot, HeldMember(m, ho.grasp_giver))
@@ -428,4 +477,5 @@ def lives_of(search: SiteSearch, life: MemberLife, actors: dict[str, Actor], dep
                      f"poses, {search.samples} handover samples tried)")
 
 
-__all__ = ["Executor", "MotionFailed", "Segment", "TaskOptions", "TaskRun", "Unsolvable", "lives_of"]
+__all__ = ["RACK_SLOT_AXIS", "Executor", "MotionFailed", "Segment", "TaskOptions", "TaskRun", "Unsolvable", "lives_of",
+           "rack_poses", "rack_spacing", "slot_offset"]
