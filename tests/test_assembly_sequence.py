@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import trussmp as tm
@@ -123,6 +123,9 @@ def test_paper_truss_from_its_bottom_ball_heads_stowed(paper_two):
                                    min_size=3, max_size=3), st.lists(st.integers(0, 10), min_size=4, max_size=4),
        st.booleans())
 def test_random_targets_keep_connectivity_and_install_each_member_once(k, spots, picks, side):
+    # new ball heads apart from each other and from the square's (a zero-length strut is bad input)
+    pts = [*SQUARE.tolist(), *[list(p) for p in spots[:k]]]
+    assume(all(np.linalg.norm(np.subtract(p, q)) >= 0.2 for i, p in enumerate(pts) for q in pts[:i]))
     xyz = [SQUARE]
     struts = [(1, 2)] if side else []
     for j in range(k):

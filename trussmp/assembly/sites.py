@@ -100,11 +100,12 @@ class SiteSearch:
     """Backward search of one member's life (see the module docstring)."""
 
     def __init__(self, truss: Truss, robots: dict[str, Actor], node_xyz: dict[str, np.ndarray], margin: float,
-                 rng: np.random.Generator, handover_samples: int = 60, racked: list[tuple[str, Any]] = ()) -> None:
+                 rng: np.random.Generator, handover_samples: int = 60,
+                 racked: list[tuple[str, Any]] | None = None) -> None:
         self.truss, self.robots, self.xyz, self.margin, self.rng = truss, robots, node_xyz, margin, rng
         #: (member name, rack obstacle) of every racked member, in the order they are picked: a pick is
         #: checked against those picked after it (still in their rack slots then)
-        self.racked = list(racked)
+        self.racked = list(racked or ())
         self.budget = handover_samples
         self.samples = 0
 

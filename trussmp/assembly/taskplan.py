@@ -293,7 +293,9 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
             _predict_bases(lives, upfront, current, actors, xyz, rng, o, mission, slots)
             _place_idle(actors, truss, xyz)
             for a in actors.values():
-                a.q_stow = SiteSearch(truss, actors, stands, mission.margin, rng,  # type: ignore
+                if a.base is None:
+                    raise Unsolvable(f"robot {a.name!r}: no base orientation chosen on node {a.node}")
+                a.q_stow = SiteSearch(truss, actors, stands, mission.margin, rng,
                                       racked=_rack_list(lives, slots))._stow(a, a.base)
                 if a.q_stow is None:
                     raise Unsolvable(f"robot {a.name!r}: no collision-free stowed pose on node {a.node}")
@@ -395,11 +397,11 @@ def _solve_now(name: str, life: Any, ex: Executor, actors: dict[str, Actor], gen
     except StopIteration:
         raise Unsolvable(f"member {name}: no site left after {attempts} failed motion plans") from None
     except Unsolvable as exc:  # with the bases its robots have: one that holds nothing may re-dock
-        def search() -> SiteSearch:
+        def fresh_search() -> SiteSearch:
             return SiteSearch(ex.truss, actors, {n: xyz[a.node] for n, a in actors.items()}, mission.margin, rng,
                               o.handover_samples, _rack_list(ex.lives_all, slots))
 
-        got = redock(ex, name, life, slots[name], search, mission.reach)
+        got = redock(ex, name, life, slots[name], fresh_search, mission.reach)
         if isinstance(got, str):
             raise Unsolvable(f"{exc}; {got}") from None
         solved[name], _gen, event = got  # not kept: a retry re-docks from where the robots then are
