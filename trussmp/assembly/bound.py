@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -52,20 +52,7 @@ def lower_bound(problem: AssemblyProblem, members: list[NewMember], o: AssemblyO
     leave = 0.0 if leave >= BANNED else leave
     depot_b = len(members) * (o.pick_s + leave) + o.install_s if members else 0.0
     # depth of each new ball head: installs needed from the present structure (BFS over target struts)
-    adj: dict[int, set[int]] = {}
-    for a, b in (m.key for m in members):
-        adj.setdefault(a, set()).add(b)
-        adj.setdefault(b, set()).add(a)
-    depth = {n: 0 for n in present}
-    frontier = list(present)
-    while frontier:
-        nxt = []
-        for n in frontier:
-            for v in adj.get(n, ()):
-                if v not in depth:
-                    depth[v] = depth[n] + 1
-                    nxt.append(v)
-        frontier = nxt
+    depth = _install_depth(members, present)
     dmax = max(depth.values(), default=0)
     chain = (o.pick_s + go_min + dmax * o.install_s) if dmax > 0 else 0.0
     if members and dmax == 0:
@@ -108,6 +95,14 @@ def relay_lower_bound(problem: AssemblyProblem, members: list[NewMember], o: Ass
     after_last = min(o.handover_s * (h - 1) + o.install_s for h in hops)
     depot_b = first + len(members) * o.pick_s + after_last
     present = set(problem.start.node_ids.tolist())
+    depth = _install_depth(members, present)
+    dmax = max(1, max(depth.values(), default=0))
+    chain = first + o.pick_s + o.handover_s * (min(hops) - 1) + dmax * o.install_s
+    return {"bound": max(work, depot_b, chain), "work": work, "depot": depot_b, "chain": chain}
+
+
+def _install_depth(members: Any, present: Any) -> dict[int, int]:
+    """Installs needed to bring each ball head in place from ``present`` (BFS over the new members)."""
     adj: dict[int, set[int]] = {}
     for a, b in (m.key for m in members):
         adj.setdefault(a, set()).add(b)
@@ -122,6 +117,4 @@ def relay_lower_bound(problem: AssemblyProblem, members: list[NewMember], o: Ass
                     depth[v] = depth[n] + 1
                     nxt.append(v)
         frontier = nxt
-    dmax = max(1, max(depth.values(), default=0))
-    chain = first + o.pick_s + o.handover_s * (min(hops) - 1) + dmax * o.install_s
-    return {"bound": max(work, depot_b, chain), "work": work, "depot": depot_b, "chain": chain}
+    return depth

@@ -65,19 +65,11 @@ def plan_legs(st: Structure, me: str, x: int, depot: int, stand: int, t0: float,
     t = t0
     pick = (t0, t0)
     for frm, goal in ((x, depot), (depot, stand)):
-        if frm == goal:
-            legs.append((([goal], t, t), {}))
-            t_arr = t
-        else:
-            cons = intervals_to_cons(res, me, t, st.idx)
-            stats["sipp_calls"] += 1
-            r = st.sipp.plan(st.idx[frm], st.idx[goal], cons, max_expansions=o.sipp_expansions)
-            if r.route is None:
-                return None
-            t_arr = t + r.route.finish
-            occ = {st.ids[v]: [(lo + t, min(hi + t, t_arr)) for lo, hi in iv if lo + t < t_arr]
-                   for v, iv in r.route.occupancy().items()}
-            legs.append((([st.ids[v] for v in r.route.nodes], t, t_arr), occ))
+        leg = plan_leg(st, me, frm, goal, t, res, o, stats)
+        if leg is None:
+            return None
+        nodes, t_arr, occ = leg
+        legs.append(((nodes, t, t_arr), occ))
         if goal == depot and len(legs) == 1:
             pick = (t_arr, t_arr + o.pick_s)
             t = pick[1]
@@ -102,3 +94,27 @@ def plan_leg(st: Structure, me: str, frm: int, goal: int, t: float, res: dict[in
     occ = {st.ids[v]: [(lo + t, min(hi + t, t_arr)) for lo, hi in iv if lo + t < t_arr]
            for v, iv in r.route.occupancy().items()}
     return [st.ids[v] for v in r.route.nodes], t_arr, occ
+
+
+def earliest_seat(key: tuple[int, int], seat_nodes: tuple[int, ...], t_arr: float, ready: dict[int, float],
+                  committed: list, hits: Any, resv: dict[int, list[tuple[float, float, str]]], me: str,
+                  install_s: float, ignore: tuple[str, ...] = ()) -> float | None:
+    """When a member may seat, arriving at ``t_arr``: its ball heads in place (``ready``), no member seating
+    later than that finding it in their path (``hits(sweep, key)``), and no other robot (but ``me`` and
+    the owners in ``ignore``) gripping a ball head it seats on during the install; None if never."""
+    s = max([t_arr] + [ready[n] for n in seat_nodes])
+    for _ in range(10_000):
+        s2 = s
+        for _m2, sw2, end2 in committed:
+            if end2 > s2 and hits(sw2, key) is not None:
+                s2 = max(s2, end2)
+        for n in seat_nodes:
+            for lo, hi, who in sorted(resv.get(n, [])):
+                if who != me and who not in ignore and lo < s2 + install_s - 1e-9 and hi > s2 + 1e-9:
+                    s2 = hi
+        if s2 >= INF:
+            return None
+        if s2 <= s + 1e-9:
+            return s2
+        s = s2
+    return None

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..mission.timeline import INF
-from .legs import Structure, plan_leg
+from .legs import Structure, earliest_seat, plan_leg
 from .problem import NewMember
 from .relay import HANDOVER_RANGE_OF_REACH, PICK_RANGE_OF_REACH, RelayGeometry, RelayRanges
 
@@ -85,24 +85,9 @@ def run_relay(c: Any) -> tuple[RelayGeometry, int]:
         return t
 
     def seat_start(m: NewMember, seat_nodes: tuple[int, ...], t_arr: float, resv: dict, me: str) -> float | None:
-        """When the member may seat: its ball heads in place, members seating later than that not finding it
-        in their path, and no other robot gripping a ball head it seats on."""
-        s = max([t_arr] + [ready[n] for n in seat_nodes])
-        for _ in range(10_000):
-            s2 = s
-            for _m2, sw2, end2 in committed:
-                if end2 > s2 and _hits_strut(sw2, m.key) is not None:
-                    s2 = max(s2, end2)
-            for n in seat_nodes:
-                for lo, hi, who in sorted(resv.get(n, [])):
-                    if who not in (me, "rack") and lo < s2 + o.install_s - 1e-9 and hi > s2 + 1e-9:
-                        s2 = hi
-            if s2 >= INF:
-                return None
-            if s2 <= s + 1e-9:
-                return s2
-            s = s2
-        return None
+        """When the member may seat (the rack's hold on the depot's ball head aside)."""
+        return earliest_seat(m.key, seat_nodes, t_arr, ready, committed, _hits_strut, resv, me, o.install_s,
+                             ignore=("rack",))
 
     def relay_reason(m: NewMember, nodes: frozenset[int]) -> str:
         """Why member ``m`` has no relay on the structure ``nodes`` (which is all there will be)."""

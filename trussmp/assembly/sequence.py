@@ -48,7 +48,7 @@ from ..mission.timeline import INF
 from ..truss import Truss
 from .bound import lower_bound, relay_lower_bound
 from .insertion import CONNECTOR_M, STROKE_M, InstalledScene, lateral_candidates, member_sweep
-from .legs import Structure, intervals_to_cons, plan_legs
+from .legs import Structure, earliest_seat, intervals_to_cons, plan_legs
 from .problem import AssemblyProblem, NewMember, _pair, check_problem
 from .relayplan import run_relay
 from .stock import AssemblyInputError
@@ -415,24 +415,8 @@ def plan_assembly(problem: AssemblyProblem, options: AssemblyOptions | None = No
 
                 def earliest(t_arr: float, m: NewMember = m, seat_nodes: tuple[int, ...] = seat_nodes,
                              me: str = me) -> float | None:
-                    """When the member may seat: its ball heads in place, members seating later than that not
-                    finding it in their path, and no other robot gripping a ball head it seats on."""
-                    s = max([t_arr] + [ready[n] for n in seat_nodes])
-                    for _ in range(10_000):
-                        s2 = s
-                        for _m2, sw2, end2 in committed:
-                            if end2 > s2 and _hits_strut(sw2, m.key) is not None:
-                                s2 = max(s2, end2)
-                        for n in seat_nodes:
-                            for lo, hi, who in sorted(res.get(n, [])):
-                                if who != me and lo < s2 + o.install_s - 1e-9 and hi > s2 + 1e-9:
-                                    s2 = hi
-                        if s2 >= INF:
-                            return None
-                        if s2 <= s + 1e-9:
-                            return s2
-                        s = s2
-                    return None
+                    return earliest_seat(m.key, seat_nodes, t_arr, ready, committed, _hits_strut, res, me,
+                                         o.install_s)
 
                 leg = plan_legs(st, me, x, depot.node, stand, t0, res, o, stats, earliest)
                 if leg is not None:
