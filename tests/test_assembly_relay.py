@@ -178,7 +178,7 @@ def _cli(*args):
     return subprocess.run([sys.executable, "-m", "trussmp", *args], capture_output=True, text=True)
 
 
-def _simulate_order(lists: dict[str, list[dict]]) -> list[tuple[str, int]]:
+def _simulate_order(lists: dict[str, list[dict]], rank=None) -> list[tuple[str, int]]:
     """The executor's ordering rules (list order, ``after``, handovers in pairs), moves allowed anywhere:
     the order the tasks can run in; fails if the lists wait on each other."""
     ptr = dict.fromkeys(lists, 0)
@@ -186,7 +186,7 @@ def _simulate_order(lists: dict[str, list[dict]]) -> list[tuple[str, int]]:
     order = []
     total = sum(len(v) for v in lists.values())
     while len(done) < total:
-        for r in sorted(lists):
+        for r in sorted(lists, key=rank):
             i = ptr[r]
             if i >= len(lists[r]):
                 continue
@@ -305,3 +305,38 @@ def test_a_partial_plan_is_written_only_when_asked(tmp_path):
     assert len(doc["installs"]) + len(doc["refused"]) == 55 and all(x["reason"] for x in doc["refused"])
     after = tm.load_truss(tmp_path / "yes" / "truss_after.json")
     assert len(after.struts) == len(doc["installs"])
+
+
+def test_exported_moves_never_land_on_a_ball_head_still_gripped_in_any_robot_order():
+    """Six robots: the executor plays the lists in its own order; a move waits for the robot that leaves
+    its node first, so that no order the rules allow walks a robot onto an occupied ball head."""
+    problem = AssemblyProblem(_base(), MODELS, Depot(6), _near_depot(6, 6))
+    plan = plan_assembly(problem)
+    assert plan.found, plan.reason
+    lists = task_lists(plan)
+    starts = dict(zip(plan.robots, problem.robot_starts, strict=True))
+    ranks = [None, lambda r: (-starts[r], r), lambda r: (starts[r], r), lambda r: tuple(-ord(c) for c in r)]
+    for rank in ranks:
+        at = dict(starts)
+        for r, i in _simulate_order(lists, rank):
+            t = lists[r][i]
+            if "move" in t:
+                others = {n for q, n in at.items() if q != r}
+                assert t["move"] not in others, f"{r} task {i} walks onto node {t['move']}, occupied"
+                at[r] = t["move"]
+
+
+@pytest.mark.parametrize("kw, field", [
+    ({"rack_offset": (0.0, 0.0)}, "options.rack_offset"),
+    ({"rack_offset": (float("nan"), 0.0, 0.0)}, "options.rack_offset"),
+    ({"pick_range_m": "1"}, "options.pick_range_m"),
+    ({"handover_s": True}, "options.handover_s"),
+    ({"handover_range_m": -1.0}, "options.handover_range_m"),
+])
+def test_bad_relay_options_are_one_line_errors_naming_the_field(kw, field):
+    from trussmp.assembly.sequence import AssemblyOptions
+    from trussmp.assembly.stock import AssemblyInputError
+
+    with pytest.raises(AssemblyInputError, match=field.replace(".", r"\.")) as e:
+        AssemblyOptions(**kw)
+    assert "\n" not in str(e.value) and len(str(e.value)) <= 120

@@ -11,7 +11,9 @@ The relay plan's timed tasks become each robot's ordered ``tasks:`` list in the 
 Order: every robot's list is in the plan's time order; a pick or an install gets ``after: [ROBOT, INDEX]``,
 the pick or install of another robot that starts last before it in the plan (so the executor, which
 plays one arm task at a time, keeps the plan's order of picks at the one rack and of installs, which a
-member bringing a ball head needs); handovers synchronise by themselves and moves wait for nothing.
+member bringing a ball head needs); a move to a node another robot leaves earlier in the plan gets
+``after`` that robot's move away (the latest such), so that the executor, which plays the lists in its own
+order, never walks a robot onto a ball head still gripped; handovers synchronise by themselves.
 
 The mission's truss is the starting structure. A member that brings a new ball head has no task in
 this vocabulary (an install is between two ball heads in place): those ball heads are written into
@@ -48,6 +50,7 @@ def task_lists(plan: Any) -> dict[str, list[dict[str, Any]]]:
     """Each robot's tasks in the mission file's vocabulary, with ``after`` dependencies (module docstring)."""
     out: dict[str, list[dict[str, Any]]] = {r: [] for r in plan.tasks}
     arm: list[tuple[float, int, str, int]] = []  # (start, order, robot, index) of picks and installs
+    moves: list[tuple[float, float, int, int, str, int]] = []  # (start, end, from, to, robot, index)
     seq = 0
     for r, ts in plan.tasks.items():
         for t in ts:
@@ -66,7 +69,16 @@ def task_lists(plan: Any) -> dict[str, list[dict[str, Any]]]:
                 raise ValueError(f"unknown task kind {k!r}")
             if k in ("pick", "install"):
                 arm.append((float(t["t"][0]), seq, r, len(out[r]) - 1))
+            if k == "move":
+                moves.append((float(t["t"][0]), float(t["t"][1]), int(t["nodes"][0]), int(t["nodes"][-1]), r,
+                              len(out[r]) - 1))
             seq += 1
+    for _t0, t1, _a, b, r, i in moves:  # wait for the robot that leaves the node first (module docstring)
+        away = [(u0, u1, r2, i2) for u0, u1, a2, _b2, r2, i2 in moves
+                if a2 == b and r2 != r and u1 <= t1 + 1e-9 and u0 < t1 - 1e-9]
+        if away:
+            _u0, _u1, r2, i2 = max(away, key=lambda m: (m[0], m[1], m[2], m[3]))
+            out[r][i]["after"] = [r2, i2]
     arm.sort()
     for j, (t0, _s, r, i) in enumerate(arm):
         for t1, _s1, r1, i1 in reversed(arm[:j]):

@@ -110,13 +110,18 @@ class AssemblyOptions:
             raise AssemblyInputError(f"options.carry: expected relay or stowed, got {str(self.carry)[:30]!r}")
         for key in ("handover_s", "pick_s", "insert_speed_m_s", "seat_s", "release_s", "stroke_m", "connector_m"):
             v = getattr(self, key)
-            bad = not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0
+            bad = isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0
             if bad or (key == "insert_speed_m_s" and v == 0):
                 raise AssemblyInputError(f"options.{key}: expected a finite number >= 0, got {v!r}"[:120])
         for key in ("max_member_m", "reach_m", "pick_range_m", "handover_range_m"):
             v = getattr(self, key)
-            if v is not None and (not math.isfinite(v) or v <= 0):
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+                                  or v <= 0):
                 raise AssemblyInputError(f"options.{key}: expected a positive number, got {v!r}"[:120])
+        off = self.rack_offset
+        if not (isinstance(off, (tuple, list)) and len(off) == 3
+                and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in off)):
+            raise AssemblyInputError(f"options.rack_offset: expected three finite numbers (m), got {off!r}"[:120])
 
     @property
     def install_s(self) -> float:
