@@ -218,7 +218,8 @@ def plan_walk_from(truss: Truss, actor: Actor, q: np.ndarray, nodes: list[int], 
             return f"{who}: the route {' -> '.join(map(str, route))} does not refine ({why})"
         removed.append((f.holding, f.target))
     else:
-        return f"{who}: no walk through {', '.join(map(str, nodes))} refines in {WALK_REPLANS} routes ({why})"
+        tried = WALK_REPLANS if land is None else 1
+        return f"{who}: no walk through {', '.join(map(str, nodes))} refines in {tried} route(s) ({why})"
     if signs is not None:
         traj = mirrored(traj, signs)
     g_last = traj.stance[-1]
