@@ -340,3 +340,16 @@ def test_bad_relay_options_are_one_line_errors_naming_the_field(kw, field):
     with pytest.raises(AssemblyInputError, match=field.replace(".", r"\.")) as e:
         AssemblyOptions(**kw)
     assert "\n" not in str(e.value) and len(str(e.value)) <= 120
+
+
+def test_exported_names_that_yaml_reads_as_booleans_stay_names():
+    import yaml
+
+    from trussmp.assembly.export import mission_yaml
+
+    names = ["On", "Y", "NULL", "off", "r1"]
+    doc = {"format": "trussmp.mission/1", "robots": [{"name": n, "robot": "default", "start": 1, "holding": "A",
+                                                      "tasks": [{"handover": n}]} for n in names]}
+    back = yaml.safe_load(mission_yaml(doc))
+    assert [r["name"] for r in back["robots"]] == names
+    assert [r["tasks"][0]["handover"] for r in back["robots"]] == names

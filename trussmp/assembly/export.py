@@ -111,8 +111,7 @@ def mission_yaml(doc: dict[str, Any]) -> str:
             return "[" + ", ".join(flow(x) for x in v) + "]"
         if isinstance(v, bool):
             return "true" if v else "false"
-        if isinstance(v, str) and re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.-]*", v) and v not in ("true", "false",
-                                                                                              "null", "yes", "no"):
+        if isinstance(v, str) and re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.-]*", v) and v.lower() not in _YAML_WORDS:
             return v
         return json.dumps(v)
 
@@ -156,6 +155,9 @@ def write_mission(folder: Path, plan: Any, problem: Any, seed: int = 1) -> dict[
             "robots_moving_after_arm_tasks": late,
             "robots_without_tasks": sorted(r for r in plan.robots if r not in lists)}
 
+
+#: plain words a YAML 1.1 reader takes for a boolean or null, in any case: quoted when they are names
+_YAML_WORDS = frozenset({"true", "false", "yes", "no", "on", "off", "y", "n", "null"})
 
 #: the collision margin of the exported mission (the mission format's default; the rack slots are spaced for it)
 MISSION_MARGIN = 0.005
