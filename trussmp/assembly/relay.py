@@ -50,9 +50,15 @@ class RelayGeometry:
         ids = sorted(pos)
         self.pick = frozenset(n for n in ids if n != depot
                               and float(np.linalg.norm(pos[n] - rack)) <= ranges.pick_m + 1e-9)
+        # handover neighbours by a KD-tree (ascending ids, as the chain search expects): O(n log n), not n^2
+        from scipy.spatial import cKDTree
+
+        xyz = np.array([pos[n] for n in ids], dtype=float).reshape(-1, 3)
+        near = cKDTree(xyz).query_ball_point(xyz, ranges.handover_m + 1e-9) if ids else []
         self.adj: dict[int, list[int]] = {
-            n: [v for v in ids if v != n and v != depot
-                and float(np.linalg.norm(pos[n] - pos[v])) <= ranges.handover_m + 1e-9] for n in ids}
+            n: sorted(ids[j] for j in near[k] if ids[j] != n and ids[j] != depot
+                      and float(np.linalg.norm(pos[n] - pos[ids[j]])) <= ranges.handover_m + 1e-9)
+            for k, n in enumerate(ids)}
 
     def chains(self, nodes: Iterable[int], exclude: set[int], installs: set[int], max_len: int,
                prefer: set[int] | frozenset[int] = frozenset(), min_len: int = 1) -> dict[int, tuple[int, ...]]:
