@@ -247,3 +247,29 @@ def test_ctrl_c_at_any_moment_is_one_line():
         if p.returncode != 130 and not started:  # interrupted in this boot line or runpy, before trussmp's entry
             continue
         assert p.returncode == 130 and err == "trussmp: interrupted\n", (delay, err[-300:])
+
+
+def test_an_interrupt_lost_inside_the_run_still_ends_the_command():
+    """A KeyboardInterrupt swallowed where Python ignores exceptions (a finaliser, a compiled callback):
+    the safety stop armed by the first SIGINT ends the process with exit 130 and one line."""
+    import signal
+    import subprocess
+    import sys
+
+    child = ("import sys, time; from trussmp import interrupt; interrupt.GRACE_S = 0.5; interrupt.install()\n"
+             "first = True\n"
+             "while True:\n"
+             "    try:\n"
+             "        if first:\n"
+             "            first = False\n"
+             "            sys.stderr.write('ready\\n')\n"
+             "            sys.stderr.flush()\n"
+             "        time.sleep(0.05)\n"
+             "    except KeyboardInterrupt:\n"
+             "        pass  # lost, as in a finaliser\n")
+    p = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=_ctrl_c_reaches_child)
+    assert p.stderr.readline() == "ready\n"
+    p.send_signal(signal.SIGINT)
+    _out, err = p.communicate(timeout=60)
+    assert p.returncode == 130 and err == "trussmp: interrupted\n", err[-300:]

@@ -2,6 +2,9 @@
 
 import sys
 
+from .interrupt import install
+
+install()  # before the command line module's imports: a Ctrl-C always ends the command
 try:
     from .cli import main
 except KeyboardInterrupt:

@@ -13,6 +13,7 @@ import os
 import sys
 from typing import Any, NoReturn
 
+from . import interrupt
 from .cliargs import add_reach, seed_type
 from .errors import OptionError, TrussmpError
 
@@ -493,6 +494,14 @@ def main(argv: list[str] | None = None) -> int:
         atexit.register(_quiet_exit)
         _EXIT_HANDLERS.append(_quiet_exit)
     as_json = "--json" in argv[: argv.index("--")] if "--" in argv else "--json" in argv
+    previous = interrupt.install()
+    try:
+        return _run(argv, as_json)
+    finally:
+        interrupt.restore(previous)
+
+
+def _run(argv: list[str], as_json: bool) -> int:
     try:
         parser = build_parser()
         try:
