@@ -30,6 +30,19 @@ def _copy(tmp_path: Path, src: Path, edit) -> Path:
     return p
 
 
+def _planned_and_checked(mission: Path, out: Path):
+    """Plan a mission file, save it to ``out`` and check it from the files: (plan, out, check), both asserted."""
+    from trussmp.mission import load_mission, plan_mission
+    from trussmp.mission.check import check_mission
+
+    plan = plan_mission(load_mission(mission))
+    assert plan.found, plan.message
+    plan.save(out)
+    check = check_mission(out)
+    assert check.ok, check.summary()
+    return plan, out, check
+
+
 @pytest.fixture(scope="module")
 def walk_run(tmp_path_factory):
     from trussmp.mission import plan_mission
@@ -142,16 +155,8 @@ def test_install_walk_handover_walk_away_and_the_taker_installs(tmp_path):
     picks a second member and hands it over to the assembly robot, then walks away to node 7; the
     assembly robot (its only life solved when the member is picked, its base from a first solve) installs
     20-13 once the giver has gone (``after``). Checked from the files: both robots, both seats, the handover."""
-    from trussmp.mission import load_mission, plan_mission
-    from trussmp.mission.check import check_mission
-
     m = models_dir() / "walk_handover_mission.yaml"
-    plan = plan_mission(load_mission(m))
-    assert plan.found, plan.message
-    out = tmp_path / "out"
-    plan.save(out)
-    check = check_mission(out)
-    assert check.ok, check.summary()
+    _plan, out, check = _planned_and_checked(m, tmp_path / "out")
     assert len(check.seats) == 2 and len(check.handovers) == 1
     doc = json.loads((out / "mission.json").read_text())
     assert [(e["event"], e.get("robot", e.get("giver"))) for e in doc["events"]] == [
@@ -205,20 +210,13 @@ def test_a_walk_that_waits_for_the_pick_it_must_precede_is_bad_input():
 def test_a_first_move_with_after_walks_when_its_task_is_done(tmp_path):
     """A third robot (the default biped) walks from node 1 to 2 only after the assembly robot has let go: its walk is a
     step after the release (it waited docked on node 1 till then); the folder passes the check."""
-    from trussmp.mission import load_mission, plan_mission
-    from trussmp.mission.check import check_mission
 
     def edit(d):
         d["robots"].append({"name": "helper", "robot": "default", "start": 1,
                             "tasks": [{"move": 2, "after": ["assembly", 2]}]})
 
     m = _copy(tmp_path, SEC5, edit)
-    plan = plan_mission(load_mission(m))
-    assert plan.found, plan.message
-    out = tmp_path / "out"
-    plan.save(out)
-    check = check_mission(out)
-    assert check.ok, check.summary()
+    _plan, out, _check = _planned_and_checked(m, tmp_path / "out")
     doc = json.loads((out / "mission.json").read_text())
     tj = json.loads((out / "helper" / "trajectory.json").read_text())
     assert tj["route"][0] == 1 and tj["route"][-1] == 2
@@ -252,19 +250,12 @@ def test_consecutive_moves_are_one_walk_and_a_waiting_move_starts_another():
 def test_a_robot_walks_again_before_any_arm_motion(tmp_path):
     """Two walks back to back (the second waits for the first: a walk of its own): the second starts with
     the free gripper still on the node the first left, backs off it and walks on; checked from the files."""
-    from trussmp.mission import load_mission, plan_mission
-    from trussmp.mission.check import check_mission
 
     def edit(d):
         d["robots"][0]["tasks"][3:4] = [{"move": 21}, {"move": 4, "after": ["transfer", 3]}]
 
     m = _copy(tmp_path, WALK, edit)
-    plan = plan_mission(load_mission(m))
-    assert plan.found, plan.message
-    out = tmp_path / "out"
-    plan.save(out)
-    check = check_mission(out)
-    assert check.ok, check.summary()
+    _plan, out, _check = _planned_and_checked(m, tmp_path / "out")
     tj = json.loads((out / "transfer" / "trajectory.json").read_text())
     assert tj["route"] == [8, 21, 4]
     moved = [s for s in tj["swings"] if not s.get("let_go")]
