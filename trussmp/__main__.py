@@ -2,12 +2,14 @@
 
 import sys
 
-from .interrupt import install
+from .interrupt import install, interrupted
 
 install()  # before the command line module's imports: a Ctrl-C always ends the command
 try:
     from .cli import main
-except KeyboardInterrupt:
+except BaseException:
+    if not interrupted():  # an ImportError of a compiled module may be the KeyboardInterrupt it was in
+        raise
     sys.stderr.write("trussmp: interrupted\n")
     sys.exit(130)
 

@@ -127,7 +127,8 @@ def _cmd_truss_info(args: argparse.Namespace) -> int:
     if args.json:
         _print_json(info)
     else:
-        lo, hi = info["bounds_m"]
+        bounds: Any = info["bounds_m"]
+        lo, hi = bounds
         print(f"truss {info['name']} ({info['source']})")
         print(f"nodes {info['nodes']}, struts {info['struts']}, blocked {info['blocked_nodes']}, "
               f"obstacles {info['obstacles']}")
@@ -520,6 +521,11 @@ def _run(argv: list[str], as_json: bool) -> int:
         return _bad_input(message, as_json)
     except KeyboardInterrupt:
         sys.stderr.write("trussmp: interrupted\n")
+        return 130
+    except Exception:
+        if not interrupt.interrupted():
+            raise
+        sys.stderr.write("trussmp: interrupted\n")  # what the SIGINT became inside compiled code
         return 130
 
 

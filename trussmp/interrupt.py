@@ -4,7 +4,8 @@ A ``KeyboardInterrupt`` raised while the interpreter runs a finaliser or a callb
 code is printed as "Exception ignored" and lost, so the command would go on (seen once in a
 loaded test run: one SIGINT, a colony run that did not stop within 60 s). The first SIGINT therefore
 also starts a timer: if the process is still alive :data:`GRACE_S` seconds later, it writes the
-usual one line and exits 130 at once. The normal path (the exception unwinds, temporary outputs are
+usual one line and exits 130 at once. Any exception after a SIGINT is reported as the interruption
+(:func:`interrupted`). The normal path (the exception unwinds, temporary outputs are
 removed, ``main`` returns 130) takes well under that. No heavy imports here: ``__main__`` installs it
 before the command line module is imported.
 """
@@ -38,6 +39,12 @@ def _on_sigint(signum: int, frame: Any) -> None:
         timer.daemon = True
         timer.start()
     raise KeyboardInterrupt
+
+
+def interrupted() -> bool:
+    """A SIGINT came: an exception now is its consequence (a compiled import turns the KeyboardInterrupt
+    it was in into an ImportError), reported as the interruption."""
+    return _armed
 
 
 def install() -> Any:

@@ -112,10 +112,10 @@ class UrdfRobot:
             if not self.model.existJointName(n):
                 raise TrussmpError(f"URDF has no joint {n!r}")
         self.q_index = np.array([self.model.idx_qs[self.model.getJointId(n)] for n in names], dtype=np.intp)
-        if dock_frames is None:
-            dock_frames = tuple(getattr(robot, "dock_frames", ("dock_a", "dock_b")))
+        frames: tuple[str, ...] = tuple(dock_frames if dock_frames is not None
+                                        else getattr(robot, "dock_frames", ("dock_a", "dock_b")))
         self.dock: dict[str, int] = {}
-        for g, name in zip(("A", "B"), dock_frames, strict=True):
+        for g, name in zip(("A", "B"), frames, strict=True):
             if not self.model.existFrame(name):
                 raise TrussmpError(f"URDF has no docking frame {name!r}")
             self.dock[g] = self.model.getFrameId(name)
