@@ -69,7 +69,9 @@ def test_install_walk_install_plans_and_passes_the_check(walk_run):
     assert len(check.seats) == 2 and max(check.seats) < 1e-3
     doc = json.loads((out / "mission.json").read_text())
     kinds = [e["event"] for e in doc["events"]]
-    assert kinds == ["grasp", "install", "release", "grasp", "install", "release"]
+    # the robot may re-dock on node 4 (walk out and back) for the base the second member needs
+    assert [k for k in kinds if k != "redock"] == ["grasp", "install", "release", "grasp", "install", "release"]
+    assert kinds.count("redock") <= 1 and kinds[:3] == ["grasp", "install", "release"]
     after, before = load_truss(out / "truss_after.json"), load_truss(out / "truss.json")
     assert _struts(after) - _struts(before) == {frozenset((20, 13)), frozenset((3, 7))}
     tj = json.loads((out / "transfer" / "trajectory.json").read_text())
@@ -80,7 +82,8 @@ def test_install_walk_install_plans_and_passes_the_check(walk_run):
     assert np.abs(np.diff(q, axis=0)).max() < np.radians(1.0)  # continuous across walk and arm motions
     # the walk lies between the first release and the second grasp, the arm motions around it
     swings = [s for s in tj["swings"] if not s.get("let_go")]
-    rel1, grasp2 = doc["events"][2]["t"], doc["events"][3]["t"]
+    rel1 = next(e["t"] for e in doc["events"] if e["event"] == "release")
+    grasp2 = [e["t"] for e in doc["events"] if e["event"] == "grasp"][1]
     assert rel1 < swings[0]["t_start"] and swings[-1]["t_end"] < grasp2
     assert not any("plan_time_s" in s for s in tj["swings"])  # no wall-clock figure in the files
     # it stands on node 8 before the walk and on node 4 after it, with the gripper that landed there
@@ -257,7 +260,12 @@ def test_a_robot_walks_again_before_any_arm_motion(tmp_path):
     m = _copy(tmp_path, WALK, edit)
     _plan, out, _check = _planned_and_checked(m, tmp_path / "out")
     tj = json.loads((out / "transfer" / "trajectory.json").read_text())
-    assert tj["route"] == [8, 21, 4]
+    doc = json.loads((out / "mission.json").read_text())
+    redocks = [e for e in doc["events"] if e["event"] == "redock"]  # out to a neighbour and back onto node 4
+    assert len(redocks) <= 1
+    assert tj["route"] == [8, 21, 4] + [x for e in redocks for x in (e["via"], 4)]
     moved = [s for s in tj["swings"] if not s.get("let_go")]
-    assert [(s["holding_node"], s["from_node"], s["to_node"]) for s in moved] == [(8, None, 21), (21, 8, 4)]
-    assert len([s for s in tj["swings"] if s.get("let_go")]) == 2
+    assert [(s["holding_node"], s["from_node"], s["to_node"]) for s in moved][:2] == [(8, None, 21), (21, 8, 4)]
+    assert len(moved) == 2 + 2 * len(redocks)
+    let_go = len([s for s in tj["swings"] if s.get("let_go")])  # a re-docking lets go of node 4 at least once
+    assert let_go == 2 if not redocks else 3 <= let_go <= 4

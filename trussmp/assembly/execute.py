@@ -25,7 +25,7 @@ every later motion is checked against. A release opens, backs off and swings to 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -44,25 +44,33 @@ log = logging.getLogger(__name__)
 @dataclass
 class TaskOptions:
     """handover_samples: taker joint vectors the handover search may try per member (a work budget);
-    swing_checks: validity checks per OMPL attempt; site_attempts: solved sites
+    swing_checks: validity checks per OMPL attempt; escalated_checks: one more attempt with this budget
+    when a swing between two free poses is not found (0: none; a narrow passage that the first budget
+    misses on one machine's floating point and finds on another's); site_attempts: solved sites
     tried when a motion at one is not found; depot_offset: where a rack holds its member
     (from the depot node's centre, m)."""
 
     handover_samples: int = 60
     swing_checks: int = 10000
+    escalated_checks: int = 40000
     depot_offset: tuple[float, float, float] = (0.0, 0.0, 0.3)
     site_attempts: int = 8
 
 
 class Unsolvable(Exception):
-    """A task list that cannot be carried out (a status with this reason, never shown as an error)."""
+    """A task list that cannot be carried out (a status with this reason, never shown as an error);
+    ``where``: the (robot, task index) whose motion or site was not found, when one is to blame."""
+
+    def __init__(self, message: str, where: tuple[str, int] | None = None) -> None:
+        super().__init__(message)
+        self.where = where
 
 
 class MotionFailed(Unsolvable):
     """No collision-free motion for a step of member ``member``'s life at the chosen site."""
 
-    def __init__(self, message: str, member: str) -> None:
-        super().__init__(message)
+    def __init__(self, message: str, member: str, where: tuple[str, int] | None = None) -> None:
+        super().__init__(message, where)
         self.member = member
 
 
@@ -212,8 +220,9 @@ def _reach(robot: Any) -> float:
 
 class Executor:
     def __init__(self, truss: Truss, actors: dict[str, Actor], lives: dict[str, Life], depots: dict[str, Any],
-                 margin: float, swing: SwingOptions, seed: int, walker: Any = None) -> None:
+                 margin: float, swing: SwingOptions, seed: int, walker: Any = None, escalated: int = 0) -> None:
         self.truss, self.actors, self.lives, self.margin, self.swing = truss, actors, lives, margin, swing
+        self.escalated = escalated  # TaskOptions.escalated_checks
         #: plans a walk step: (executor, step) -> moves.Arrival or the reason (trussmp.assembly.taskplan)
         self.walker = walker
         self.walks: list[Any] = []
@@ -236,6 +245,7 @@ class Executor:
         self.leaving: dict[str, int] = {}  # robot -> node its free gripper still touches (after a walk)
         self.before_install = truss  # the truss before the latest install (the release backs off in it)
         self.lives_all: dict[str, Any] = {}  # every member's life as scheduled (trussmp.assembly.schedule)
+        self.task_of: dict[str, int] = {}  # robot -> index of the task whose motions it now plays
 
     def pose(self, n: str) -> Pose:
         a, h = self.actors[n], self.holding[n]
@@ -262,12 +272,19 @@ class Executor:
         scene = scene_for(truss or self.truss, p.robot, self.obstacles(n, skip_member, skip_rack), self.margin)
         with ompl_seeded(int(self.rng.integers(1, 2**31 - 1))):  # each motion its own seed: same plan, same bytes
             mo, why = plan_motion(scene, p, np.asarray(q_goal, float), kind, self.swing, straight, path)
+        if mo is None and not straight and path is None and self.escalated > self.swing.max_checks \
+                and why.endswith("start free, goal free"):  # a narrow passage, not a blocked end: a bigger budget
+            wider = replace(self.swing, max_checks=self.escalated, attempts=1)
+            with ompl_seeded(int(self.rng.integers(1, 2**31 - 1))):
+                mo, why2 = plan_motion(scene, p, np.asarray(q_goal, float), kind, wider, straight, path)
+            why = f"{why}; then {why2}" if mo is None else why
         if mo is None and log.isEnabledFor(logging.DEBUG):  # diagnosis: without the other robots and racks
             bare = scene_for(truss or self.truss, p.robot, [], self.margin)
             mo2, why2 = plan_motion(bare, p, np.asarray(q_goal, float), kind, self.swing, straight, path)
             log.debug("robot %s %s without the other robots and racks: %s", n, label, "found" if mo2 else why2)
         if mo is None:
-            raise MotionFailed(f"robot {n!r}, {label}: no collision-free {kind} ({why})", self.member)
+            raise MotionFailed(f"robot {n!r}, {label}: no collision-free {kind} ({why})", self.member,
+                               (n, self.task_of[n]) if n in self.task_of else None)
         return self._append(n, mo, label)
 
     def _append(self, n: str, mo: Motion, label: str) -> tuple[float, float]:
@@ -316,6 +333,7 @@ class Executor:
         """A walk after arm tasks: planned by ``walker`` from where the robot is, its samples a segment
         (stance, node and base per sample), the robot's stance, node, base and stowed pose its arrival's."""
         n = step.robot
+        self.task_of[n] = step.index
         taken = self.taken(n)
         for v in step.nodes:
             if v in taken:
@@ -325,8 +343,8 @@ class Executor:
             life = self.base_life.get(n)
             if life is not None and not any(w.name == n for w in self.walks) and n not in self.leaving:
                 # its base on this ball head was chosen by that life: another site may let it walk
-                raise MotionFailed(arr, life)
-            raise Unsolvable(arr)
+                raise MotionFailed(arr, life, (n, step.index))
+            raise Unsolvable(arr, (n, step.index))
         tr = arr.traj
         arr.t0 = self.clock
         self.leaving.pop(n, None)
@@ -353,6 +371,9 @@ class Executor:
         self.member = step.member
         m = life.member
         n = step.robot
+        self.task_of[n] = step.index
+        if step.other is not None and step.other_index is not None:
+            self.task_of[step.other] = step.other_index
         label = f"task {step.index} ({step.kind} {m.name})"
         if step.kind == "pick":
             self.move(n, life.q_pick_pre, "swing", label)
@@ -383,7 +404,7 @@ class Executor:
                 d, ang = check_handover(m, pg.member_pose(self.q[n], self.actors[n].stance, self.actors[n].base),
                                         pt.member_pose(self.q[tk], self.actors[tk].stance, self.actors[tk].base))
             except MemberError as exc:  # the planned poses disagree: this site fails, not the input
-                raise MotionFailed(f"handover of {m.name}: {exc}", m.name) from None
+                raise MotionFailed(f"handover of {m.name}: {exc}", m.name, (tk, step.other_index or 0)) from None
             self.take(tk, HeldMember(m, ho.grasp_taker))
             self.let_go(n)
             self.move(n, ho.q_giver_away, "retreat", label, straight=True, skip_member=m.name)
@@ -406,7 +427,7 @@ class Executor:
             err = m.seat_error(P, a, b)
             if err > 1e-3:
                 raise MotionFailed(f"robot {n!r}, {label}: the member seats {1000 * err:.2f} mm off its ball heads",
-                                   m.name)
+                                   m.name, (n, step.index))
             self.before_install = self.truss
             self.truss = with_strut(self.truss, *life.ends)
             self.events.append({"t": self.clock, "event": "install", "robot": n, "member": m.name,
@@ -419,6 +440,11 @@ class Executor:
             self.move(n, self._stow(n), "swing", label)
             self.events.append({"t": t0, "event": "release", "robot": n, "member": m.name, "clear_s": t_c,
                                 "gripper_link": _gripper_link(self.actors[n])})
+
+
+#: seat poses of the installer a life's search tries before it gives up (each with every handover and pick
+#: it finds): a life picked and installed by one robot needs one grasp for both, found for a few of them
+SEAT_POSES = 16
 
 
 def _gripper_link(a: Actor) -> str:
@@ -463,18 +489,19 @@ def lives_of(search: SiteSearch, life: MemberLife, actors: dict[str, Actor], dep
             actors[life.picker].base = keep
         for n, b in saved.items():
             actors[n].base = b
-        if search.samples >= search.budget or count["install"] >= 6:
+        if search.samples >= search.budget or count["install"] >= SEAT_POSES:
             break
+    roles = life.roles or [(life.picker, 0)]  # pick, both sides of each handover, install
     if count["install"] == 0:
         raise Unsolvable(f"install of {m.name} between nodes {life.ends[0]} and {life.ends[1]}: robot "
                          f"{life.installer!r} on node {actors[life.installer].node} finds no collision-free seat "
-                         "pose with a clear insertion stroke")
-    if life.handovers and count["handover"] == 0:
+                         "pose with a clear insertion stroke", roles[-1])
+    if life.handovers and count["handover"] == 0:  # the last handover (searched first) has no pose
         raise Unsolvable(f"handover of {m.name}: no pose both robots reach without collision in "
-                         f"{search.samples} samples")
+                         f"{search.samples} samples", roles[-2] if len(roles) >= 3 else None)
     raise Unsolvable(f"pick of {m.name} at the depot on node {life.depot}: robot {life.picker!r} reaches no "
                      f"grasp the later tasks need ({count['install']} seat poses, {count['handover']} handover "
-                     f"poses, {search.samples} handover samples tried)")
+                     f"poses, {search.samples} handover samples tried)", roles[0])
 
 
 __all__ = ["RACK_SLOT_AXIS", "Executor", "MotionFailed", "Segment", "TaskOptions", "TaskRun", "Unsolvable", "lives_of",

@@ -140,6 +140,7 @@ def plan_task_mission(mission: Any, seed: int, options: TaskOptions | None = Non
         ex, solved = _execute(mission, truss, actors, lives, steps, stands, xyz, rng, o, seed, walks)
     except (Unsolvable, SafetyStop) as exc:
         plan.message = str(exc)
+        plan.failed_at = getattr(exc, "where", None)
         plan.time_s = time.perf_counter() - t_start
         return plan
     run = TaskRun(truss, ex.truss, actors, robots, solved, ex.segments, ex.events, ex.payloads, ex.held, ex.clock)
@@ -303,7 +304,7 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
             depots = {n: racks[n] for n in lives}
             # one seed for every attempt: the motions before the life that failed replay as they were
             ex = Executor(truss, actors, solved, depots, mission.margin, SwingOptions(max_checks=o.swing_checks),
-                          seed, walker)
+                          seed, walker, o.escalated_checks)
             ex.lives_all = lives
             ex.initial = {n: (a.stance, a.node, np.asarray(a.base).copy()) for n, a in actors.items()}
             for r in actors:  # the first life that set a robot's base chose it
@@ -329,7 +330,7 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
             attempts += 1
             log.info("site candidate %d: %s", attempts, exc)
             if attempts >= o.site_attempts:
-                raise Unsolvable(f"{exc} (after {attempts} site candidates)") from None
+                raise Unsolvable(f"{exc} (after {attempts} site candidates)", exc.where) from None
             k = names.index(exc.member)  # this life takes its next candidate, later lives start again
             for n in names[k:]:
                 solved.pop(n, None)
@@ -403,7 +404,7 @@ def _solve_now(name: str, life: Any, ex: Executor, actors: dict[str, Actor], gen
 
         got = redock(ex, name, life, slots[name], fresh_search, mission.reach)
         if isinstance(got, str):
-            raise Unsolvable(f"{exc}; {got}") from None
+            raise Unsolvable(f"{exc}; {got}", exc.where) from None
         solved[name], _gen, event = got  # not kept: a retry re-docks from where the robots then are
         gens.pop(name, None)
         ex.events.append(event)

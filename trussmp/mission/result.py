@@ -89,6 +89,8 @@ class MissionPlan:
     time_s: float = 0.0
     #: executed task lists (trussmp.assembly.execute.TaskRun) when the robots carry tasks
     execution: Any = None
+    #: a task mission that failed: the (robot, task index) whose motion or site was not found, if one is to blame
+    failed_at: tuple[str, int] | None = None
 
     @property
     def found(self) -> bool:
