@@ -1,7 +1,10 @@
 """``trussmp assemble``: plan an assembly sequence and write its folder (all of it, or nothing).
 
-Exit 0 (plan written), 2 (bad input), 3 (no plan; the reason is printed). A plan that installs a
-subset (the rest refused, each with its reason) is written only with ``--partial``.
+Exit 0 (plan written), 1 (``--execute``: the check of the executed motions from the files failed),
+2 (bad input), 3 (no plan, or with ``--execute`` none whose task lists execute; the reason is printed).
+A plan that installs a subset (the rest refused, each with its reason) is written only with ``--partial``.
+With ``--execute`` the folder also holds ``motion/``, the task lists executed as joint motions
+(:mod:`trussmp.assembly.build`).
 """
 
 from __future__ import annotations
@@ -12,6 +15,9 @@ from pathlib import Path
 from typing import Any
 
 from .stock import AssemblyInputError, Depot, MemberKind
+
+#: the executed build's mission folder inside the assembly folder (``--execute``)
+MOTION_DIR = "motion"
 
 
 def _depot(spec: str) -> Depot:
@@ -77,8 +83,27 @@ def _cmd_assemble(args: argparse.Namespace) -> int:
     opts = AssemblyOptions(max_member_m=args.max_member, carry=args.carry, handover_s=args.handover_s,
                            pick_range_m=args.pick_range, handover_range_m=args.handover_range)
     problem = AssemblyProblem(start, target, depot, starts, args.robot or "default", base)
-    plan = plan_assembly(problem, opts)
+    build = None
+    if args.execute:
+        from .build import plan_build
+
+        if opts.carry != "relay":
+            raise AssemblyInputError("--execute: only relay plans have task lists to execute (--carry relay)")
+        if not 1 <= args.rounds <= 1000:
+            raise AssemblyInputError(f"--rounds: expected 1 to 1000 executions, got {args.rounds}")
+        build = plan_build(problem, opts, args.rounds)
+        plan = build.plan
+    else:
+        plan = plan_assembly(problem, opts)
     d = plan.to_dict()
+    if build is not None:
+        d["execution"] = build.record()
+    if build is not None and build.status not in ("FOUND", "PARTIAL"):
+        if args.json:
+            sys.stdout.write(dumps_strict(d | {"time_s": plan.time_s}) + "\n")
+        else:
+            print(f"status {build.status}: {build.reason} ({len(build.rounds)} execution(s))")
+        return 3
     if not (plan.found or (args.partial and plan.status == "PARTIAL")):
         if args.json:
             sys.stdout.write(dumps_strict(d | {"time_s": plan.time_s}) + "\n")
@@ -93,6 +118,15 @@ def _cmd_assemble(args: argparse.Namespace) -> int:
             from .export import write_mission
 
             d["export"] = write_mission(Path(tmp), plan, problem)
+        if build is not None:  # the executed motions, as `trussmp mission` writes them, checked from the files
+            from ..mission.check import check_mission
+
+            build.motion.save(Path(tmp) / MOTION_DIR)
+            check = check_mission(Path(tmp) / MOTION_DIR)
+            d["execution"] |= {"folder": MOTION_DIR, "verified": check.ok, "verification": check.summary()}
+            if not check.ok:
+                sys.stderr.write(f"trussmp: the independent check of the executed build failed: {check.summary()}\n")
+                return 1
         atomic_write_text(Path(tmp) / "assembly.json", dumps_strict(d, indent=1) + "\n")
         save_truss(plan.truss_after, Path(tmp) / "truss_after.json")
         from ..planfolder import same_truss
@@ -108,7 +142,12 @@ def _cmd_assemble(args: argparse.Namespace) -> int:
               f"planned in {plan.time_s:.1f} s")
         for r in plan.refused:
             print(f"refused {r['member'][0]}-{r['member'][1]}: {r['reason']}")
+        if build is not None:
+            rounds = len(build.rounds)
+            print(f"executed as joint motions in round {rounds} of {args.rounds} ({len(build.avoid)} stand(s) banned): "
+                  f"makespan {build.motion.makespan:.1f} s; {d['execution']['verification']}")
         files = "assembly.json, truss_after.json" + (", mission.yaml, mission_truss.json" if "export" in d else "")
+        files += f", {MOTION_DIR}/" if build is not None else ""
         print(f"wrote {out_dir}/: {files}")
     return 0
 
@@ -133,6 +172,10 @@ def register(sub: Any) -> None:
                    help="giver's node to taker's node (m; default: calibrated from the robot's reach)")
     a.add_argument("--partial", action="store_true",
                    help="write a plan that installs a subset, the rest refused with reasons (exit 0)")
+    a.add_argument("--execute", action="store_true",
+                   help="also plan the task lists as joint motions (written to motion/, checked from the files); "
+                        "a relay whose motion is not found is replanned without the stand where it failed")
+    a.add_argument("--rounds", type=int, default=8, help="with --execute: executions of the task lists at most")
     a.add_argument("--out", required=True, help="output folder")
     a.add_argument("--json", action="store_true", help="print one JSON object")
     a.set_defaults(func=_cmd_assemble)

@@ -32,6 +32,34 @@ PICK_RANGE_OF_REACH = 1.3
 HANDOVER_RANGE_OF_REACH = 1.6
 
 
+#: the roles of a relay a joint-level ban names (AssemblyOptions.avoid)
+ROLES = ("pick", "handover", "install")
+
+
+@dataclass(frozen=True)
+class Avoid:
+    """One member's stands the joint level found unworkable: pick stands, handovers (giver's stand,
+    taker's stand) and install stands (from ``AssemblyOptions.avoid``)."""
+
+    picks: frozenset[int] = frozenset()
+    edges: frozenset[tuple[int, int]] = frozenset()
+    installs: frozenset[int] = frozenset()
+
+    @staticmethod
+    def of(entries: Iterable[tuple[int, int, str, int, int]]) -> dict[tuple[int, int], Avoid]:
+        """Per member (ends sorted): its bans, from entries (a, b, role, stand, stand2)."""
+        acc: dict[tuple[int, int], tuple[set, set, set]] = {}
+        for a, b, role, s1, s2 in entries:
+            p, e, i = acc.setdefault((min(a, b), max(a, b)), (set(), set(), set()))
+            if role == "pick":
+                p.add(s1)
+            elif role == "handover":
+                e.add((s1, s2))
+            else:
+                i.add(s1)
+        return {k: Avoid(frozenset(p), frozenset(e), frozenset(i)) for k, (p, e, i) in acc.items()}
+
+
 @dataclass(frozen=True)
 class RelayRanges:
     """``pick_m``: stand node to racked member centre; ``handover_m``: giver's node to taker's node (m)."""
@@ -61,14 +89,17 @@ class RelayGeometry:
             for k, n in enumerate(ids)}
 
     def chains(self, nodes: Iterable[int], exclude: set[int], installs: set[int], max_len: int,
-               prefer: set[int] | frozenset[int] = frozenset(), min_len: int = 1) -> dict[int, tuple[int, ...]]:
+               prefer: set[int] | frozenset[int] = frozenset(), min_len: int = 1,
+               avoid: Avoid | None = None) -> dict[int, tuple[int, ...]]:
         """For every install stand reachable by a chain of ``min_len`` to ``max_len`` stands: the chain (picker
         first), fewest stands first, then most stands in ``prefer`` (where robots stand now), then node ids.
-        ``nodes``: ball heads in place; ``exclude``: never a stand (the depot, the member's ends)."""
+        ``nodes``: ball heads in place; ``exclude``: never a stand (the depot, the member's ends); ``avoid``:
+        pick stands and handovers (giver's stand, taker's stand) the joint level found unworkable."""
         ok = set(nodes) - exclude - {self.depot}
+        no_pick, no_edge = (avoid.picks, avoid.edges) if avoid is not None else (frozenset(), frozenset())
         best: set[tuple[int, int]] = set()  # (node, stands so far capped at min_len) settled
         heap: list[tuple[int, int, tuple[int, ...]]] = []
-        for s in sorted(self.pick & ok):
+        for s in sorted((self.pick & ok) - no_pick):
             heapq.heappush(heap, (1, 0 if s in prefer else 1, (s,)))
         out: dict[int, tuple[int, ...]] = {}
         while heap:
@@ -83,7 +114,7 @@ class RelayGeometry:
             if hops >= max_len:
                 continue
             for w in self.adj[v]:
-                if w in ok and (w, min(hops + 1, min_len)) not in best and w not in path:
+                if w in ok and (w, min(hops + 1, min_len)) not in best and w not in path and (v, w) not in no_edge:
                     heapq.heappush(heap, (hops + 1, miss + (0 if w in prefer else 1), (*path, w)))
         return out
 
@@ -93,4 +124,5 @@ class RelayGeometry:
         return min((len(c) for c in got.values()), default=None)
 
 
-__all__ = ["HANDOVER_RANGE_OF_REACH", "PICK_RANGE_OF_REACH", "RACK_OFFSET", "RelayGeometry", "RelayRanges"]
+__all__ = ["HANDOVER_RANGE_OF_REACH", "PICK_RANGE_OF_REACH", "RACK_OFFSET", "ROLES", "Avoid", "RelayGeometry",
+           "RelayRanges"]

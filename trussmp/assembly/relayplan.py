@@ -18,7 +18,7 @@ import numpy as np
 from ..mission.timeline import INF
 from .legs import Structure, earliest_seat, plan_leg
 from .problem import NewMember
-from .relay import HANDOVER_RANGE_OF_REACH, PICK_RANGE_OF_REACH, RelayGeometry, RelayRanges
+from .relay import HANDOVER_RANGE_OF_REACH, PICK_RANGE_OF_REACH, Avoid, RelayGeometry, RelayRanges
 
 
 def run_relay(c: Any) -> tuple[RelayGeometry, int]:
@@ -47,9 +47,13 @@ def run_relay(c: Any) -> tuple[RelayGeometry, int]:
     if o.carry == "relay":
         res[depot.node] = [(0.0, INF, "rack")]  # the rack stands over the depot's ball head: no robot grips it
 
-    def install_stands(m: NewMember, nodes: frozenset[int]) -> set[int]:
+    avoid = Avoid.of(o.avoid)  # stands the joint level found unworkable, per member
+
+    def install_stands(m: NewMember, nodes: frozenset[int], banned: bool = True) -> set[int]:
         st_blocked = problem.target.blocked_nodes
-        return {s for s in nodes if s not in (m.a, m.b, depot.node) and s not in st_blocked and _near(s, m)}
+        no = avoid[m.key].installs if banned and m.key in avoid else frozenset()
+        return {s for s in nodes if s not in (m.a, m.b, depot.node) and s not in st_blocked and s not in no
+                and _near(s, m)}
 
     def avail(r: str, s: int, st: Structure) -> float:
         if rpos[r] == s:
@@ -94,6 +98,8 @@ def run_relay(c: Any) -> tuple[RelayGeometry, int]:
         if not (m.a in nodes or m.b in nodes):
             return "neither of its ball heads is ever in place"
         ins = install_stands(m, nodes)
+        if not ins and install_stands(m, nodes, banned=False):
+            return "every install stand within reach of both its ends was unworkable at joint level"
         if not ins:
             return f"no ball head within reach ({reach:.3f} m) of both its ends"
         need = geo.hops_needed(nodes, {m.a, m.b}, ins, min_len)
@@ -120,7 +126,8 @@ def run_relay(c: Any) -> tuple[RelayGeometry, int]:
                 continue
             ends_in = [n for n in (m.a, m.b) if n in ready]
             best = None
-            for s, chain in sorted(geo.chains(nodes, {m.a, m.b}, ins, len(names), prefer, min_len).items()):
+            for s, chain in sorted(geo.chains(nodes, {m.a, m.b}, ins, len(names), prefer, min_len,
+                                              avoid.get(m.key)).items()):
                 got = assign(chain, st)
                 if got is None:
                     continue
@@ -283,7 +290,7 @@ def run_relay(c: Any) -> tuple[RelayGeometry, int]:
                 for m in sorted(remaining.values(), key=lambda m: m.key):
                     ins = install_stands(m, nodes)
                     why = relay_reason(m, nodes)
-                    if ins and geo.chains(nodes, {m.a, m.b}, ins, len(names), min_len=min_len):
+                    if ins and geo.chains(nodes, {m.a, m.b}, ins, len(names), min_len=min_len, avoid=avoid.get(m.key)):
                         s = min(ins, key=lambda s: (np.linalg.norm(pos[s] - pos[m.a]), s))
                         fs = free_sweep(m, s) if (m.a in ready or m.b in ready) else (None, why)
                         why = fs[1] if fs[0] is None else "no relay could be planned"

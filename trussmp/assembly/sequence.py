@@ -50,6 +50,7 @@ from .bound import lower_bound, relay_lower_bound
 from .insertion import CONNECTOR_M, STROKE_M, InstalledScene, lateral_candidates, member_sweep
 from .legs import Structure, earliest_seat, intervals_to_cons, plan_legs
 from .problem import AssemblyProblem, NewMember, _pair, check_problem
+from .relay import ROLES
 from .relayplan import run_relay
 from .stock import AssemblyInputError
 
@@ -81,6 +82,9 @@ class AssemblyOptions:
     grasp for both) for a quarter of the stands tried, a relay of two for most (docs/assembly-planning.md);
     ``allowed`` -- chains of one whenever they exist. ``carry`` ``stowed`` -- the model of a robot that
     stows the member on its body and walks with it (both grippers free to step; not the shipped robots).
+    ``avoid``: entries ``(A, B, role, stand, stand2)`` -- member A-B never picked from ``stand`` (role
+    ``pick``), handed over from ``stand`` to ``stand2`` (``handover``) or installed from ``stand``
+    (``install``; ``stand2`` repeats it): what the joint level found unworkable (:mod:`trussmp.assembly.build`).
     """
 
     pick_s: float = 4.0
@@ -102,6 +106,7 @@ class AssemblyOptions:
     handover_range_m: float | None = None
     rack_offset: tuple[float, float, float] = (0.0, 0.0, 0.3)
     solo: str = "alone"
+    avoid: tuple[tuple[int, int, str, int, int], ...] = ()
 
     def __post_init__(self) -> None:
         if self.solo not in ("alone", "allowed"):
@@ -118,6 +123,11 @@ class AssemblyOptions:
             if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
                                   or v <= 0):
                 raise AssemblyInputError(f"options.{key}: expected a positive number, got {v!r}"[:120])
+        for e in self.avoid if isinstance(self.avoid, (tuple, list)) else [None]:
+            if not (isinstance(e, (tuple, list)) and len(e) == 5 and e[2] in ROLES
+                    and all(isinstance(x, int) and not isinstance(x, bool) for x in (e[0], e[1], e[3], e[4]))):
+                raise AssemblyInputError(f"options.avoid: expected entries (A, B, pick|handover|install, STAND, "
+                                         f"STAND), got {e!r}"[:120])
         off = self.rack_offset
         if not (isinstance(off, (tuple, list)) and len(off) == 3
                 and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in off)):

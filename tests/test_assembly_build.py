@@ -1,0 +1,138 @@
+"""Builds whose task lists execute (trussmp.assembly.build): a failure's task names the stand to ban, the
+relay planner honours the bans, the loop replans without the stand that failed, and `trussmp assemble
+--execute` writes the executed motions, checked from the files."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import trussmp as tm
+from trussmp.assembly.build import blame, plan_build
+from trussmp.assembly.sequence import AssemblyOptions, AssemblyProblem, plan_assembly
+from trussmp.assembly.stock import AssemblyInputError, Depot
+from trussmp.mission.result import MissionPlan, MissionStatus
+from trussmp.truss import Truss, save_truss
+
+PAPER = tm.load_truss("paper")
+
+
+def _less(*missing: tuple[int, int]) -> Truss:
+    gone = {tuple(sorted(m)) for m in missing}
+    keep = [e for e in PAPER.struts.tolist() if (min(e), max(e)) not in gone]
+    return Truss(PAPER.node_ids, PAPER.xyz, np.array(keep), node_radius=PAPER.node_radius,
+                 strut_radius=PAPER.strut_radius, name="paper_less")
+
+
+def _problem(missing, depot, robots) -> AssemblyProblem:
+    return AssemblyProblem(_less(*missing), PAPER, Depot(depot, ()), tuple(robots), "default", None)
+
+
+ONE = ((13, 20),), 4, (7, 12)  # picker on 7 (rack at 4), installer on 12
+
+
+def test_a_failed_task_names_the_stand_of_its_role():
+    plan = plan_assembly(_problem(*ONE), AssemblyOptions())
+    assert plan.found
+    r1, r2 = plan.tasks["r1"], plan.tasks["r2"]
+    assert [t["task"] for t in r1] == ["pick", "handover"] and [t["task"] for t in r2][:2] == ["handover", "install"]
+    assert blame(plan, "r1", 0) == (13, 20, "pick", 7, 7)
+    assert blame(plan, "r1", 1) == blame(plan, "r2", 0) == (13, 20, "handover", 7, 12)  # giver's, taker's stands
+    assert blame(plan, "r2", 1) == (13, 20, "install", 12, 12)
+    assert blame(plan, "r2", 2) == (13, 20, "install", 12, 12)  # the release backs off the member installed
+    assert blame(plan, "r2", 9) is None and blame(plan, "nobody", 0) is None
+
+
+def test_banned_stands_are_never_used_and_a_member_without_any_is_refused_with_that_reason():
+    base = plan_assembly(_problem(*ONE), AssemblyOptions())
+    assert base.installs[0].stand == 12
+    other = plan_assembly(_problem(*ONE), AssemblyOptions(avoid=((20, 13, "install", 12, 12),)))
+    assert other.found and other.installs[0].stand not in (12,)
+    edge = plan_assembly(_problem(*ONE), AssemblyOptions(avoid=((13, 20, "handover", 7, 12),)))
+    assert edge.found and [s for _r, s in edge.installs[0].relay] != [7, 12]
+    pick = plan_assembly(_problem(*ONE), AssemblyOptions(avoid=((13, 20, "pick", 7, 7),)))
+    assert pick.found and pick.installs[0].relay[0][1] != 7
+    every = tuple((13, 20, "install", s, s) for s in PAPER.node_ids.tolist())
+    none = plan_assembly(_problem(*ONE), AssemblyOptions(avoid=every))
+    assert not none.installs
+    assert "unworkable at joint level" in none.refused[0]["reason"]
+
+
+@pytest.mark.parametrize("bad", [((13, 20, "weld", 1, 1),), ((13, 20, "pick", 1),), ((13, 20, "pick", True, 1),),
+                                 "13-20"])
+def test_bad_bans_are_refused_with_the_field(bad):
+    with pytest.raises(AssemblyInputError, match=r"options\.avoid"):
+        AssemblyOptions(avoid=bad)
+
+
+def test_the_loop_bans_the_stand_that_failed_and_replans(monkeypatch):
+    """An executor that fails the install at the first round's stand: the second round installs elsewhere."""
+    import trussmp.assembly.taskplan as taskplan
+
+    calls = []
+
+    def fake(mission, seed, options=None):
+        lists = {r.name: r.tasks for r in mission.robots}
+        calls.append(lists)
+        if len(calls) == 1:
+            i = next(k for k, t in enumerate(lists["r2"]) if t.kind == "install")
+            return MissionPlan(MissionStatus.NO_MOTION, message="no collision-free swing", failed_at=("r2", i))
+        return MissionPlan(MissionStatus.FOUND)
+
+    monkeypatch.setattr(taskplan, "plan_task_mission", fake)
+    b = plan_build(_problem(*ONE), rounds=3)
+    assert b.found and len(calls) == 2
+    assert b.avoid == ((13, 20, "install", 12, 12),)
+    assert b.plan.installs[0].stand != 12
+    assert [r["executed"] for r in b.rounds] == [False, True] and b.rounds[0]["ban"] == [13, 20, "install", 12, 12]
+
+    def never(mission, seed, options=None):
+        lists = {r.name: r.tasks for r in mission.robots}
+        name = next(n for n, ts in lists.items() if any(t.kind == "install" for t in ts))
+        i = next(k for k, t in enumerate(lists[name]) if t.kind == "install")
+        return MissionPlan(MissionStatus.NO_MOTION, message="no collision-free swing", failed_at=(name, i))
+
+    monkeypatch.setattr(taskplan, "plan_task_mission", never)
+    b = plan_build(_problem(*ONE), rounds=2)
+    assert b.status == "NO_MOTION" and len(b.rounds) == 2 and "2 rounds spent" in b.reason
+    b = plan_build(_problem(*ONE), rounds=50)  # every install stand banned in turn: the route level gives up
+    assert b.status == "NO_PLAN" and "unworkable at joint level" in b.reason
+    with pytest.raises(ValueError, match="rounds"):
+        plan_build(_problem(*ONE), rounds=0)
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-W", "ignore", "-m", "trussmp", *args], capture_output=True, text=True)
+
+
+def test_assemble_execute_writes_the_executed_motions_checked_from_the_files(tmp_path):
+    """The two-member corner build (17-24, 23-24; rack at node 6; robots on 2 and 5) in one command."""
+    save_truss(_less((17, 24), (23, 24)), tmp_path / "start.json")
+    out = tmp_path / "o"
+    r = _cli("assemble", "--truss", str(tmp_path / "start.json"), "--target", "paper", "--depot", "6",
+             "--robots", "2,5", "--execute", "--out", str(out))
+    assert r.returncode == 0, r.stdout[-400:] + r.stderr[-400:]
+    assert "executed as joint motions in round" in r.stdout
+    doc = json.loads((out / "assembly.json").read_text())
+    ex = doc["execution"]
+    assert ex["status"] == "FOUND" and ex["verified"] is True and ex["folder"] == "motion"
+    assert ex["rounds"][-1]["executed"] and len(ex["rounds"]) == len(ex["avoid"]) + 1
+    mission = json.loads((out / "motion" / "mission.json").read_text())
+    installs = {tuple(sorted(e["nodes"])) for e in mission["events"] if e["event"] == "install"}
+    assert installs == {(17, 24), (23, 24)}
+    after = tm.load_truss(out / "motion" / "truss_after.json")
+    assert {(min(a, b), max(a, b)) for a, b in after.struts.tolist()} == \
+        {(min(a, b), max(a, b)) for a, b in PAPER.struts.tolist()}
+
+
+def test_assemble_execute_refuses_stowed_plans_and_bad_rounds(tmp_path):
+    save_truss(_less((17, 24)), tmp_path / "start.json")
+    for extra, what in ((["--carry", "stowed"], "--execute"), (["--rounds", "0"], "--rounds")):
+        r = _cli("assemble", "--truss", str(tmp_path / "start.json"), "--target", "paper", "--depot", "6",
+                 "--robots", "2,5", "--execute", *extra, "--out", str(tmp_path / "o"))
+        assert r.returncode == 2 and what in r.stderr and r.stderr.count("\n") == 1, r.stderr
+        assert not (tmp_path / "o").exists()
