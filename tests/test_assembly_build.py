@@ -136,3 +136,31 @@ def test_assemble_execute_refuses_stowed_plans_and_bad_rounds(tmp_path):
                  "--robots", "2,5", "--execute", *extra, "--out", str(tmp_path / "o"))
         assert r.returncode == 2 and what in r.stderr and r.stderr.count("\n") == 1, r.stderr
         assert not (tmp_path / "o").exists()
+
+
+def test_a_rack_offset_other_than_the_default_is_carried_into_the_exported_mission(tmp_path):
+    from trussmp.assembly.execute import TaskOptions
+    from trussmp.assembly.export import write_mission
+    from trussmp.mission import load_mission
+
+    problem = _problem(*ONE)
+    for offset, written in (((0.0, 0.0, 0.3), False), ((0.1, 0.0, 0.35), True)):
+        plan = plan_assembly(problem, AssemblyOptions(rack_offset=offset))
+        out = tmp_path / str(offset[0])
+        out.mkdir()
+        rec = write_mission(out, plan, problem)
+        mission = load_mission(out / "mission.yaml")
+        assert ("rack_offset" in mission.options) is written
+        assert np.allclose(TaskOptions.of(mission).depot_offset, offset)
+        rack = np.asarray(rec["rack_slots"][0]["centre_m"])
+        assert np.allclose(rack, PAPER.xyz[PAPER.index(4)] + np.asarray(offset), atol=1e-6)  # slot 0: the rack pose
+
+
+@pytest.mark.parametrize("bad", [[0.1, 0.2], "up", [0, 0, "x"]])
+def test_a_bad_rack_offset_in_a_mission_names_the_field(bad):
+    from trussmp.mission.format import MissionFileError, mission_from_dict
+
+    doc = {"format": "trussmp.mission/1", "truss": "paper", "options": {"rack_offset": bad},
+           "robots": [{"name": "r", "start": 9, "goal": 21}]}
+    with pytest.raises(MissionFileError, match=r"options\.rack_offset"):
+        mission_from_dict(doc)

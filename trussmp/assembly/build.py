@@ -93,7 +93,6 @@ def plan_build(problem: Any, options: AssemblyOptions | None = None, rounds: int
     from .taskplan import plan_task_mission
 
     o = options or AssemblyOptions()
-    task_options = task_options or TaskOptions(site_attempts=SITE_ATTEMPTS)
     if isinstance(rounds, bool) or not isinstance(rounds, int) or not 1 <= rounds <= 1000:
         raise ValueError(f"rounds: expected 1 to 1000 executions, got {rounds!r}"[:100])
     avoid = tuple(o.avoid)
@@ -107,7 +106,9 @@ def plan_build(problem: Any, options: AssemblyOptions | None = None, rounds: int
             return Build("NO_PLAN", f"{why}: {plan.reason}", plan, None, log, avoid)
         with tempfile.TemporaryDirectory(prefix="trussmp-build-") as tmp:
             write_mission(Path(tmp), plan, problem, seed)
-            motion = plan_task_mission(load_mission(Path(tmp) / "mission.yaml"), seed, task_options)
+            mission = load_mission(Path(tmp) / "mission.yaml")
+            topts = task_options or TaskOptions.of(mission, site_attempts=SITE_ATTEMPTS)
+            motion = plan_task_mission(mission, seed, topts)
         entry: dict[str, Any] = {"round": k + 1, "installs": len(plan.installs), "makespan_s": round(plan.makespan, 6),
                                  "executed": motion.found}
         log.append(entry)

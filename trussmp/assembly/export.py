@@ -90,13 +90,28 @@ def task_lists(plan: Any) -> dict[str, list[dict[str, Any]]]:
     return out
 
 
-def mission_document(plan: Any, starts: dict[str, int], robot: str, seed: int = 1) -> dict[str, Any]:
-    """The ``trussmp.mission/1`` document (``robot``: ``default`` or the module file's name in the folder)."""
+def mission_document(plan: Any, starts: dict[str, int], robot: str, seed: int = 1,
+                     rack_offset: tuple[float, float, float] | None = None) -> dict[str, Any]:
+    """The ``trussmp.mission/1`` document (``robot``: ``default`` or the module file's name in the folder;
+    ``rack_offset``: written when it is not the executor's default)."""
+    from .execute import TaskOptions
+
     lists = task_lists(plan)
+    options: dict[str, Any] = {"handover_samples": 60}
+    if rack_offset is not None and not np.allclose(rack_offset, TaskOptions().depot_offset, atol=1e-12):
+        options["rack_offset"] = [round(float(x), 9) for x in rack_offset]
     return {"format": "trussmp.mission/1", "name": "assembly", "truss": TRUSS_FILE, "seed": seed,
             "robots": [{"name": r, "robot": robot, "start": int(starts[r]), "holding": "A", "tasks": lists[r]}
                        for r in plan.robots if lists.get(r)],
-            "options": {"handover_samples": 60}}
+            "options": options}
+
+
+def rack_offset_of(plan: Any, truss: Truss, depot: int) -> tuple[float, float, float] | None:
+    """The rack's offset from the depot node's centre that the relay plan assumed (None: not a relay plan)."""
+    if plan.ranges is None:
+        return None
+    x, y, z = np.asarray(plan.ranges.rack, float) - truss.xyz[truss.index(depot)]
+    return float(x), float(y), float(z)
 
 
 def mission_yaml(doc: dict[str, Any]) -> str:
@@ -145,13 +160,14 @@ def write_mission(folder: Path, plan: Any, problem: Any, seed: int = 1) -> dict[
         robot = Path(problem.robot).name
         shutil.copyfile(problem.robot, folder / robot)
     starts = dict(zip(plan.robots, problem.robot_starts, strict=True))
-    doc = mission_document(plan, starts, robot, seed)
+    offset = rack_offset_of(plan, truss, problem.depot.node)
+    doc = mission_document(plan, starts, robot, seed, offset)
     atomic_write_text(folder / MISSION_FILE, mission_yaml(doc))
     lists = {r["name"]: r["tasks"] for r in doc["robots"]}
     late = sorted(r for r, ts in lists.items() if any("move" in t and any("move" not in u for u in ts[:i])
                                                       for i, t in enumerate(ts)))
     return {"mission": MISSION_FILE, "truss": TRUSS_FILE, "ball_heads_in_advance": brought,
-            "rack_slots": rack_slots(doc, truss, problem),
+            "rack_slots": rack_slots(doc, truss, problem, offset),
             "robots_moving_after_arm_tasks": late,
             "robots_without_tasks": sorted(r for r in plan.robots if r not in lists)}
 
@@ -163,7 +179,8 @@ _YAML_WORDS = frozenset({"true", "false", "yes", "no", "on", "off", "y", "n", "n
 MISSION_MARGIN = 0.005
 
 
-def rack_slots(doc: dict[str, Any], truss: Any, problem: Any) -> list[dict[str, Any]]:
+def rack_slots(doc: dict[str, Any], truss: Any, problem: Any,
+               rack_offset: tuple[float, float, float] | None = None) -> list[dict[str, Any]]:
     """Where the executor racks each member the file's picks take (docs/assembly.md, "Rack slots"): per pick in
     the executor's order of lives at each depot, its slot, the slot's centre and its distance from the picker's
     stand (the route level's pick range is measured to slot 0, the rack pose)."""
@@ -181,7 +198,8 @@ def rack_slots(doc: dict[str, Any], truss: Any, problem: Any) -> list[dict[str, 
     for name, i, t in _pick_order(doc, picks, truss, robot.spec):
         k = count.get(t["depot"], 0)
         count[t["depot"]] = k + 1
-        c = _depot_pose(truss, t["depot"], TaskOptions().depot_offset, k, spacing)[:3, 3]  # as the executor racks it
+        off = TaskOptions().depot_offset if rack_offset is None else rack_offset
+        c = _depot_pose(truss, t["depot"], off, k, spacing)[:3, 3]  # as the executor racks it
         stand = truss.xyz[truss.index(_stand(doc, name, i))]
         out.append({"robot": name, "task": i, "depot": t["depot"], "slot": k,
                     "centre_m": [round(float(x), 6) for x in c],

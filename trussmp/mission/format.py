@@ -26,7 +26,7 @@ _TOP_KEYS = {"format", "truss", "seed", "robots", "obstacles", "units", "reach",
 _ROBOT_KEYS = {"name", "robot", "start", "holding", "goal", "tasks"}  # tasks: trussmp.assembly.tasks
 _SHAPES = {"box": {"size"}, "sphere": {"radius"}, "cylinder": {"radius", "length"}}
 _OPTION_KEYS = {"method", "budget", "horizon_s", "swing_checks", "max_rounds", "suboptimality", "restarts",
-                "handover_samples"}
+                "handover_samples", "rack_offset"}
 
 
 class MissionFileError(TrussmpError):
@@ -311,6 +311,9 @@ def mission_from_dict(d: Any, where: str = "<mission>", base_dir: Path | None = 
         raise MissionFileError(f"{where}: options.suboptimality: expected a number >= 1")
     if options.get("horizon_s") is not None:
         _num(options["horizon_s"], f"{where}: options.horizon_s", positive=True)
+    options = dict(options)
+    if "rack_offset" in options:  # where a rack holds its member from the depot node's centre, in metres from here
+        options["rack_offset"] = _vec3(options["rack_offset"], f"{where}: options.rack_offset", per_m)
     name = d.get("name", Path(where).stem if where != "<mission>" else "mission")
     if not isinstance(name, str):
         raise MissionFileError(f"{where}: name: expected a string")

@@ -194,10 +194,7 @@ def plan_mission(mission: Mission | str | os.PathLike, options: MissionOptions |
         from ..assembly.execute import TaskOptions
         from ..assembly.taskplan import plan_task_mission
 
-        mo = mission.options
-        topts = TaskOptions(handover_samples=int(mo.get("handover_samples", 60)),
-                            swing_checks=int(mo.get("swing_checks", 10000)))
-        return plan_task_mission(mission, mission.seed if seed is None else seed, topts)
+        return plan_task_mission(mission, mission.seed if seed is None else seed, TaskOptions.of(mission))
     if options is None:
         options = MissionOptions.from_mission(mission.options)
     seed = mission.seed if seed is None else seed
