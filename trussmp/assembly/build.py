@@ -49,6 +49,8 @@ class Build:
     motion: Any = None
     rounds: list[dict[str, Any]] = field(default_factory=list)
     avoid: tuple[tuple[int, int, str, int, int], ...] = ()
+    #: the executed round's mission folder (removed when the build is): its robot files are read on saving
+    folder: Any = None
 
     @property
     def found(self) -> bool:
@@ -104,11 +106,17 @@ def plan_build(problem: Any, options: AssemblyOptions | None = None, rounds: int
         if plan.status not in (FOUND, PARTIAL) or not plan.installs:
             why = "the route level plans nothing" + (" once the stands above are banned" if avoid else "")
             return Build("NO_PLAN", f"{why}: {plan.reason}", plan, None, log, avoid)
-        with tempfile.TemporaryDirectory(prefix="trussmp-build-") as tmp:
-            write_mission(Path(tmp), plan, problem, seed)
-            mission = load_mission(Path(tmp) / "mission.yaml")
+        # the round's mission folder: kept with an executed build (its robot files are read when it is saved)
+        folder = tempfile.TemporaryDirectory(prefix="trussmp-build-")
+        motion: Any = None
+        try:
+            write_mission(Path(folder.name), plan, problem, seed)
+            mission = load_mission(Path(folder.name) / "mission.yaml")
             topts = task_options or TaskOptions.of(mission, site_attempts=SITE_ATTEMPTS)
             motion = plan_task_mission(mission, seed, topts)
+        finally:
+            if motion is None or not motion.found:
+                folder.cleanup()
         entry: dict[str, Any] = {"round": k + 1, "installs": len(plan.installs), "makespan_s": round(plan.makespan, 6),
                                  "executed": motion.found}
         log.append(entry)
@@ -116,7 +124,7 @@ def plan_build(problem: Any, options: AssemblyOptions | None = None, rounds: int
                     else motion.message[:200])
         if motion.found:
             entry["motion_makespan_s"] = round(motion.makespan, 6)
-            return Build(plan.status, plan.reason, plan, motion, log, avoid)
+            return Build(plan.status, plan.reason, plan, motion, log, avoid, folder)
         entry["message"] = motion.message[:300]
         ban = None if motion.failed_at is None else blame(plan, *motion.failed_at)
         if ban is None or ban in avoid:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -83,7 +84,7 @@ def _cmd_assemble(args: argparse.Namespace) -> int:
     opts = AssemblyOptions(max_member_m=args.max_member, carry=args.carry, handover_s=args.handover_s,
                            pick_range_m=args.pick_range, handover_range_m=args.handover_range)
     problem = AssemblyProblem(start, target, depot, starts, args.robot or "default", base)
-    build = None
+    build, build_s = None, 0.0
     if args.execute:
         from .build import plan_build
 
@@ -91,7 +92,9 @@ def _cmd_assemble(args: argparse.Namespace) -> int:
             raise AssemblyInputError("--execute: only relay plans have task lists to execute (--carry relay)")
         if not 1 <= args.rounds <= 1000:
             raise AssemblyInputError(f"--rounds: expected 1 to 1000 executions, got {args.rounds}")
+        t0 = time.perf_counter()
         build = plan_build(problem, opts, args.rounds)
+        build_s = time.perf_counter() - t0
         plan = build.plan
     else:
         plan = plan_assembly(problem, opts)
@@ -100,13 +103,13 @@ def _cmd_assemble(args: argparse.Namespace) -> int:
         d["execution"] = build.record()
     if build is not None and build.status not in ("FOUND", "PARTIAL"):
         if args.json:
-            sys.stdout.write(dumps_strict(d | {"time_s": plan.time_s}) + "\n")
+            sys.stdout.write(dumps_strict(d | {"time_s": plan.time_s} | ({"build_s": build_s} if build else {})) + "\n")
         else:
-            print(f"status {build.status}: {build.reason} ({len(build.rounds)} execution(s))")
+            print(f"status {build.status}: {build.reason} ({len(build.rounds)} execution(s), {build_s:.1f} s)")
         return 3
     if not (plan.found or (args.partial and plan.status == "PARTIAL")):
         if args.json:
-            sys.stdout.write(dumps_strict(d | {"time_s": plan.time_s}) + "\n")
+            sys.stdout.write(dumps_strict(d | {"time_s": plan.time_s} | ({"build_s": build_s} if build else {})) + "\n")
         else:
             partial = plan.status == "PARTIAL"
             hint = f" ({len(plan.installs)} could go in: --partial writes that plan)" if partial else ""
@@ -134,7 +137,8 @@ def _cmd_assemble(args: argparse.Namespace) -> int:
         if not same_truss(load_truss(Path(tmp) / "truss_after.json"), plan.truss_after):
             raise AssemblyInputError("truss_after.json does not read back as the planned truss")
     if args.json:
-        sys.stdout.write(dumps_strict(d | {"out": str(out_dir), "time_s": plan.time_s}) + "\n")
+        sys.stdout.write(dumps_strict(d | {"out": str(out_dir), "time_s": plan.time_s}
+                                      | ({"build_s": build_s} if build else {})) + "\n")
     else:
         lb = plan.lower_bound["bound"]
         print(f"{len(plan.installs)} members installed by {len(starts)} robot(s) ({plan.carry}); makespan "
@@ -144,8 +148,8 @@ def _cmd_assemble(args: argparse.Namespace) -> int:
             print(f"refused {r['member'][0]}-{r['member'][1]}: {r['reason']}")
         if build is not None:
             rounds = len(build.rounds)
-            print(f"executed as joint motions in round {rounds} of {args.rounds} ({len(build.avoid)} stand(s) banned): "
-                  f"makespan {build.motion.makespan:.1f} s; {d['execution']['verification']}")
+            print(f"executed as joint motions in round {rounds} of {args.rounds} ({len(build.avoid)} stand(s) banned; "
+                  f"{build_s:.1f} s in all): makespan {build.motion.makespan:.1f} s; {d['execution']['verification']}")
         files = "assembly.json, truss_after.json" + (", mission.yaml, mission_truss.json" if "export" in d else "")
         files += f", {MOTION_DIR}/" if build is not None else ""
         print(f"wrote {out_dir}/: {files}")

@@ -60,8 +60,8 @@ class TaskOptions:
     def of(mission: Any, **kw: Any) -> TaskOptions:
         """The options a mission file sets (``handover_samples``, ``swing_checks``, ``rack_offset``), then ``kw``."""
         mo = mission.options
-        got = {"handover_samples": int(mo.get("handover_samples", 60)),
-               "swing_checks": int(mo.get("swing_checks", 10000))}
+        got: dict[str, Any] = {"handover_samples": int(mo.get("handover_samples", 60)),
+                               "swing_checks": int(mo.get("swing_checks", 10000))}
         if "rack_offset" in mo:
             got["depot_offset"] = tuple(float(x) for x in mo["rack_offset"])
         return TaskOptions(**(got | kw))
