@@ -1,8 +1,8 @@
 """Truss families x shipped robots: how often a plan is found, and what it costs.
 
-Run: python benchmarks/bench_families.py [--pairs N] [--sizes small,large] [--robots biped,7dof,compact]
+Run: python benchmarks/bench_families.py [--pairs N] [--sizes small,large] [--robots biped,7dof,compact,octet]
                                         [--families cubic,octet,mast,ring,prism] [--tag NAME]
-                                        [--max-replans N] [--precheck] [--lookahead] [--reach-max M]
+                                        [--max-replans N] [--precheck] [--lookahead] [--swing-checks N] [--reach-max M]
                                         [--only 0,3,7]
                                         [--merge TAG,TAG]
 Writes benchmarks/results/families_TAG.csv (one row per query) and families_TAG.md.
@@ -34,6 +34,7 @@ from _common import RESULTS, atomic_write, machine, spread, versions, write_csv
 
 import trussmp as tm
 from trussmp.motion import RefineOptions, check_trajectory, plan_motion
+from trussmp.motion.swing import SwingOptions
 from trussmp.robot import load_robot
 
 #: (small ~100 nodes, large ~1000 nodes) per family
@@ -46,7 +47,8 @@ SIZES = {
     "prism": (lambda: tm.triangular_prism(9, 4, 2), lambda: tm.triangular_prism(24, 19, 2)),
 }
 ROBOTS = {"biped": "default", "7dof": str(tm.models_dir() / "cellular_7dof.yaml"),
-          "compact": str(tm.models_dir() / "cellular_compact.yaml")}
+          "compact": str(tm.models_dir() / "cellular_compact.yaml"),
+          "octet": str(tm.models_dir() / "cellular_octet.yaml")}
 
 
 def pairs(truss: tm.Truss, n: int) -> list[tuple[int, int]]:
@@ -74,6 +76,8 @@ def main() -> None:
                     help="RefineOptions(precheck=True): screen each route step's class for a docked pose first")
     ap.add_argument("--lookahead", action="store_true",
                     help="RefineOptions(lookahead=True): plan the grip approaches along each route first")
+    ap.add_argument("--swing-checks", type=int, default=SwingOptions().max_checks,
+                    help="validity checks per OMPL attempt, the swing budget (default: the planner's)")
     ap.add_argument("--only", default="",
                     help="comma-separated pair indices to run (0 = corner), e.g. to split a row over invocations")
     ap.add_argument("--reach-max", type=float, default=None,
@@ -101,13 +105,15 @@ def main() -> None:
                     t0 = time.perf_counter()
                     reach = None if args.reach_max is None else (0.0, args.reach_max)
                     opts = RefineOptions(max_replans=args.max_replans, precheck=args.precheck,
-                                         lookahead=args.lookahead)
+                                         lookahead=args.lookahead,
+                                         swing=SwingOptions(max_checks=args.swing_checks))
                     mp = plan_motion(truss, a, b, robot, rng=i, reach=reach, options=opts)
                     wall = time.perf_counter() - t0
                     ok = None
                     if mp.found:
                         ok = check_trajectory(mp.trajectory, truss, robot).ok
                     row = {"family": fam, "precheck": args.precheck, "lookahead": args.lookahead,
+                           "swing_checks": args.swing_checks,
                            "reach_max": args.reach_max or "", "size": size,
                            "truss": truss.name, "nodes": truss.n_nodes, "robot": rname,
                            "pair": "corner" if i == 0 else f"random{i}", "start": a, "goal": b,
@@ -135,6 +141,7 @@ def read_rows(path: Path) -> list[dict]:
         r.setdefault("precheck", "False")
         r.setdefault("lookahead", "False")
         r.setdefault("reach_max", "")
+        r.setdefault("swing_checks", str(SwingOptions().max_checks))
     return rows
 
 
@@ -157,6 +164,7 @@ def report(rows: list[dict], args: argparse.Namespace) -> str:
               f"Command: `python benchmarks/bench_families.py --pairs {args.pairs} --sizes {args.sizes} "
              f"--robots {args.robots} --families {args.families} --max-replans {args.max_replans}"
              f"{' --precheck' if args.precheck else ''}{' --lookahead' if args.lookahead else ''}"
+             f"{f' --swing-checks {args.swing_checks}' if args.swing_checks != SwingOptions().max_checks else ''}"
              f"{f' --only {args.only}' if args.only else ''}"
              f"{f' --reach-max {args.reach_max:g}' if args.reach_max is not None else ''}"
              f" --tag {args.tag}`") + "; random pairs from numpy seed 0 "
@@ -168,6 +176,8 @@ def report(rows: list[dict], args: argparse.Namespace) -> str:
     for r in rows:
         pre = str(r.get("precheck", False)) == "True"
         look = " +lookahead" if str(r.get("lookahead", False)) == "True" else ""
+        checks = str(r.get("swing_checks", SwingOptions().max_checks))
+        look += f" {checks} checks" if checks != str(SwingOptions().max_checks) else ""
         reach = f" reach {r['reach_max']} m" if r.get("reach_max") else ""
         label = r["robot"] + (" +precheck" if pre else "") + look + reach
         groups.setdefault((r["family"], r["truss"], r["nodes"], label), []).append(r)
