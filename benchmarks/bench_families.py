@@ -2,7 +2,8 @@
 
 Run: python benchmarks/bench_families.py [--pairs N] [--sizes small,large] [--robots biped,7dof,compact,octet]
                                         [--families cubic,octet,mast,ring,prism] [--tag NAME]
-                                        [--max-replans N] [--precheck] [--lookahead] [--swing-checks N] [--reach-max M]
+                                        [--max-replans N] [--precheck] [--lookahead] [--swing-checks N]
+                                        [--max-tries N] [--retry-budget N] [--reach-max M]
                                         [--only 0,3,7]
                                         [--merge TAG,TAG]
 Writes benchmarks/results/families_TAG.csv (one row per query) and families_TAG.md.
@@ -78,6 +79,10 @@ def main() -> None:
                     help="RefineOptions(lookahead=True): plan the grip approaches along each route first")
     ap.add_argument("--swing-checks", type=int, default=SwingOptions().max_checks,
                     help="validity checks per OMPL attempt, the swing budget (default: the planner's)")
+    ap.add_argument("--max-tries", type=int, default=RefineOptions().max_tries,
+                    help="grip choices tried per visit of a swing (default: the planner's)")
+    ap.add_argument("--retry-budget", type=int, default=RefineOptions().retry_budget,
+                    help="grip choices tried after the deepest swing last grew (default: the planner's)")
     ap.add_argument("--only", default="",
                     help="comma-separated pair indices to run (0 = corner), e.g. to split a row over invocations")
     ap.add_argument("--reach-max", type=float, default=None,
@@ -106,14 +111,16 @@ def main() -> None:
                     reach = None if args.reach_max is None else (0.0, args.reach_max)
                     opts = RefineOptions(max_replans=args.max_replans, precheck=args.precheck,
                                          lookahead=args.lookahead,
-                                         swing=SwingOptions(max_checks=args.swing_checks))
+                                         swing=SwingOptions(max_checks=args.swing_checks),
+                                         max_tries=args.max_tries, retry_budget=args.retry_budget)
                     mp = plan_motion(truss, a, b, robot, rng=i, reach=reach, options=opts)
                     wall = time.perf_counter() - t0
                     ok = None
                     if mp.found:
                         ok = check_trajectory(mp.trajectory, truss, robot).ok
                     row = {"family": fam, "precheck": args.precheck, "lookahead": args.lookahead,
-                           "swing_checks": args.swing_checks,
+                           "swing_checks": args.swing_checks, "max_tries": args.max_tries,
+                           "retry_budget": args.retry_budget,
                            "reach_max": args.reach_max or "", "size": size,
                            "truss": truss.name, "nodes": truss.n_nodes, "robot": rname,
                            "pair": "corner" if i == 0 else f"random{i}", "start": a, "goal": b,
@@ -142,6 +149,8 @@ def read_rows(path: Path) -> list[dict]:
         r.setdefault("lookahead", "False")
         r.setdefault("reach_max", "")
         r.setdefault("swing_checks", str(SwingOptions().max_checks))
+        r.setdefault("max_tries", str(RefineOptions().max_tries))
+        r.setdefault("retry_budget", str(RefineOptions().retry_budget))
     return rows
 
 
@@ -165,6 +174,8 @@ def report(rows: list[dict], args: argparse.Namespace) -> str:
              f"--robots {args.robots} --families {args.families} --max-replans {args.max_replans}"
              f"{' --precheck' if args.precheck else ''}{' --lookahead' if args.lookahead else ''}"
              f"{f' --swing-checks {args.swing_checks}' if args.swing_checks != SwingOptions().max_checks else ''}"
+             f"{f' --max-tries {args.max_tries}' if args.max_tries != RefineOptions().max_tries else ''}"
+             f"{f' --retry-budget {args.retry_budget}' if args.retry_budget != RefineOptions().retry_budget else ''}"
              f"{f' --only {args.only}' if args.only else ''}"
              f"{f' --reach-max {args.reach_max:g}' if args.reach_max is not None else ''}"
              f" --tag {args.tag}`") + "; random pairs from numpy seed 0 "
@@ -178,6 +189,9 @@ def report(rows: list[dict], args: argparse.Namespace) -> str:
         look = " +lookahead" if str(r.get("lookahead", False)) == "True" else ""
         checks = str(r.get("swing_checks", SwingOptions().max_checks))
         look += f" {checks} checks" if checks != str(SwingOptions().max_checks) else ""
+        dflt = RefineOptions()
+        tries = (str(r.get("max_tries", dflt.max_tries)), str(r.get("retry_budget", dflt.retry_budget)))
+        look += f" tries {tries[0]}/{tries[1]}" if tries != (str(dflt.max_tries), str(dflt.retry_budget)) else ""
         reach = f" reach {r['reach_max']} m" if r.get("reach_max") else ""
         label = r["robot"] + (" +precheck" if pre else "") + look + reach
         groups.setdefault((r["family"], r["truss"], r["nodes"], label), []).append(r)
