@@ -284,7 +284,8 @@ class Executor:
             mo, why = plan_motion(scene, p, np.asarray(q_goal, float), kind, self.swing, straight, path)
         if mo is None and not straight and path is None and self.escalated > self.swing.max_checks \
                 and why.endswith("start free, goal free"):  # a narrow passage, not a blocked end: a bigger budget
-            wider = replace(self.swing, max_checks=self.escalated, attempts=1)
+            wider = replace(self.swing, max_checks=self.escalated, attempts=1,  # its safety stop scaled with it
+                            time_limit=self.swing.time_limit * self.escalated / self.swing.max_checks)
             with ompl_seeded(int(self.rng.integers(1, 2**31 - 1))):
                 mo, why2 = plan_motion(scene, p, np.asarray(q_goal, float), kind, wider, straight, path)
             why = f"{why}; then {why2}" if mo is None else why
