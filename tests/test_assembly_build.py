@@ -56,6 +56,9 @@ def test_banned_stands_are_never_used_and_a_member_without_any_is_refused_with_t
     assert edge.found and [s for _r, s in edge.installs[0].relay] != [7, 12]
     pick = plan_assembly(_problem(*ONE), AssemblyOptions(avoid=((13, 20, "pick", 7, 7),)))
     assert pick.found and pick.installs[0].relay[0][1] != 7
+    picks = tuple((13, 20, "pick", s, s) for s in PAPER.node_ids.tolist())
+    none = plan_assembly(_problem(*ONE), AssemblyOptions(avoid=picks))
+    assert not none.installs and "pick or handover unworkable at joint level" in none.refused[0]["reason"]
     every = tuple((13, 20, "install", s, s) for s in PAPER.node_ids.tolist())
     none = plan_assembly(_problem(*ONE), AssemblyOptions(avoid=every))
     assert not none.installs
@@ -103,6 +106,8 @@ def test_the_loop_bans_the_stand_that_failed_and_replans(monkeypatch):
     assert b.status == "NO_PLAN" and "unworkable at joint level" in b.reason
     with pytest.raises(ValueError, match="rounds"):
         plan_build(_problem(*ONE), rounds=0)
+    with pytest.raises(AssemblyInputError, match="relay"):
+        plan_build(_problem(*ONE), AssemblyOptions(carry="stowed"))
 
 
 def _cli(*args):
@@ -164,3 +169,24 @@ def test_a_bad_rack_offset_in_a_mission_names_the_field(bad):
            "robots": [{"name": "r", "start": 9, "goal": 21}]}
     with pytest.raises(MissionFileError, match=r"options\.rack_offset"):
         mission_from_dict(doc)
+
+
+def test_an_executed_build_whose_check_fails_writes_nothing(tmp_path, monkeypatch, capsys):
+    """Exit 1 and one line; no folder (a previous assembly folder would stay as it was)."""
+    import trussmp.mission.check as check
+    from trussmp.cli import main
+
+    class Failed:
+        ok = False
+
+        def summary(self):
+            return "robot r1 collides with strut 2-6 at t = 3.0 s"
+
+    monkeypatch.setattr(check, "check_mission", lambda folder: Failed())
+    save_truss(_less((17, 24), (23, 24)), tmp_path / "start.json")
+    out = tmp_path / "o"
+    code = main(["assemble", "--truss", str(tmp_path / "start.json"), "--target", "paper", "--depot", "6",
+                 "--robots", "2,5", "--execute", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 1 and "independent check of the executed build failed" in err and err.count("\n") == 1
+    assert not out.exists()

@@ -7,8 +7,8 @@ from .interrupt import install, interrupted
 install()  # before the command line module's imports: a Ctrl-C always ends the command
 try:
     from .cli import main
-except BaseException:
-    if not interrupted():  # an ImportError of a compiled module may be the KeyboardInterrupt it was in
+except BaseException as exc:
+    if not interrupted(exc):  # an ImportError of a compiled module may be the KeyboardInterrupt it was in
         raise
     sys.stderr.write("trussmp: interrupted\n")
     sys.exit(130)

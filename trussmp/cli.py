@@ -522,8 +522,8 @@ def _run(argv: list[str], as_json: bool) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("trussmp: interrupted\n")
         return 130
-    except Exception:
-        if not interrupt.interrupted():
+    except Exception as exc:
+        if not interrupt.interrupted(exc):
             raise
         sys.stderr.write("trussmp: interrupted\n")  # what the SIGINT became inside compiled code
         return 130

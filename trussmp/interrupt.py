@@ -41,10 +41,19 @@ def _on_sigint(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
-def interrupted() -> bool:
-    """A SIGINT came: an exception now is its consequence (a compiled import turns the KeyboardInterrupt
-    it was in into an ImportError), reported as the interruption."""
-    return _armed
+def interrupted(exc: BaseException) -> bool:
+    """``exc`` is what a SIGINT became: one came, and ``exc`` is an ImportError (a compiled import turns the
+    KeyboardInterrupt it was in into one) or has a KeyboardInterrupt in its chain of causes."""
+    if not _armed:
+        return False
+    seen: set[int] = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, (KeyboardInterrupt, ImportError)):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return False
 
 
 def install() -> Any:
@@ -59,5 +68,7 @@ def install() -> Any:
 
 
 def restore(previous: Any) -> None:
+    global _armed
     if previous is not None:
         signal.signal(signal.SIGINT, previous)
+        _armed = False

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from .sequence import FOUND, PARTIAL, AssemblyOptions, AssemblyPlan, plan_assembly
+from .stock import AssemblyInputError
 
 logger = logging.getLogger(__name__)
 
@@ -95,6 +96,8 @@ def plan_build(problem: Any, options: AssemblyOptions | None = None, rounds: int
     from .taskplan import plan_task_mission
 
     o = options or AssemblyOptions()
+    if o.carry != "relay":
+        raise AssemblyInputError("plan_build: only relay plans have task lists to execute (carry relay)")
     if isinstance(rounds, bool) or not isinstance(rounds, int) or not 1 <= rounds <= 1000:
         raise ValueError(f"rounds: expected 1 to 1000 executions, got {rounds!r}"[:100])
     avoid = tuple(o.avoid)
@@ -112,7 +115,8 @@ def plan_build(problem: Any, options: AssemblyOptions | None = None, rounds: int
         try:
             write_mission(Path(folder.name), plan, problem, seed)
             mission = load_mission(Path(folder.name) / "mission.yaml")
-            topts = task_options or TaskOptions.of(mission, site_attempts=SITE_ATTEMPTS)
+            topts = TaskOptions.of(mission, site_attempts=SITE_ATTEMPTS) if task_options is None else \
+                replace(task_options, depot_offset=TaskOptions.of(mission).depot_offset)  # the plan's rack
             motion = plan_task_mission(mission, seed, topts)
         finally:
             if motion is None or not motion.found:
@@ -127,9 +131,9 @@ def plan_build(problem: Any, options: AssemblyOptions | None = None, rounds: int
             return Build(plan.status, plan.reason, plan, motion, log, avoid, folder)
         entry["message"] = motion.message[:300]
         ban = None if motion.failed_at is None else blame(plan, *motion.failed_at)
-        if ban is None or ban in avoid:
-            return Build("NO_MOTION", f"round {k + 1}: {motion.message[:300]} (nothing left to ban)", plan, motion,
-                         log, avoid)
+        if ban is None or ban in avoid:  # a repeated ban would be a ban the route level did not honour
+            why = "no task of the plan to blame" if ban is None else f"the ban {list(ban)} did not take effect"
+            return Build("NO_MOTION", f"round {k + 1}: {motion.message[:300]} ({why})", plan, motion, log, avoid)
         entry["ban"] = list(ban)
         avoid = (*avoid, ban)
     return Build("NO_MOTION", f"{rounds} rounds spent; the last: {log[-1].get('message', '')}", plan, motion, log,

@@ -67,10 +67,40 @@ def _robots(spec: str, start: Any, depot: int) -> tuple[int, ...]:
     return tuple(nums)
 
 
-def _cmd_assemble(args: argparse.Namespace) -> int:
+class _CheckFailed(Exception):
+    """The check of the executed build from its files failed (exit 1, nothing written)."""
+
+
+def _write(out_dir: Path, plan: Any, problem: Any, d: dict[str, Any], build: Any) -> None:
+    """The whole assembly folder, staged and put in place at once (or nothing, if anything fails)."""
     from ..files import AtomicDirectory, atomic_write_text, dumps_strict
+    from ..truss import load_truss, save_truss
+
+    with AtomicDirectory(out_dir) as tmp:
+        if plan.carry == "relay":  # executable task lists (a stowed plan's robots walk holding members)
+            from .export import write_mission
+
+            d["export"] = write_mission(Path(tmp), plan, problem)
+        if build is not None:  # the executed motions, as `trussmp mission` writes them, checked from the files
+            from ..mission.check import check_mission
+
+            build.motion.save(Path(tmp) / MOTION_DIR)
+            check = check_mission(Path(tmp) / MOTION_DIR)
+            d["execution"] |= {"folder": MOTION_DIR, "verified": check.ok, "verification": check.summary()}
+            if not check.ok:  # raised inside the staging folder: nothing is written
+                raise _CheckFailed(check.summary())
+        atomic_write_text(Path(tmp) / "assembly.json", dumps_strict(d, indent=1) + "\n")
+        save_truss(plan.truss_after, Path(tmp) / "truss_after.json")
+        from ..planfolder import same_truss
+
+        if not same_truss(load_truss(Path(tmp) / "truss_after.json"), plan.truss_after):
+            raise AssemblyInputError("truss_after.json does not read back as the planned truss")
+
+
+def _cmd_assemble(args: argparse.Namespace) -> int:
+    from ..files import dumps_strict
     from ..planfolder import check_output_dir
-    from ..truss import load_truss, resolve_truss_path, save_truss
+    from ..truss import load_truss, resolve_truss_path
     from .sequence import AssemblyOptions, AssemblyProblem, plan_assembly
 
     start = load_truss(resolve_truss_path(args.truss))
@@ -116,26 +146,11 @@ def _cmd_assemble(args: argparse.Namespace) -> int:
             print(f"status {plan.status}: {plan.reason}{hint}")
         return 3
     assert plan.truss_after is not None
-    with AtomicDirectory(out_dir) as tmp:
-        if plan.carry == "relay":  # executable task lists (a stowed plan's robots walk holding members)
-            from .export import write_mission
-
-            d["export"] = write_mission(Path(tmp), plan, problem)
-        if build is not None:  # the executed motions, as `trussmp mission` writes them, checked from the files
-            from ..mission.check import check_mission
-
-            build.motion.save(Path(tmp) / MOTION_DIR)
-            check = check_mission(Path(tmp) / MOTION_DIR)
-            d["execution"] |= {"folder": MOTION_DIR, "verified": check.ok, "verification": check.summary()}
-            if not check.ok:
-                sys.stderr.write(f"trussmp: the independent check of the executed build failed: {check.summary()}\n")
-                return 1
-        atomic_write_text(Path(tmp) / "assembly.json", dumps_strict(d, indent=1) + "\n")
-        save_truss(plan.truss_after, Path(tmp) / "truss_after.json")
-        from ..planfolder import same_truss
-
-        if not same_truss(load_truss(Path(tmp) / "truss_after.json"), plan.truss_after):
-            raise AssemblyInputError("truss_after.json does not read back as the planned truss")
+    try:
+        _write(out_dir, plan, problem, d, build)
+    except _CheckFailed as exc:
+        sys.stderr.write(f"trussmp: the independent check of the executed build failed: {str(exc)[:300]}\n")
+        return 1
     if args.json:
         sys.stdout.write(dumps_strict(d | {"out": str(out_dir), "time_s": plan.time_s}
                                       | ({"build_s": build_s} if build else {})) + "\n")

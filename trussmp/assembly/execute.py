@@ -472,7 +472,7 @@ def lives_of(search: SiteSearch, life: MemberLife, actors: dict[str, Actor], dep
     if d > _reach(picker.robot):
         raise Unsolvable(f"depot at node {life.depot}: member {m.name} is {d:.2f} m or more from robot "
                          f"{life.picker!r} on node {picker.node}, beyond its reach {_reach(picker.robot):.2f} m")
-    count = {"install": 0, "handover": 0}
+    count = {"install": 0, "handover": 0, "lives": 0}
 
     def back(k: int, holder: str, grasp: Any):
         if k < 0:
@@ -495,6 +495,7 @@ def lives_of(search: SiteSearch, life: MemberLife, actors: dict[str, Actor], dep
         for hos, (base_p, q_pick, q_pre, g_p, _M) in back(len(life.handovers) - 1, life.installer, g_i):
             keep = actors[life.picker].base
             actors[life.picker].base = base_p
+            count["lives"] += 1
             yield Life(m, life.picker, depot_pose, q_pick, q_pre, g_p, hos, life.installer, life.ends, seat,
                        stroke, kind, q_away, samples=search.samples, depot=life.depot)
             actors[life.picker].base = keep
@@ -502,6 +503,9 @@ def lives_of(search: SiteSearch, life: MemberLife, actors: dict[str, Actor], dep
             actors[n].base = b
         if search.samples >= search.budget or count["install"] >= SEAT_POSES:
             break
+    if count["lives"]:  # solved sites were tried and their motions failed: the caller names the failed task
+        raise Unsolvable(f"member {m.name}: no site left after the motions of {count['lives']} solved site(s) "
+                         "failed")
     roles = life.roles or [(life.picker, 0)]  # pick, both sides of each handover, install
     if count["install"] == 0:
         raise Unsolvable(f"install of {m.name} between nodes {life.ends[0]} and {life.ends[1]}: robot "

@@ -118,9 +118,10 @@ class RelayGeometry:
                     heapq.heappush(heap, (hops + 1, miss + (0 if w in prefer else 1), (*path, w)))
         return out
 
-    def hops_needed(self, nodes: Iterable[int], exclude: set[int], installs: set[int], min_len: int = 1) -> int | None:
+    def hops_needed(self, nodes: Iterable[int], exclude: set[int], installs: set[int], min_len: int = 1,
+                    avoid: Avoid | None = None) -> int | None:
         """Fewest stands of any chain to an install stand (no limit on the team), or None."""
-        got = self.chains(nodes, exclude, installs, max_len=len(self.pos), min_len=min_len)
+        got = self.chains(nodes, exclude, installs, max_len=len(self.pos), min_len=min_len, avoid=avoid)
         return min((len(c) for c in got.values()), default=None)
 
 

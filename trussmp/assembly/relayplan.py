@@ -102,7 +102,9 @@ def run_relay(c: Any) -> tuple[RelayGeometry, int]:
             return "every install stand within reach of both its ends was unworkable at joint level"
         if not ins:
             return f"no ball head within reach ({reach:.3f} m) of both its ends"
-        need = geo.hops_needed(nodes, {m.a, m.b}, ins, min_len)
+        need = geo.hops_needed(nodes, {m.a, m.b}, ins, min_len, avoid.get(m.key))
+        if need is None and m.key in avoid and geo.hops_needed(nodes, {m.a, m.b}, ins, min_len) is not None:
+            return "every relay chain to its install stands had a pick or handover unworkable at joint level"
         k = len(names)
         if need is None and min_len > 1 and geo.hops_needed(nodes, {m.a, m.b}, ins) == 1:
             return ("only a robot picking and installing it alone reaches it (solo installs are for a team of one: "

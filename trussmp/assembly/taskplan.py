@@ -266,6 +266,7 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
         return got if isinstance(got, str) else copy.deepcopy(got)
 
     attempts = 0
+    failed: dict[str, tuple[str, int] | None] = {}  # life -> the task of its latest failed motion
     while True:
         try:
             current = truss
@@ -287,8 +288,9 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
                             gens.pop(name, None)
                             break
                         if isinstance(exc, Unsolvable):
-                            raise
-                        raise Unsolvable(f"member {name}: no site left after {attempts} failed motion plans") from None
+                            raise Unsolvable(str(exc), exc.where or failed.get(name)) from None
+                        raise Unsolvable(f"member {name}: no site left after {attempts} failed motion plans",
+                                         failed.get(name)) from None
                     after[name] = {n: a.base for n, a in actors.items()}
                 current = with_strut(current, *life.ends)
             _predict_bases(lives, upfront, current, actors, xyz, rng, o, mission, slots)
@@ -323,11 +325,12 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
             for st in steps:
                 if st.kind != "walk" and st.member not in solved:
                     _solve_now(st.member, lives[st.member], ex, actors, gens, solved, after, xyz, rng, o, mission,
-                               slots, attempts)
+                               slots, attempts, failed)
                 ex.run(st)
             return ex, solved
         except MotionFailed as exc:
             attempts += 1
+            failed[exc.member] = exc.where  # what a life with no site left is blamed for
             log.info("site candidate %d: %s", attempts, exc)
             if attempts >= o.site_attempts:
                 raise Unsolvable(f"{exc} (after {attempts} site candidates)", exc.where) from None
@@ -377,7 +380,8 @@ def _predict_bases(lives: dict[str, Any], upfront: dict[str, Any], current: Trus
 
 def _solve_now(name: str, life: Any, ex: Executor, actors: dict[str, Actor], gens: dict[str, Any],
                solved: dict[str, Life], after: dict[str, Any], xyz: dict[int, np.ndarray], rng: np.random.Generator,
-               o: TaskOptions, mission: Any, slots: dict[str, np.ndarray], attempts: int) -> None:
+               o: TaskOptions, mission: Any, slots: dict[str, np.ndarray], attempts: int,
+               failed: dict[str, tuple[str, int] | None]) -> None:
     """Solve a life when its first step comes: its robots stand where their latest walks took them (the
     schedule's stands for this life), every base fixed, over the structure as built so far."""
     for r, node in life.stands.items():
@@ -396,7 +400,8 @@ def _solve_now(name: str, life: Any, ex: Executor, actors: dict[str, Actor], gen
     try:
         solved[name] = next(gens[name])
     except StopIteration:
-        raise Unsolvable(f"member {name}: no site left after {attempts} failed motion plans") from None
+        raise Unsolvable(f"member {name}: no site left after {attempts} failed motion plans",
+                         failed.get(name)) from None
     except Unsolvable as exc:  # with the bases its robots have: one that holds nothing may re-dock
         def fresh_search() -> SiteSearch:
             return SiteSearch(ex.truss, actors, {n: xyz[a.node] for n, a in actors.items()}, mission.margin, rng,
@@ -404,7 +409,7 @@ def _solve_now(name: str, life: Any, ex: Executor, actors: dict[str, Actor], gen
 
         got = redock(ex, name, life, slots[name], fresh_search, mission.reach)
         if isinstance(got, str):
-            raise Unsolvable(f"{exc}; {got}", exc.where) from None
+            raise Unsolvable(f"{exc}; {got}", exc.where or failed.get(name)) from None
         solved[name], _gen, event = got  # not kept: a retry re-docks from where the robots then are
         gens.pop(name, None)
         ex.events.append(event)
