@@ -60,6 +60,43 @@ def _digest(folder: Path) -> str:
     return h.hexdigest()[:12]
 
 
+def _table(rows: dict[str, dict], args: argparse.Namespace, cases: list[str], final: bool = False) -> None:
+    """Write the table of the cases measured so far (after each case: a stopped run keeps its rows); with
+    ``--only`` the other cases' rows of the committed table stay as they were measured."""
+    old = (RESULTS / "assembly_build.md").read_text().splitlines() if (RESULTS / "assembly_build.md").is_file() else []
+    kept = [ln for ln in old if ln.startswith("| ") and ln.split(" | ")[0][2:] in CASES
+            and ln.split(" | ")[0][2:] not in rows] if args.only else []
+    rows = {c: r for c, r in rows.items() if r["wall"]}
+    lines = ["# Assembly builds executed as joint motions", "",
+             f"Machine: {machine()}; {versions('numpy', 'ompl', 'pin')}; load {os.getloadavg()[0]:.1f} at the end "
+             "(the 2 cores shared: absolute times are inflated).",
+             f"Command: `python benchmarks/bench_assembly_build.py --runs {args.runs} --rounds {args.rounds}"
+             + (f" --only {' '.join(cases)}" if args.only else "") + "`"
+             + (" (the other rows as measured before)" if kept else "") + "; each case in a fresh process "
+             "(`trussmp assemble ... --execute --json`), seed 1.", "",
+             "| case | members | robots | status | executions | stands banned | route makespan, s "
+             "| executed makespan, s | checked from files | wall time median (min-max), s | distinct outputs |",
+             "|---|---|---|---|---|---|---|---|---|---|---|", *kept]
+    for c, r in rows.items():
+        miss, _depot, robots = CASES[c]
+        w = spread(r["wall"])
+        bans = "; ".join(f"{a}-{b} {role} {s1}" + (f"->{s2}" if role == "handover" else "")
+                         for a, b, role, s1, s2 in r["avoid"]) or "-"
+        rm, mm = (("-" if v is None else f"{float(v):.1f}") for v in (r["route_makespan"], r["motion_makespan"]))
+        lines.append(f"| {c} | {len(miss)} | {robots} | {r['status']} | {r['rounds']} | {bans} | {rm} | {mm} | "
+                     f"{r['verified']} | "
+                     f"{w['median']:.1f} ({w['min']:.1f}-{w['max']:.1f}) | {len(r['digests'])} of {args.runs} |")
+    lines += ["", "Cases: the paper truss without the struts named, rack at the node named, robots' start nodes:", ""]
+    lines += [f"- `{c}`: without {', '.join(f'{a}-{b}' for a, b in miss)}; rack at node {d}; robots on {rb}"
+              for c, (miss, d, rb) in CASES.items() if c in rows or any(ln.startswith(f"| {c} |") for ln in kept)]
+    fails = [f"- `{c}`: {r['reason']}" for c, r in rows.items() if r["status"] not in ("FOUND", "PARTIAL")]
+    if fails:
+        lines += ["", "Why the others end as they do (the last round's reason):", "", *fails]
+    atomic_write(RESULTS / "assembly_build.md", "\n".join(lines) + "\n")
+    if final:
+        print("\n".join(lines))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=1)
@@ -93,32 +130,8 @@ def main() -> None:
                 if p.returncode == 0:
                     r["digests"].add(_digest(out))
                 print(c, k, r["status"], f"{wall:.1f} s", flush=True)
-    lines = ["# Assembly builds executed as joint motions", "",
-             f"Machine: {machine()}; {versions('numpy', 'ompl', 'pin')}; load {os.getloadavg()[0]:.1f} at the end "
-             "(the 2 cores shared: absolute times are inflated).",
-             f"Command: `python benchmarks/bench_assembly_build.py --runs {args.runs} --rounds {args.rounds}"
-             + (f" --only {' '.join(cases)}" if args.only else "") + "`; each case in a fresh process "
-             "(`trussmp assemble ... --execute --json`), seed 1.", "",
-             "| case | members | robots | status | executions | stands banned | route makespan, s "
-             "| executed makespan, s | checked from files | wall time median (min-max), s | distinct outputs |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for c, r in rows.items():
-        miss, depot, robots = CASES[c]
-        w = spread(r["wall"])
-        bans = "; ".join(f"{a}-{b} {role} {s1}" + (f"->{s2}" if role == "handover" else "")
-                         for a, b, role, s1, s2 in r["avoid"]) or "-"
-        rm, mm = (("-" if v is None else f"{float(v):.1f}") for v in (r["route_makespan"], r["motion_makespan"]))
-        lines.append(f"| {c} | {len(miss)} | {robots} | {r['status']} | {r['rounds']} | {bans} | {rm} | {mm} | "
-                     f"{r['verified']} | "
-                     f"{w['median']:.1f} ({w['min']:.1f}-{w['max']:.1f}) | {len(r['digests'])} of {args.runs} |")
-    lines += ["", "Cases: the paper truss without the struts named, rack at the node named, robots' start nodes:", ""]
-    lines += [f"- `{c}`: without {', '.join(f'{a}-{b}' for a, b in miss)}; rack at node {d}; robots on {rb}"
-              for c, (miss, d, rb) in CASES.items() if c in rows]
-    fails = [f"- `{c}`: {r['reason']}" for c, r in rows.items() if r["status"] not in ("FOUND", "PARTIAL")]
-    if fails:
-        lines += ["", "Why the others end as they do (the last round's reason):", "", *fails]
-    atomic_write(RESULTS / "assembly_build.md", "\n".join(lines) + "\n")
-    print("\n".join(lines))
+                _table(rows, args, cases)
+    _table(rows, args, cases, final=True)
 
 
 if __name__ == "__main__":
