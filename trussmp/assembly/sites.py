@@ -129,10 +129,11 @@ class SiteSearch:
             sc.add_strut(int(u), int(v))
         return sc
 
-    def _stow(self, r: Actor, base: np.ndarray) -> np.ndarray | None:
+    def _stow(self, r: Actor, base: np.ndarray, others: list | None = None) -> np.ndarray | None:
+        """The first stowed pose clear of the truss, every racked member and ``others`` (obstacles)."""
         from ..motion.stow import stow_candidates
 
-        racks = [o for _n, o in self.racked]  # the stowed pose clears every racked member too
+        racks = [o for _n, o in self.racked] + list(others or [])
         for q in stow_candidates(r.robot):
             if self._valid(r.robot, r, base, q, racks):
                 return q

@@ -36,7 +36,7 @@ from .execute import (
 from .member import Member, MemberError, check_holdable
 from .moves import Arrival, plan_walk, plan_walk_from
 from .redock import redock
-from .scenes import Pose, SafetyStop, with_strut
+from .scenes import Pose, SafetyStop, shape_obstacles, with_strut
 from .schedule import leading_moves, schedule
 from .sites import Actor, Life, SiteSearch
 from .stock import AssemblyInputError
@@ -295,13 +295,15 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
                 current = with_strut(current, *life.ends)
             _predict_bases(lives, upfront, current, actors, xyz, rng, o, mission, slots)
             _place_idle(actors, truss, xyz)
+            placed: list = []  # the robots stowed so far: a robot's stowed pose clears theirs
             for a in actors.values():
                 if a.base is None:
                     raise Unsolvable(f"robot {a.name!r}: no base orientation chosen on node {a.node}")
                 a.q_stow = SiteSearch(truss, actors, stands, mission.margin, rng,
-                                      racked=_rack_list(lives, slots))._stow(a, a.base)
+                                      racked=_rack_list(lives, slots))._stow(a, a.base, placed)
                 if a.q_stow is None:
                     raise Unsolvable(f"robot {a.name!r}: no collision-free stowed pose on node {a.node}")
+                placed += shape_obstacles(Pose(a.name, a.robot, a.stance, a.node, a.base, a.q_stow))
             base0 = {n: a.base for n, a in actors.items()}
             depots = {n: racks[n] for n in lives}
             # one seed for every attempt: the motions before the life that failed replay as they were
