@@ -4,7 +4,8 @@ A ``KeyboardInterrupt`` raised while the interpreter runs a finaliser or a callb
 code is printed as "Exception ignored" and lost, so the command would go on (seen once in a
 loaded test run: one SIGINT, a colony run that did not stop within 60 s). The first SIGINT therefore
 also starts a timer: if the process is still alive :data:`GRACE_S` seconds later, it writes the
-usual one line and exits 130 at once. Any exception after a SIGINT is reported as the interruption
+usual one line and exits 130 at once. An exception after a SIGINT that is what the interrupt became (an
+ImportError, or one with a KeyboardInterrupt among its causes) is reported as the interruption
 (:func:`interrupted`). The normal path (the exception unwinds, temporary outputs are
 removed, ``main`` returns 130) takes well under that. No heavy imports here: ``__main__`` installs it
 before the command line module is imported.
