@@ -1,5 +1,6 @@
 """Mission task lists executed: the seed's Sec. 5 as pick -> handover -> install -> release on the paper truss."""
 
+import itertools
 import json
 import shutil
 from pathlib import Path
@@ -213,6 +214,39 @@ def test_straight_stroke_tracks_the_member_along_a_line():
     assert np.abs(off).max() < 1e-3
     assert np.abs(np.cross(P[:, :3, 0], P[-1, :3, 0])).max() < 1e-3
     assert m.seat_error(P[-1], truss.xyz[truss.index(20)], truss.xyz[truss.index(13)]) < 1e-3
+
+
+def test_a_member_still_racked_is_an_obstacle_to_the_seat_pose():
+    """The members picked after this one are still in their rack slots while it is carried (seat, stroke
+    and handover poses are checked against them): a seat pose through one of them is refused (it was
+    taken without it), and every pose given instead clears it."""
+    from trussmp.assembly.member import Member
+    from trussmp.assembly.scenes import member_obstacle, scene_for
+    from trussmp.assembly.sites import Actor, SiteSearch
+    from trussmp.collision import Stance
+    from trussmp.robot import load_robot
+
+    truss = load_truss(models_dir() / "sec5_truss.json")
+    rt = load_robot(models_dir() / "transfer_robot.yaml")
+    actors = {"t": Actor("t", rt, "A", 8)}
+    stands = {"t": truss.xyz[truss.index(8)]}
+    m = Member("m", 0.99144, radius=truss.strut_radius, seat_radius=truss.node_radius)
+    first = next(SiteSearch(truss, actors, stands, 0.005, np.random.default_rng(3)).installs(m, "t", (20, 13)))
+    base, q_seat = first[0], first[1]
+    # a member racked through the arm's middle link at that seat pose
+    L = rt.link_placements(q_seat, "A", base)
+    P = np.eye(4)
+    P[:3, 3] = L[len(L) // 2][:3, 3]
+    rack = member_obstacle(Member("m2", 0.6, radius=0.02, seat_radius=truss.node_radius), P, "rack:m2")
+    assert not scene_for(truss, rt, [rack], 0.005).checker(Stance("A", 8, base)).is_valid(q_seat)
+    s = SiteSearch(truss, actors, stands, 0.005, np.random.default_rng(3), racked=[("m", None), ("m2", rack)])
+    for got in itertools.islice(s.installs(m, "t", (20, 13)), 3):
+        ch = scene_for(truss, rt, [rack], 0.005).checker(Stance("A", 8, got[0]))
+        assert ch.is_valid(got[1]) and ch.is_valid(got[5])
+    # a member picked before this one is gone from the rack: no obstacle then
+    s = SiteSearch(truss, actors, stands, 0.005, np.random.default_rng(3), racked=[("m2", rack), ("m", None)])
+    again = next(s.installs(m, "t", (20, 13)))
+    assert np.allclose(again[1], q_seat)
 
 
 def test_a_first_move_that_waits_for_a_task_that_waits_for_it_is_refused(tmp_path, capsys):

@@ -20,8 +20,9 @@ backwards from the seat (docs/assembly.md, "Task lists"):
 3. **pick**: the picker's grasp is known: the pose solve puts it on the member in the rack.
 
 Every configuration found is checked in the scene it will be used in (the structure, the member
-held, the other robot of a handover; the straight approaches and retreats, 0.1 m, too); the first
-life that passes all is taken. An unsolvable life is a reason (no exception).
+held, the other robot of a handover, the members still in their rack slots -- those picked after
+this one; the straight approaches and retreats, 0.1 m, too); the first life that passes all is taken.
+An unsolvable life is a reason (no exception).
 """
 
 from __future__ import annotations
@@ -139,6 +140,11 @@ class SiteSearch:
                 return q
         return None
 
+    def _later(self, m: Member) -> list:
+        """The racked members still in their slots while ``m`` is carried: those picked after it."""
+        names = [n for n, _o in self.racked]
+        return [o for _n, o in self.racked[names.index(m.name) + 1:]] if m.name in names else []
+
     def _grasp_offsets(self, m: Member, robot: Any, gripper: str) -> list[float]:
         cell = robot.spec.modules[0] if gripper == "A" else robot.spec.modules[-1]
         lim = m.body_half_length() - cell.radius
@@ -180,7 +186,8 @@ class SiteSearch:
             held = HoldingRobot(r.robot, HeldMember(m, g))
         except Exception:
             return
-        if not self._valid(held, r, base, q_seat, []):
+        later = self._later(m)
+        if not self._valid(held, r, base, q_seat, later):
             return
         paths: list[np.ndarray] = []
         if kind == "straight":
@@ -214,11 +221,11 @@ class SiteSearch:
                     paths.append(np.array([q_pre + (q_seat - q_pre) * k / n for k in range(n + 1)]))
         after = with_strut(self.truss, *ends)
         for path in paths:
-            if not all(self._valid(held, r, base, path[k], [], q2=path[k + 1]) for k in range(len(path) - 1)):
+            if not all(self._valid(held, r, base, path[k], later, q2=path[k + 1]) for k in range(len(path) - 1)):
                 continue
             q_away = backed_off(r.robot, r.stance, base, q_seat, APPROACH_M, S[:3, 0])
-            if q_away is None or not self._valid(r.robot, r, base, q_seat, [], q2=q_away) \
-                    or not self._valid(r.robot, r, base, q_away, [], truss=after):
+            if q_away is None or not self._valid(r.robot, r, base, q_seat, later, q2=q_away) \
+                    or not self._valid(r.robot, r, base, q_away, later, truss=after):
                 continue
             yield base, q_seat, g, path, kind, q_away
 
@@ -226,10 +233,11 @@ class SiteSearch:
     def handovers(self, m: Member, giver: str, taker: str, t_base: np.ndarray, g_taker: Grasp):
         rg, rt = self.robots[giver], self.robots[taker]
         held_t = HoldingRobot(rt.robot, HeldMember(m, g_taker))
+        later = self._later(m)
         while self.samples < self.budget:
             self.samples += 1
             q_t = rt.robot.random_q(self.rng)
-            if not self._valid(held_t, rt, t_base, q_t, []):
+            if not self._valid(held_t, rt, t_base, q_t, later):
                 continue
             M = held_t.member_pose(q_t, rt.stance, t_base)
             u = M[:3, 0]
@@ -249,15 +257,16 @@ class SiteSearch:
                     pg = Pose(giver, held_g, rg.stance, rg.node, sol.base, sol.q, m.name)
                     pt = Pose(taker, held_t, rt.stance, rt.node, t_base, q_t, m.name)
                     cell_t = rt.robot.cell_names[0 if rt.free == "A" else -1]
-                    if not (self._valid(rt.robot, rt, t_base, q_t, shape_obstacles(pg, skip_member=True))
-                            and self._valid(held_g, rg, sol.base, sol.q, shape_obstacles(pt, True, (cell_t,)))):
+                    if not (self._valid(rt.robot, rt, t_base, q_t, shape_obstacles(pg, skip_member=True) + later)
+                            and self._valid(held_g, rg, sol.base, sol.q,
+                                            shape_obstacles(pt, True, (cell_t,)) + later)):
                         continue
                     q_tp = backed_off(rt.robot, rt.stance, t_base, q_t, APPROACH_M, u)
                     q_ga = backed_off(rg.robot, rg.stance, sol.base, sol.q, APPROACH_M, u)
                     if q_tp is None or q_ga is None:
                         continue
-                    if not (self._valid(rt.robot, rt, t_base, q_tp, shape_obstacles(pg), q2=None)
-                            and self._valid(rg.robot, rg, sol.base, q_ga, shape_obstacles(pt))):
+                    if not (self._valid(rt.robot, rt, t_base, q_tp, shape_obstacles(pg) + later)
+                            and self._valid(rg.robot, rg, sol.base, q_ga, shape_obstacles(pt) + later)):
                         continue
                     yield Handover(giver, taker, M, sol.q, q_ga, q_t, q_tp, g_g, g_taker), sol.base
 
@@ -267,8 +276,7 @@ class SiteSearch:
         P = depot_pose
         u = P[:3, 0]
         dep = member_obstacle(m, P, "depot member")
-        names = [n for n, _o in self.racked]
-        later = [o for n, o in self.racked[names.index(m.name) + 1:]] if m.name in names else []
+        later = self._later(m)
         if grasp is None:  # the picker installs the member itself: any grasp
             cands = [(off, on_axis(r.robot, r.stance, P[:3, 3] + off * u, u))
                      for off in self._grasp_offsets(m, r.robot, r.free)]
