@@ -118,3 +118,38 @@ def test_the_export_records_the_rack_slots_the_executor_uses(tmp_path):
         assert np.allclose(s["centre_m"], c, atol=1e-6)
         assert s["from_stand_m"] == pytest.approx(np.linalg.norm(c - PAPER.xyz[PAPER.index(7)]), abs=1e-6)
     assert np.linalg.norm(np.subtract(slots[1]["centre_m"], slots[0]["centre_m"])) == pytest.approx(sp, abs=1e-6)
+
+
+def test_idle_robots_are_re_docked_together_when_no_single_re_docking_solves_the_life(monkeypatch):
+    """Installer and relay whose fixed bases exclude each other's solution: each alone fails, so the first is
+    re-docked with the second's base left free, then the second with the first's new base fixed; every
+    walk played is on the record, also when the joint attempt fails half-way."""
+    from types import SimpleNamespace
+
+    from trussmp.assembly import redock as rd
+
+    def run(ok_second: bool):
+        calls: list[tuple[str, tuple[str, ...]]] = []
+        done: list[str] = []
+
+        def one(ex, r, free, name, life, rack_pose, search, reach, why):
+            calls.append((r, free))
+            if (not free and not done) or (done and not ok_second):
+                why.append(f"robot {r!r}: nothing")
+                return None
+            done.append(r)
+            return f"life after {r}", "gen", {"event": "redock", "robot": r}
+
+        monkeypatch.setattr(rd, "_redock_one", one)
+        ex = SimpleNamespace(actors={}, holding={"r1": None, "r2": None, "r3": "m9"}, events=[])
+        life = SimpleNamespace(installer="r1", handovers=[("r2", "r1"), ("r3", "r2")], picker="r3")
+        return rd.redock(ex, "m1", life, np.eye(4), lambda: None, (0.5, 1.5)), calls, ex.events
+
+    got, calls, events = run(True)
+    # r3 holds a member: never re-docked; r1 and r2 alone, then together
+    assert calls == [("r1", ()), ("r2", ()), ("r1", ("r2",)), ("r2", ())]
+    assert got == ("life after r2", "gen", [{"event": "redock", "robot": "r1"}, {"event": "redock", "robot": "r2"}])
+    assert events == []  # the caller records the events of a success
+    got, calls, events = run(False)
+    assert isinstance(got, str) and got.startswith("no re-docking of 'r1', 'r2' solves it (together: 'r2' after 1")
+    assert events == [{"event": "redock", "robot": "r1"}]  # the walk r1 played stays on the record

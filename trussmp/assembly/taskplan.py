@@ -412,9 +412,9 @@ def _solve_now(name: str, life: Any, ex: Executor, actors: dict[str, Actor], gen
         got = redock(ex, name, life, slots[name], fresh_search, mission.reach)
         if isinstance(got, str):
             raise Unsolvable(f"{exc}; {got}", exc.where or failed.get(name)) from None
-        solved[name], _gen, event = got  # not kept: a retry re-docks from where the robots then are
+        solved[name], _gen, events = got  # not kept: a retry re-docks from where the robots then are
         gens.pop(name, None)
-        ex.events.append(event)
+        ex.events.extend(events)
     after[name] = {n: a.base for n, a in actors.items()}
 
 
