@@ -28,8 +28,9 @@ import numpy as np
 from _common import RESULTS, atomic_write, machine, versions
 
 import trussmp as tm
-from trussmp.assembly.execute import TaskOptions, _depot_pose
+from trussmp.assembly.execute import TaskOptions
 from trussmp.assembly.member import Grasp, Member
+from trussmp.assembly.rack import _depot_pose
 from trussmp.assembly.sites import Actor, SiteSearch
 from trussmp.geometry import rot_z_to
 from trussmp.motion.grips import start_candidates

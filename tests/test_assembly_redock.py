@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import trussmp as tm
-from trussmp.assembly.execute import RACK_SLOT_AXIS, _depot_pose, rack_poses, rack_spacing, slot_offset
 from trussmp.assembly.member import Member
+from trussmp.assembly.rack import RACK_SLOT_AXIS, _depot_pose, rack_poses, rack_spacing, slot_clear, slot_offset
 from trussmp.assembly.schedule import MemberLife, schedule
 from trussmp.assembly.tasks import parse_tasks
 
@@ -34,6 +34,50 @@ def test_rack_slots_lie_side_by_side_centre_out():
     assert np.allclose(P["x"], _depot_pose(PAPER, 6, (0.0, 0.0, 0.3)))  # another depot: its own slot 0
     # two neighbouring tubes leave a gripper's jaws room between them
     assert np.linalg.norm(P["m1"][:3, 3] - P["m0"][:3, 3]) - 2 * 0.015 >= 2 * (0.045 + 0.005) - 1e-12
+
+
+def test_rack_places_that_would_cross_a_strut_are_skipped():
+    """At the paper truss's node 6 the places +-2 spacings out lie 28 mm from the axes of struts 6-17 and 6-18
+    (less than a member's and a strut's radii together): six racked members take places 0, +1, -1 and then
+    the next clear ones, and every racked tube is clear of every strut and ball head by an FCL test of its
+    own (not the layout's distance code)."""
+    import fcl
+
+    sp = rack_spacing(PAPER.strut_radius, 0.045, 0.005)
+    m = Member("m", 0.99144, radius=PAPER.strut_radius, seat_radius=PAPER.node_radius)
+    lives = {f"m{k}": MemberLife(m, 6, "r1") for k in range(6)}
+    P = rack_poses(lives, PAPER, (0.0, 0.0, 0.3), sp)
+    blocked = [_depot_pose(PAPER, 6, (0.0, 0.0, 0.3), k, sp) for k in (3, 4)]  # places +2, -2
+    assert not any(slot_clear(PAPER, B, m.body_half_length(), sp) for B in blocked)
+    for k in range(3):
+        assert np.allclose(P[f"m{k}"], _depot_pose(PAPER, 6, (0.0, 0.0, 0.3), k, sp))
+    centres = [P[f"m{k}"][:3, 3] for k in range(6)]
+    assert len({tuple(np.round(c, 9)) for c in centres}) == 6
+    assert all(not np.allclose(c, B[:3, 3]) for c in centres for B in blocked)
+
+    def tube(T, half, r):
+        R = np.column_stack([T[:3, 1], T[:3, 2], T[:3, 0]])  # fcl cylinders run along their z
+        return fcl.CollisionObject(fcl.Cylinder(r, 2 * half), fcl.Transform(R, T[:3, 3]))
+
+    def strut(a, b, r):
+        d = b - a
+        z = d / np.linalg.norm(d)
+        x = np.cross(z, [1.0, 0, 0] if abs(z[0]) < 0.9 else [0, 1.0, 0])
+        x /= np.linalg.norm(x)
+        return fcl.CollisionObject(fcl.Cylinder(r, float(np.linalg.norm(d))),
+                                   fcl.Transform(np.column_stack([x, np.cross(z, x), z]), 0.5 * (a + b)))
+
+    xyz = {int(n): PAPER.xyz[i] for i, n in enumerate(PAPER.node_ids.tolist())}
+    scene = [strut(xyz[u], xyz[v], PAPER.strut_radius) for u, v in PAPER.struts.tolist()]
+    scene += [fcl.CollisionObject(fcl.Sphere(PAPER.node_radius), fcl.Transform(p)) for p in xyz.values()]
+    for k in range(6):
+        o = tube(P[f"m{k}"], m.body_half_length(), m.radius)
+        for s in scene:
+            res = fcl.DistanceResult()
+            assert fcl.distance(o, s, fcl.DistanceRequest(), res) > 0.0, f"m{k} touches the truss"
+    # a blocked place's tube does meet strut 6-17 or 6-18: the test above can fail
+    o = tube(blocked[0], m.body_half_length(), m.radius)
+    assert min(fcl.distance(o, s, fcl.DistanceRequest(), fcl.DistanceResult()) for s in scene) <= 0.0
 
 
 def _lists(raw: dict[str, list[dict]]) -> dict[str, tuple]:
@@ -153,3 +197,15 @@ def test_idle_robots_are_re_docked_together_when_no_single_re_docking_solves_the
     got, calls, events = run(False)
     assert isinstance(got, str) and got.startswith("no re-docking of 'r1', 'r2' solves it (together: 'r2' after 1")
     assert events == [{"event": "redock", "robot": "r1"}]  # the walk r1 played stays on the record
+
+
+def test_a_rack_without_a_clear_place_left_is_refused_by_name(monkeypatch):
+    from trussmp.assembly import rack
+    from trussmp.assembly.stock import AssemblyInputError
+
+    monkeypatch.setattr(rack, "MAX_PLACES", 4)  # places 0, +1, -1 clear, +2 crosses strut 6-17
+    m = Member("m", 0.99144, radius=PAPER.strut_radius, seat_radius=PAPER.node_radius)
+    lives = {f"m{k}": MemberLife(m, 6, "r1") for k in range(4)}
+    with pytest.raises(AssemblyInputError, match=r"^rack at node 6: no place clear of the truss for member m "
+                                                 r"within 4 places$"):
+        rack_poses(lives, PAPER, (0.0, 0.0, 0.3), rack_spacing(PAPER.strut_radius, 0.045, 0.005))

@@ -32,8 +32,9 @@ import numpy as np
 
 from ..motion.swing import SwingOptions, ompl_seeded
 from ..truss import Truss
-from .member import Depot, MemberError, check_handover
+from .member import MemberError, check_handover
 from .payload import HeldMember, HoldingRobot
+from .rack import RACK_SLOT_AXIS, rack_poses, rack_spacing, slot_offset  # re-exported
 from .scenes import Motion, Pose, member_obstacle, plan_motion, scene_for, shape_obstacles, with_strut
 from .schedule import MemberLife, Step
 from .sites import Actor, Life, SiteSearch
@@ -184,44 +185,6 @@ class TaskRun:
                     out[n]["base"].append(np.repeat(c[3][None], k, 0))
         return np.concatenate(ts), {n: {"q": np.concatenate(d["q"]), "stance": d["stance"], "node": d["node"],
                                         "base": np.concatenate(d["base"])} for n, d in out.items()}
-
-
-#: a rack holds its members side by side, centre out: slot k's centre is slot 0's (the rack pose) + j x the slot
-#: spacing along this world direction (horizontal, across the racked member's axis, world x; -y: from a rack at
-#: the paper truss's node 4 over the truss rather than away from it), j = 0, +1, -1,
-#: +2, -2, ... for k = 0, 1, 2, 3, 4, ... (:func:`slot_offset`)
-RACK_SLOT_AXIS = (0.0, -1.0, 0.0)
-
-
-def slot_offset(k: int) -> int:
-    """Rack slot ``k``'s place in spacings from the rack pose, centre out: 0, 1, -1, 2, -2, ..."""
-    return (k + 1) // 2 if k % 2 else -(k // 2)
-
-
-def rack_spacing(member_radius: float, jaw_radius: float, margin: float) -> float:
-    """Centre to centre distance of two rack slots: a closing gripper's jaws (``jaw_radius``, the grab cell's)
-    round a member fit between it and its neighbour, each with the collision margin to spare."""
-    return 2.0 * (member_radius + jaw_radius + margin)
-
-
-def _depot_pose(truss: Truss, node: int, offset: tuple[float, float, float], slot: int = 0,
-                spacing: float = 0.0) -> np.ndarray:
-    P = Depot(f"rack_{node}", node=node, offset=offset).member_pose(truss)
-    P[:3, 3] += slot_offset(slot) * spacing * np.asarray(RACK_SLOT_AXIS, float)
-    return P
-
-
-def rack_poses(lives: dict[str, Any], truss: Truss, offset: tuple[float, float, float], spacing: float
-               ) -> dict[str, np.ndarray]:
-    """Each member's pose in its rack: the members of one depot in their lives' order (the order they are
-    picked), the k-th in slot k (:data:`RACK_SLOT_AXIS`)."""
-    count: dict[int, int] = {}
-    out = {}
-    for name, lf in lives.items():
-        k = count.get(lf.depot, 0)
-        count[lf.depot] = k + 1
-        out[name] = _depot_pose(truss, lf.depot, offset, k, spacing)
-    return out
 
 
 def _reach(robot: Any) -> float:

@@ -187,19 +187,26 @@ def rack_slots(doc: dict[str, Any], truss: Any, problem: Any,
     import numpy as np
 
     from ..robot import load_robot
-    from .execute import TaskOptions, _depot_pose, rack_spacing
+    from .execute import TaskOptions
+    from .member import Member
+    from .rack import rack_layout, rack_spacing
 
     robot = load_robot(problem.robot)
     jaw = max(float(c.radius) for c in (robot.spec.modules[0], robot.spec.modules[-1]))
     spacing = rack_spacing(truss.strut_radius, jaw, MISSION_MARGIN)
     picks = [(r["name"], i, t) for r in doc["robots"] for i, t in enumerate(r["tasks"]) if "pick" in t]
-    count: dict[int, int] = {}
+    order = list(_pick_order(doc, picks, truss, robot.spec))
+    off = TaskOptions().depot_offset if rack_offset is None else rack_offset
+    places: dict[tuple[str, int], tuple[int, Any]] = {}
+    for d in sorted({int(t["depot"]) for _n, _i, t in order}):
+        mine = [(n, i, t) for n, i, t in order if int(t["depot"]) == d]
+        got = rack_layout(truss, d, off, spacing, [Member("m", float(t["pick"]), radius=truss.strut_radius,
+                                                          seat_radius=truss.node_radius) for _n, _i, t in mine])
+        places |= {(n, i): jp for (n, i, _t), jp in zip(mine, got)}  # as the executor racks them
     out = []
-    for name, i, t in _pick_order(doc, picks, truss, robot.spec):
-        k = count.get(t["depot"], 0)
-        count[t["depot"]] = k + 1
-        off = TaskOptions().depot_offset if rack_offset is None else rack_offset
-        c = _depot_pose(truss, t["depot"], off, k, spacing)[:3, 3]  # as the executor racks it
+    for name, i, t in order:
+        k, P = places[(name, i)]
+        c = P[:3, 3]
         stand = truss.xyz[truss.index(_stand(doc, name, i))]
         out.append({"robot": name, "task": i, "depot": t["depot"], "slot": k,
                     "centre_m": [round(float(x), 6) for x in c],

@@ -3,7 +3,7 @@
 A biped steps by docking one gripper and swinging the other, so a gripper that holds a member
 cannot step. A member therefore travels from the rack to its seat along a chain of robots
 standing still: the *picker* stands docked on a ball head within ``pick_m`` of the racked member's
-centre (the depot node's centre + the rack offset, as :func:`trussmp.assembly.execute._depot_pose`
+centre (the depot node's centre + the rack offset, as :func:`trussmp.assembly.rack._depot_pose`
 places it), each later robot stands within ``handover_m`` of the one before it (node centre to
 node centre), and the last one, the *installer*, stands within the reach of both ends of the
 member (the stand rule of every install). A chain of one robot picks and installs from one stand.

@@ -120,9 +120,9 @@ def plan_motion(scene: Scene, pose: Pose, q_goal: np.ndarray, kind: str, options
     if not res.ok:
         ends = ""
         if not (straight or path is not None):  # say whether the ends themselves are free
-            goal = "free" if checker.is_valid(q_goal) else "in collision: " + "; ".join(
-                map(str, checker.report(q_goal)[:2]))
-            ends = f"; start {'free' if checker.is_valid(pose.q) else 'in collision'}, goal {goal}"
+            start, goal = ("free" if checker.is_valid(q) else "in collision: " + "; ".join(
+                map(str, checker.report(q)[:2])) for q in (pose.q, q_goal))
+            ends = f"; start {start}, goal {goal}"
         return None, (res.message or "no path") + ends
     t, q = time_parameterise(res.path, r.max_velocity * 0.99, r.max_acceleration * 0.99, 0.0, MAX_STEP, "quintic")
     return Motion(pose.name, kind, res.path, t, q, res.method, res.checks), ""

@@ -76,7 +76,7 @@ def _first_sites(lives: dict[str, Any], truss: Truss, actors: dict[str, Actor], 
 
 def _racked(lives: dict[str, Any], truss: Truss, actors: dict[str, Actor], o: TaskOptions, mission: Any
             ) -> dict[str, np.ndarray]:
-    """Every member's rack slot pose (:func:`~trussmp.assembly.execute.rack_poses`), the slots spaced for the
+    """Every member's rack slot pose (:func:`~trussmp.assembly.rack.rack_poses`), the slots spaced for the
     widest jaws of the team's grippers."""
     jaw = max(float(c.radius) for a in actors.values() for c in (a.robot.spec.modules[0], a.robot.spec.modules[-1]))
     radius = max((lf.member.radius for lf in lives.values()), default=truss.strut_radius)
