@@ -89,7 +89,11 @@ def _table(rows: dict[str, dict], args: argparse.Namespace, cases: list[str], fi
     lines += ["", "Cases: the paper truss without the struts named, rack at the node named, robots' start nodes:", ""]
     lines += [f"- `{c}`: without {', '.join(f'{a}-{b}' for a, b in miss)}; rack at node {d}; robots on {rb}"
               for c, (miss, d, rb) in CASES.items() if c in rows or any(ln.startswith(f"| {c} |") for ln in kept)]
-    fails = [f"- `{c}`: {r['reason']}" for c, r in rows.items() if r["status"] not in ("FOUND", "PARTIAL")]
+    kept_cases = {ln.split(" | ")[0][2:] for ln in kept}
+    start = old.index("Why the others end as they do (the last round's reason):") if kept_cases and \
+        "Why the others end as they do (the last round's reason):" in old else len(old)
+    fails = [ln for ln in old[start + 1:] if ln.startswith("- `") and ln[3:].split("`")[0] in kept_cases]
+    fails += [f"- `{c}`: {r['reason']}" for c, r in rows.items() if r["status"] not in ("FOUND", "PARTIAL")]
     if fails:
         lines += ["", "Why the others end as they do (the last round's reason):", "", *fails]
     atomic_write(RESULTS / "assembly_build.md", "\n".join(lines) + "\n")

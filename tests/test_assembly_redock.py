@@ -80,6 +80,46 @@ def test_rack_places_that_would_cross_a_strut_are_skipped():
     assert min(fcl.distance(o, s, fcl.DistanceRequest(), fcl.DistanceResult()) for s in scene) <= 0.0
 
 
+def test_segment_distances_agree_with_dense_sampling():
+    """General, parallel and point-like segments: the closed form against 2001 x 2001 samples."""
+    from trussmp.assembly.rack import _segment_distances
+
+    rng = np.random.default_rng(7)
+    for case in range(200):
+        p, q = rng.normal(size=3), rng.normal(size=3)
+        A, B = rng.normal(size=(3, 3)), rng.normal(size=(3, 3))
+        B[1] = A[1] + (q - p) * rng.uniform(-2, 2)  # parallel to p-q
+        B[2] = A[2]  # a point
+        if case % 10 == 0:
+            q = p.copy()  # the first segment a point too
+        d = _segment_distances(p, q, A, B)
+        s = np.linspace(0.0, 1.0, 2001)[:, None]
+        P = p + s * (q - p)
+        for i in range(3):
+            Q = A[i] + s * (B[i] - A[i])
+            ref = float(np.min(np.linalg.norm(P[:, None] - Q[None], axis=2)))
+            assert ref - 1e-3 <= d[i] <= ref + 1e-9, (case, i, d[i], ref)
+
+
+def test_a_rack_place_a_planned_strut_will_cross_is_skipped():
+    """Without strut 6-17 the place +2 of the rack at node 6 is clear of the truss, but 6-17 is to be installed
+    through it: a life installing 6-17 keeps its rack's members out of that place."""
+    from trussmp.truss import Truss
+
+    keep = [e for e in PAPER.struts.tolist() if sorted(e) != [6, 17]]
+    start = Truss(PAPER.node_ids, PAPER.xyz, np.array(keep), node_radius=PAPER.node_radius,
+                  strut_radius=PAPER.strut_radius)
+    sp = rack_spacing(PAPER.strut_radius, 0.045, 0.005)
+    m = Member("m", 0.99144, radius=PAPER.strut_radius, seat_radius=PAPER.node_radius)
+    plus2 = _depot_pose(start, 6, (0.0, 0.0, 0.3), 3, sp)
+    assert slot_clear(start, plus2, m.body_half_length(), sp)
+    assert not slot_clear(start, plus2, m.body_half_length(), sp, ((6, 17),))
+    lives = {f"m{k}": MemberLife(m, 6, "r1") for k in range(4)}
+    assert np.allclose(rack_poses(lives, start, (0.0, 0.0, 0.3), sp)["m3"], plus2)
+    lives["m0"].ends = (17, 6)
+    assert not np.allclose(rack_poses(lives, start, (0.0, 0.0, 0.3), sp)["m3"], plus2)
+
+
 def _lists(raw: dict[str, list[dict]]) -> dict[str, tuple]:
     return {r: parse_tasks(ts, f"robots.{r}") for r, ts in raw.items()}
 
@@ -172,9 +212,12 @@ def test_idle_robots_are_re_docked_together_when_no_single_re_docking_solves_the
 
     from trussmp.assembly import redock as rd
 
-    def run(ok_second: bool):
+    def run(ok_second: bool, solves_as_they_stand: bool = False):
         calls: list[tuple[str, tuple[str, ...]]] = []
         done: list[str] = []
+        # after a joint re-docking the life is tried with the later robots as they stand
+        monkeypatch.setattr(rd, "lives_of", lambda search, life, actors, rack: "as they stand")
+        monkeypatch.setattr(rd, "_first", lambda gen: "life as they stand" if solves_as_they_stand else None)
 
         def one(ex, r, free, name, life, rack_pose, search, reach, why):
             calls.append((r, free))
@@ -195,8 +238,13 @@ def test_idle_robots_are_re_docked_together_when_no_single_re_docking_solves_the
     assert got == ("life after r2", "gen", [{"event": "redock", "robot": "r1"}, {"event": "redock", "robot": "r2"}])
     assert events == []  # the caller records the events of a success
     got, calls, events = run(False)
-    assert isinstance(got, str) and got.startswith("no re-docking of 'r1', 'r2' solves it (together: 'r2' after 1")
-    assert events == [{"event": "redock", "robot": "r1"}]  # the walk r1 played stays on the record
+    assert isinstance(got, str)
+    assert got == ("no re-docking of 'r1', 'r2' solves it (together: 'r2' after 1 re-docking(s): robot 'r2': "
+                   "nothing; robot 'r1': nothing)")  # the joint attempt's reason, then the first alone
+    assert events == [{"event": "redock", "robot": "r1"}]  # the walk r1 played stays in the executor's record
+    got, calls, events = run(True, solves_as_they_stand=True)
+    assert calls == [("r1", ()), ("r2", ()), ("r1", ("r2",))]  # r2 need not walk
+    assert got == ("life as they stand", "as they stand", [{"event": "redock", "robot": "r1"}])
 
 
 def test_a_rack_without_a_clear_place_left_is_refused_by_name(monkeypatch):

@@ -240,7 +240,9 @@ def test_a_member_still_racked_is_an_obstacle_to_the_seat_pose():
     rack = member_obstacle(Member("m2", 0.6, radius=0.02, seat_radius=truss.node_radius), P, "rack:m2")
     assert not scene_for(truss, rt, [rack], 0.005).checker(Stance("A", 8, base)).is_valid(q_seat)
     s = SiteSearch(truss, actors, stands, 0.005, np.random.default_rng(3), racked=[("m", None), ("m2", rack)])
-    for got in itertools.islice(s.installs(m, "t", (20, 13)), 3):
+    given = list(itertools.islice(s.installs(m, "t", (20, 13)), 3))
+    assert given and not any(np.allclose(g[1], q_seat) for g in given)
+    for got in given:
         ch = scene_for(truss, rt, [rack], 0.005).checker(Stance("A", 8, got[0]))
         assert ch.is_valid(got[1]) and ch.is_valid(got[5])
     # a member picked before this one is gone from the rack: no obstacle then

@@ -198,10 +198,13 @@ def rack_slots(doc: dict[str, Any], truss: Any, problem: Any,
     order = list(_pick_order(doc, picks, truss, robot.spec))
     off = TaskOptions().depot_offset if rack_offset is None else rack_offset
     places: dict[tuple[str, int], tuple[int, Any]] = {}
+    planned = tuple(sorted({(min(int(x) for x in t["install"]), max(int(x) for x in t["install"]))
+                            for r in doc["robots"] for t in r["tasks"] if "install" in t}))
     for d in sorted({int(t["depot"]) for _n, _i, t in order}):
         mine = [(n, i, t) for n, i, t in order if int(t["depot"]) == d]
-        got = rack_layout(truss, d, off, spacing, [Member("m", float(t["pick"]), radius=truss.strut_radius,
-                                                          seat_radius=truss.node_radius) for _n, _i, t in mine])
+        members = [Member("m", float(t["pick"]), radius=truss.strut_radius, seat_radius=truss.node_radius)
+                   for _n, _i, t in mine]
+        got = rack_layout(truss, d, off, spacing, members, planned)
         places |= {(n, i): jp for (n, i, _t), jp in zip(mine, got)}  # as the executor racks them
     out = []
     for name, i, t in order:

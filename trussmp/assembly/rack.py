@@ -7,7 +7,8 @@ picked, skipping any place where the racked tube would come closer to a strut or
 gripper's jaws need (:func:`slot_clear`): a rack beside the struts that leave the depot node would
 otherwise put its outer members through them (the paper truss's node 6: places +-2 lie 28 mm from the
 axes of struts 6-17 and 6-18, less than the two radii). The executor, the export's ``rack_slots`` and
-the check from the files all read the poses from here.
+the assembly planner's export (``rack_slots``) compute the places here; the executed mission records
+each member's place (``lives.<member>.rack_pose`` of mission.json), which the check from the files reads.
 """
 
 from __future__ import annotations
@@ -55,6 +56,8 @@ def _segment_distances(p: np.ndarray, q: np.ndarray, A: np.ndarray, B: np.ndarra
     den = a * e - b * b
     with np.errstate(divide="ignore", invalid="ignore"):
         s = np.where(den > 1e-12, np.clip((b * f - c * e) / den, 0.0, 1.0), 0.0)
+        # a point-like second segment: the point of p-q nearest it
+        s = np.where(e <= 1e-12, np.clip(-c / a, 0.0, 1.0) if a > 1e-12 else 0.0, s)
         t = np.where(e > 1e-12, (b * s + f) / e, 0.0)
     # t outside [0, 1]: clamp it and recompute s for that end
     t2 = np.clip(t, 0.0, 1.0)
@@ -64,17 +67,21 @@ def _segment_distances(p: np.ndarray, q: np.ndarray, A: np.ndarray, B: np.ndarra
     return np.linalg.norm(P - Q, axis=1)
 
 
-def slot_clear(truss: Truss, pose: np.ndarray, half_length: float, spacing: float) -> bool:
+def slot_clear(truss: Truss, pose: np.ndarray, half_length: float, spacing: float,
+               planned: tuple[tuple[int, int], ...] = ()) -> bool:
     """Whether a member tube (axis along the pose's x, ``half_length`` either side of its centre) racked at
     ``pose`` leaves every strut and ball head of ``truss`` the room a neighbouring slot's member would:
     axis to axis at least half the spacing + the strut radius, axis to ball centre at least half the
-    spacing + the ball radius (the spacing holds the member's radius: :func:`rack_spacing`)."""
+    spacing + the ball radius (the spacing holds the member's radius: :func:`rack_spacing`). ``planned``:
+    struts (node pairs) still to be installed, held to the same room."""
     c, x = pose[:3, 3], pose[:3, 0]
     p, q = c - half_length * x, c + half_length * x
     room = 0.5 * spacing
-    if len(truss.struts):
-        idx = np.searchsorted(truss.node_ids, truss.struts) if np.all(np.diff(truss.node_ids) > 0) else \
-            np.vectorize(truss.index)(truss.struts)
+    have = set(truss.node_ids.tolist())  # a planned strut to a ball head not yet there: held to its ends known
+    pairs = [(int(u), int(v)) for u, v in truss.struts.tolist()] + [
+        (int(u), int(v)) for u, v in planned if u in have and v in have]
+    if pairs:
+        idx = np.array([[truss.index(u), truss.index(v)] for u, v in pairs])
         A, B = truss.xyz[idx[:, 0]], truss.xyz[idx[:, 1]]
         if float(_segment_distances(p, q, A, B).min()) < room + truss.strut_radius:
             return False
@@ -84,9 +91,10 @@ def slot_clear(truss: Truss, pose: np.ndarray, half_length: float, spacing: floa
 
 
 def rack_layout(truss: Truss, node: int, offset: tuple[float, float, float], spacing: float,
-                members: list[Any]) -> list[tuple[int, np.ndarray]]:
+                members: list[Any], planned: tuple[tuple[int, int], ...] = ()) -> list[tuple[int, np.ndarray]]:
     """(place index, pose) of each of ``members`` (in pick order) in the rack at ``node``: each takes the
-    next candidate place whose tube is clear of the truss (:func:`slot_clear`). A rack with no clear
+    next candidate place whose tube is clear of the truss and of the ``planned`` struts (node pairs still to
+    be installed: a member racked where one will go would block its seat) (:func:`slot_clear`). A rack with no clear
     place left within :data:`MAX_PLACES` raises AssemblyInputError naming the node and the member."""
     out: list[tuple[int, np.ndarray]] = []
     j = 0
@@ -97,7 +105,7 @@ def rack_layout(truss: Truss, node: int, offset: tuple[float, float, float], spa
                                  f"{str(getattr(m, 'name', m))[:40]} within {MAX_PLACES} places")
             P = _depot_pose(truss, node, offset, j, spacing)
             j += 1
-            if slot_clear(truss, P, m.body_half_length(), spacing):
+            if slot_clear(truss, P, m.body_half_length(), spacing, planned):
                 out.append((j - 1, P))
                 break
     return out
@@ -106,13 +114,15 @@ def rack_layout(truss: Truss, node: int, offset: tuple[float, float, float], spa
 def rack_poses(lives: dict[str, Any], truss: Truss, offset: tuple[float, float, float], spacing: float
                ) -> dict[str, np.ndarray]:
     """Each member's pose in its rack: the members of one depot in their lives' order (the order they are
-    picked), each in the next place clear of the truss (:func:`rack_layout`)."""
+    picked), each in the next place clear of the truss and of the struts the lives install (:func:`rack_layout`)."""
     by_depot: dict[int, list[str]] = {}
     for name, lf in lives.items():
         by_depot.setdefault(int(lf.depot), []).append(name)
+    planned = tuple(sorted({(min(lf.ends), max(lf.ends)) for lf in lives.values() if getattr(lf, "ends", None)}))
     out = {}
     for node, names in by_depot.items():
-        for name, (_j, P) in zip(names, rack_layout(truss, node, offset, spacing, [lives[n].member for n in names])):
+        for name, (_j, P) in zip(names, rack_layout(truss, node, offset, spacing, [lives[n].member for n in names],
+                                                    planned)):
             out[name] = P
     return {n: out[n] for n in lives}
 

@@ -16,7 +16,8 @@ The first that passes is kept; the walk is a step of the executed run (an event 
 Robots are tried one at a time (the others keep their bases); when no single re-docking solves the
 life (two idle robots whose fixed bases exclude each other's: the installer's seat needs the relay
 re-docked and the relay's pick needs the installer re-docked), they are re-docked together: the
-first with the later ones' bases left free in its solve, each next with the earlier ones fixed.
+first with the later ones' bases left free in its solve, each next with the earlier ones fixed; after
+each re-docking the life is tried with the later robots as they stand (no walk if it solves).
 """
 
 from __future__ import annotations
@@ -53,8 +54,8 @@ def redock(ex: Executor, name: str, life: Any, rack_pose: np.ndarray, search: Ca
     """Re-dock robots of ``life`` (robots holding nothing, the installer first) so that the life solves.
 
     One robot at a time first (the others keep their bases); when no single robot's re-docking
-    solves it, all of them together: the life solved with every idle robot's base free, then each
-    re-docked in turn while the later ones stay free, the last with every other base fixed.
+    solves it, all of them together: each re-docked in turn while the later ones' bases stay free in
+    its solve, and after each the life tried with the later ones as they stand (done if it solves).
     ``search()`` makes a site search over the structure as it is now. Returns the solved life, its
     generator (for later candidates) and the event records, the walks already played by ``ex``; or
     the reason none was found."""
@@ -67,16 +68,22 @@ def redock(ex: Executor, name: str, life: Any, rack_pose: np.ndarray, search: Ca
             return got[0], got[1], [got[2]]
     if len(robots) >= 2:
         events: list[dict[str, Any]] = []
+        alone = len(why)
         for i, r in enumerate(robots):
             got = _redock_one(ex, r, tuple(robots[i + 1:]), name, life, rack_pose, search, reach, why)
             if got is None:
-                why.insert(0, f"together: {r!r} after {len(events)} re-docking(s)")
-                ex.events.extend(events)  # the walks already played stay on the record
+                joint = "; ".join(why[alone:])  # the joint attempt's reasons first, then the first alone
+                why[:] = [f"together: {r!r} after {len(events)} re-docking(s): {joint[:300]}", *why[:1]]
+                ex.events.extend(events)  # the executor's record holds every walk it played
                 break
             events.append(got[2])
             if i == len(robots) - 1:
                 return got[0], got[1], events
-    tail = "; ".join(w[:240] for w in why[:2])
+            gen = lives_of(search(), life, ex.actors, rack_pose)  # the later robots as they stand may do
+            now = _first(gen)
+            if now is not None:
+                return now, gen, events
+    tail = "; ".join(w[:320] for w in why[:2])
     return f"no re-docking of {', '.join(map(repr, robots)) or 'a robot holding nothing'} solves it ({tail})"
 
 
@@ -94,11 +101,13 @@ def _redock_one(ex: Executor, r: str, free: tuple[str, ...], name: str, life: An
         a.base = base
         for f in free:
             actors[f].base = None
-        gen = lives_of(search(), life, actors, rack_pose)
-        got = _first(gen)
-        wanted = None if got is None or a.base is None else np.asarray(a.base)[:3, 2].copy()
-        for n, b in keep.items():
-            actors[n].base = b
+        try:
+            gen = lives_of(search(), life, actors, rack_pose)
+            got = _first(gen)
+            wanted = None if got is None or a.base is None else np.asarray(a.base)[:3, 2].copy()
+        finally:  # the trial bases never outlive the trial
+            for n, b in keep.items():
+                actors[n].base = b
         return (got, gen) if base is not None else (got, wanted)
 
     free_life, want = solve(None)  # the life with this robot's base free: the approach it wants on its stand
