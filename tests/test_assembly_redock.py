@@ -80,6 +80,32 @@ def test_rack_places_that_would_cross_a_strut_are_skipped():
     assert min(fcl.distance(o, s, fcl.DistanceRequest(), fcl.DistanceResult()) for s in scene) <= 0.0
 
 
+def test_a_rack_of_a_whole_build_stacks_rows_within_reach_of_the_depot():
+    """The paper truss's 55 struts racked at node 6 with every one of them planned: a row of 17 places
+    has too few clear of them, so further rows stack along z; every member gets a place of its own, clear
+    of the truss and the planned struts, within 1.3 m of the depot's ball head; the first row's places
+    are the single row's (small builds rack as before)."""
+    from trussmp.assembly.rack import RACK_LAYER_AXIS, ROW_PLACES, rack_layout
+
+    sp = rack_spacing(PAPER.strut_radius, 0.045, 0.005)
+    m = Member("m", 0.99144, radius=PAPER.strut_radius, seat_radius=PAPER.node_radius)
+    planned = tuple((int(u), int(v)) for u, v in PAPER.struts.tolist())
+    got = rack_layout(PAPER, 6, (0.0, 0.0, 0.3), sp, [m] * 55, planned)
+    centres = np.array([P[:3, 3] for _k, P in got])
+    assert len({tuple(np.round(c, 9)) for c in centres}) == 55
+    assert all(slot_clear(PAPER, P, m.body_half_length(), sp, planned) for _k, P in got)
+    assert float(np.linalg.norm(centres - PAPER.xyz[PAPER.index(6)], axis=1).max()) <= 1.3
+    assert max(k for k, _P in got) >= ROW_PLACES  # more than one row was needed
+    base = _depot_pose(PAPER, 6, (0.0, 0.0, 0.3))
+    for k in range(ROW_PLACES):
+        assert np.allclose(_depot_pose(PAPER, 6, (0.0, 0.0, 0.3), k, sp)[:3, 3],
+                           base[:3, 3] + slot_offset(k) * sp * np.asarray(RACK_SLOT_AXIS))
+    for k in (ROW_PLACES, 2 * ROW_PLACES + 1):  # rows +1 and -1, places 0 and +1
+        i, j = slot_offset(k // ROW_PLACES), slot_offset(k % ROW_PLACES)
+        assert np.allclose(_depot_pose(PAPER, 6, (0.0, 0.0, 0.3), k, sp)[:3, 3],
+                           base[:3, 3] + sp * (j * np.asarray(RACK_SLOT_AXIS) + i * np.asarray(RACK_LAYER_AXIS)))
+
+
 def test_segment_distances_agree_with_dense_sampling():
     """General, parallel and point-like segments: the closed form against 2001 x 2001 samples."""
     from trussmp.assembly.rack import _segment_distances

@@ -2,7 +2,11 @@
 
 A rack at ball head ``node`` holds its members parallel, centre out along :data:`RACK_SLOT_AXIS`: the
 candidate places are the rack pose (the depot node's centre + the rack offset) + j x the slot spacing,
-j = 0, +1, -1, +2, -2, ... (:func:`slot_offset`). The members take the candidates in the order they are
+j = 0, +1, -1, +2, -2, ... (:func:`slot_offset`), :data:`ROW_PLACES` to a row; a rack of more members
+than a row has clear places for stacks further rows along :data:`RACK_LAYER_AXIS`, one spacing apart,
+centre out in the same way (row i = 0, +1, -1, ...: place k lies in row ``slot_offset(k // ROW_PLACES)``
+at ``slot_offset(k % ROW_PLACES)``), so a large build's members wait within reach of the depot rather
+than metres along one line. The members take the candidates in the order they are
 picked, skipping any place where the racked tube would come closer to a strut or ball head than a
 gripper's jaws need (:func:`slot_clear`): a rack beside the struts that leave the depot node would
 otherwise put its outer members through them (the paper truss's node 6: places +-2 lie 28 mm from the
@@ -25,8 +29,12 @@ from .stock import AssemblyInputError
 #: spacing along this world direction (horizontal, across the racked member's axis, world x; -y: from a rack at
 #: the paper truss's node 4 over the truss rather than away from it), j = 0, +1, -1, +2, -2, ... (:func:`slot_offset`)
 RACK_SLOT_AXIS = (0.0, -1.0, 0.0)
-#: candidate places tried per rack before the rack is refused (``slot_offset(k)`` for k below this)
-MAX_PLACES = 64
+#: places to a row of the rack (j = 0, +-1, ..., +-8: 1.04 m either side at the default 0.13 m spacing)
+ROW_PLACES = 17
+#: a rack's further rows stack along this world direction (across the racked member's axis and the rows')
+RACK_LAYER_AXIS = (0.0, 0.0, 1.0)
+#: candidate places tried per rack before the rack is refused (nine rows)
+MAX_PLACES = 9 * ROW_PLACES
 
 
 def slot_offset(k: int) -> int:
@@ -44,7 +52,9 @@ def _depot_pose(truss: Truss, node: int, offset: tuple[float, float, float], slo
                 spacing: float = 0.0) -> np.ndarray:
     """The pose of rack place ``slot`` (its index in the centre-out order) of the rack at ``node``."""
     P = Depot(f"rack_{node}", node=node, offset=offset).member_pose(truss)
-    P[:3, 3] += slot_offset(slot) * spacing * np.asarray(RACK_SLOT_AXIS, float)
+    row, place = divmod(slot, ROW_PLACES)
+    P[:3, 3] += spacing * (slot_offset(place) * np.asarray(RACK_SLOT_AXIS, float)
+                           + slot_offset(row) * np.asarray(RACK_LAYER_AXIS, float))
     return P
 
 
@@ -127,4 +137,5 @@ def rack_poses(lives: dict[str, Any], truss: Truss, offset: tuple[float, float, 
     return {n: out[n] for n in lives}
 
 
-__all__ = ["MAX_PLACES", "RACK_SLOT_AXIS", "rack_layout", "rack_poses", "rack_spacing", "slot_clear", "slot_offset"]
+__all__ = ["MAX_PLACES", "RACK_LAYER_AXIS", "RACK_SLOT_AXIS", "ROW_PLACES", "rack_layout", "rack_poses", "rack_spacing",
+           "slot_clear", "slot_offset"]
