@@ -241,6 +241,7 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
     solved: dict[str, Life] = {}
     gens: dict[str, Any] = {}
     after: dict[str, dict[str, Any]] = {}  # bases right after each life was chosen
+    pre: dict[str, tuple[Truss, dict[str, Any]]] = {}  # the structure and bases before each life was chosen
     names = list(lives)
     upfront = _upfront(lives)
     pos0 = {n: (a.stance, a.node) for n, a in actors.items()}
@@ -277,9 +278,20 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
                         search = SiteSearch(current, actors, stands, mission.margin, rng, o.handover_samples,
                                             _rack_list(lives, slots))
                         gens[name] = lives_of(search, life, actors, slots[name])
+                        pre[name] = (current, {n: a.base for n, a in actors.items()})
                     try:
                         solved[name] = next(gens[name])
                     except (StopIteration, Unsolvable) as exc:
+                        up = list(upfront)
+                        j = up.index(name)
+                        who = exc.where[0] if isinstance(exc, Unsolvable) and exc.where else None
+                        got = None if j == 0 else _rebase(up, name, who, lives, gens, actors, pre, current,
+                                                          stands, mission.margin, rng, o, slots)
+                        if got is not None:  # earlier lives, solved another way, leave bases that serve it
+                            for m, (sol, bases) in got.items():
+                                solved[m], after[m] = sol, bases
+                            current = with_strut(current, *life.ends)
+                            continue
                         if name != names[0] and all(actors[r].base is not None for r in life.stands):
                             # the bases earlier lives chose do not serve it: solved when its turn comes, its
                             # robots free to re-dock then (trussmp.assembly.redock)
@@ -345,6 +357,60 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
                 actors[n].stance, actors[n].node = g, v
             for n, b in (after[exc.member] if exc.member in upfront else base0).items():
                 actors[n].base = b
+
+
+def _rebase(up: list[str], name: str, who: str | None, lives: dict[str, Any], gens: dict[str, Any],
+            actors: dict[str, Actor], pre: dict[str, tuple[Truss, dict[str, Any]]], current: Truss,
+            stands: dict[str, np.ndarray], margin: float, rng: np.random.Generator, o: TaskOptions,
+            slots: dict[str, np.ndarray]) -> dict[str, tuple[Life, dict[str, Any]]] | None:
+    """Life ``name`` (of the lives solved before any motion, ``up``, in order) does not solve with the
+    base an earlier life chose for a robot that has stood on one stand since (``who``, the robot of the
+    failing role, first): ``name`` is solved with that robot's base free, then the lives from the one
+    that chose the base up to ``name`` again in order, the robot's base fixed to the one ``name`` chose
+    (``pre``: the structure and bases before each life). A fixed base couples the lives of one stand:
+    the first seat pose found for one member can leave none for the next (the corner builds of
+    ``benchmarks/bench_assembly_build.py``). Returns each re-solved life's (solution, bases after it)
+    (their candidates replace theirs in ``gens``), or None with the bases as they were."""
+    k = up.index(name)
+    keep = {n: a.base for n, a in actors.items()}
+    robots = sorted(lives[name].stands, key=lambda r: (r != who, r))
+
+    def restore(bases: dict[str, Any]) -> None:
+        for n, b in bases.items():
+            actors[n].base = b
+
+    def search(t: Truss) -> SiteSearch:
+        return SiteSearch(t, actors, stands, margin, rng, o.handover_samples, _rack_list(lives, slots))
+
+    for r in robots:
+        # the life that chose r's base; every life since has r on the same stand
+        first = next((i for i in range(k) if up[i] in pre and pre[up[i]][1].get(r) is None
+                      and (i + 1 == k or (up[i + 1] in pre and pre[up[i + 1]][1].get(r) is not None))), None)
+        if first is None or actors[r].base is None or any(
+                lives[up[i]].stands.get(r, lives[name].stands[r]) != lives[name].stands[r] for i in range(first, k)):
+            continue
+        got: dict[str, tuple[Life, dict[str, Any]]] = {}
+        new_gens: dict[str, Any] = {}
+        try:
+            actors[r].base = None
+            next(lives_of(search(current), lives[name], actors, slots[name]))
+            wanted = actors[r].base
+            restore(pre[up[first]][1])
+            actors[r].base = wanted
+            for i in range(first, k + 1):
+                m = up[i]
+                truss_m = current if i == k else pre[m][0]
+                new_gens[m] = lives_of(search(truss_m), lives[m], actors, slots[m])
+                got[m] = (next(new_gens[m]), {n: a.base for n, a in actors.items()})
+        except (StopIteration, Unsolvable) as exc:
+            log.debug("member %s: not solved with %s's base chosen for it (%s)", name, r, exc)
+            restore(keep)
+            continue
+        log.info("member %s: solved once %s took the base of robot %r it wants", name,
+                 ", ".join(up[first:k]), r)
+        gens.update(new_gens)
+        return got
+    return None
 
 
 def _predict_bases(lives: dict[str, Any], upfront: dict[str, Any], current: Truss, actors: dict[str, Actor],

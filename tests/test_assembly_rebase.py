@@ -1,0 +1,79 @@
+"""Lives solved before any motion that share a robot on one stand: when a later life finds no solution
+with the base an earlier one chose, the earlier lives are solved again with the base the later one
+wants (:func:`trussmp.assembly.taskplan._rebase`)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import pytest
+
+from trussmp.assembly import taskplan as tp
+from trussmp.assembly.execute import Unsolvable
+
+
+def _world(monkeypatch, wants: dict[str, set[str]], free_choice: dict[str, str]):
+    """Lives m1, m2, m3 with robot r1 on node 2 throughout (r2 on 5 for m1 only); life m solves with
+    r1's base in ``wants[m]``, a free base taking ``free_choice[m]``; the solver's calls recorded."""
+    calls: list[tuple[str, str | None]] = []
+
+    def lives_of(search, life, actors, slot):
+        calls.append((life.name, actors["r1"].base))
+        b = actors["r1"].base
+        if b is None:
+            actors["r1"].base = b = free_choice[life.name]
+        if b not in wants[life.name]:
+            raise Unsolvable(f"{life.name}: no seat with base {b}", ("r1", 0))
+        yield f"{life.name}@{b}"
+
+    monkeypatch.setattr(tp, "lives_of", lives_of)
+    monkeypatch.setattr(tp, "SiteSearch", lambda *a, **k: None)
+    monkeypatch.setattr(tp, "_rack_list", lambda *a: [])
+    lives = {"m1": SimpleNamespace(name="m1", stands={"r1": 2, "r2": 5}),
+             "m2": SimpleNamespace(name="m2", stands={"r1": 2}),
+             "m3": SimpleNamespace(name="m3", stands={"r1": 2})}
+    actors = {"r1": SimpleNamespace(base="B0"), "r2": SimpleNamespace(base="C0")}
+    # m1 chose r1's base B0 (r1 had none before it); m2 kept it; m3 fails with it
+    pre = {"m1": ("t0", {"r1": None, "r2": None}), "m2": ("t1", {"r1": "B0", "r2": "C0"}),
+           "m3": ("t2", {"r1": "B0", "r2": "C0"})}
+    return lives, actors, pre, calls
+
+
+def _rebase(lives, actors, pre, name="m3"):
+    gens: dict = {}
+    got = tp._rebase(["m1", "m2", "m3"], name, "r1", lives, gens, actors, pre, "t2", {}, 0.005, None,
+                     SimpleNamespace(handover_samples=1), {"m1": 0, "m2": 0, "m3": 0})
+    return got, gens
+
+
+def test_the_lives_since_the_base_was_chosen_are_solved_again_with_the_base_the_failing_one_wants(monkeypatch):
+    lives, actors, pre, calls = _world(monkeypatch, {"m1": {"B0", "B1"}, "m2": {"B0", "B1"}, "m3": {"B1"}},
+                                       {"m1": "B0", "m2": "B0", "m3": "B1"})
+    got, gens = _rebase(lives, actors, pre)
+    assert got is not None and set(got) == {"m1", "m2", "m3"}
+    assert [got[m][0] for m in ("m1", "m2", "m3")] == ["m1@B1", "m2@B1", "m3@B1"]
+    assert got["m1"][1] == {"r1": "B1", "r2": None}  # r2's base as it was before m1 (its own choice: none here)
+    assert set(gens) == {"m1", "m2", "m3"}  # their candidates from now on come from the new solves
+    # m3 first with r1 free (its wanted base), then m1, m2, m3 in order with r1's base fixed to it
+    assert calls == [("m3", None), ("m1", "B1"), ("m2", "B1"), ("m3", "B1")]
+    assert actors["r1"].base == "B1"
+
+
+@pytest.mark.parametrize("wants", [
+    {"m1": {"B0"}, "m2": {"B0", "B1"}, "m3": {"B1"}},   # the life that chose the base cannot take the wanted one
+    {"m1": {"B0", "B1"}, "m2": {"B0"}, "m3": {"B1"}},   # a life in between cannot
+    {"m1": {"B0", "B1"}, "m2": {"B0", "B1"}, "m3": set()},  # the failing life has no solution with a free base
+])
+def test_no_rebase_leaves_every_base_as_it_was(monkeypatch, wants):
+    lives, actors, pre, _calls = _world(monkeypatch, wants, {"m1": "B0", "m2": "B0", "m3": "B1"})
+    got, gens = _rebase(lives, actors, pre)
+    assert got is None and gens == {}
+    assert actors["r1"].base == "B0" and actors["r2"].base == "C0"
+
+
+def test_a_robot_that_changed_stands_since_its_base_was_chosen_is_not_rebased(monkeypatch):
+    lives, actors, pre, calls = _world(monkeypatch, {"m1": {"B0", "B1"}, "m2": {"B0", "B1"}, "m3": {"B1"}},
+                                       {"m1": "B0", "m2": "B0", "m3": "B1"})
+    lives["m2"].stands = {"r1": 7}
+    got, _gens = _rebase(lives, actors, pre)
+    assert got is None and calls == [] and actors["r1"].base == "B0"
