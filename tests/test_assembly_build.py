@@ -190,3 +190,21 @@ def test_an_executed_build_whose_check_fails_writes_nothing(tmp_path, monkeypatc
     err = capsys.readouterr().err
     assert code == 1 and "independent check of the executed build failed" in err and err.count("\n") == 1
     assert not out.exists()
+
+
+def test_a_stand_without_a_stowed_pose_blames_the_robots_first_arm_task():
+    """A robot that walks to its stand before any arm task and finds no collision-free stowed pose there:
+    the failure names its first arm task (the taker's side of a handover counts), whose stand the build
+    then bans, instead of ending the build with no task to blame."""
+    from trussmp.assembly.schedule import Step
+    from trussmp.assembly.taskplan import _first_task
+
+    steps = [Step("walk", "r3", 0, "", nodes=(17,)), Step("pick", "r1", 0, "m1"),
+             Step("handover", "r1", 1, "m1", other="r3", other_index=1), Step("install", "r3", 2, "m1")]
+    assert _first_task(steps, "r3") == ("r3", 1)
+    assert _first_task(steps, "r1") == ("r1", 0)
+    assert _first_task(steps, "r9") is None
+    plan = plan_assembly(_problem(*ONE), AssemblyOptions())
+    # the installer's first arm task is its take of the handover: the ban is that handover's stands
+    first = next(i for i, t in enumerate(plan.tasks["r2"]) if t["task"] != "move")
+    assert blame(plan, "r2", first) == (13, 20, "handover", 7, 12)

@@ -334,7 +334,8 @@ class Executor:
         still = [(k, member_obstacle(m, P, f"rack:{k}")) for k, (m, P) in sorted(self.racked.items())]
         a.q_stow = SiteSearch(self.truss, self.actors, {}, self.margin, self.rng, racked=still)._stow(a, arr.base)
         if a.q_stow is None:
-            raise Unsolvable(f"robot {n!r}: no collision-free stowed pose on node {a.node} after its walk")
+            raise Unsolvable(f"robot {n!r}: no collision-free stowed pose on node {a.node} after its walk",
+                             (n, step.index))  # the walk's stand: the build bans its next arm task's
         self.walks.append(arr)
 
     def run(self, step: Step) -> None:

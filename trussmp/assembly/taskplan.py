@@ -91,6 +91,18 @@ def _rack_list(lives: dict[str, Any], slots: dict[str, np.ndarray]) -> list[tupl
     return [(n, member_obstacle(lf.member, slots[n], f"rack:{n}")) for n, lf in lives.items()]
 
 
+def _first_task(steps: list[Any], robot: str) -> tuple[str, int] | None:
+    """(robot, task index) of ``robot``'s first arm task (either side of a handover), or None."""
+    for st in steps:
+        if st.kind == "walk":
+            continue
+        if st.robot == robot:
+            return robot, st.index
+        if st.other == robot and st.other_index is not None:
+            return robot, st.other_index
+    return None
+
+
 def _upfront(lives: dict[str, Any]) -> dict[str, Any]:
     """The lives solved before any motion: those before the first whose robots walk after an arm task
     ahead of their part in it (that one and every later life is solved when it is picked)."""
@@ -313,8 +325,9 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
                     raise Unsolvable(f"robot {a.name!r}: no base orientation chosen on node {a.node}")
                 a.q_stow = SiteSearch(truss, actors, stands, mission.margin, rng,
                                       racked=_rack_list(lives, slots))._stow(a, a.base, placed)
-                if a.q_stow is None:
-                    raise Unsolvable(f"robot {a.name!r}: no collision-free stowed pose on node {a.node}")
+                if a.q_stow is None:  # where its leading moves took it: its first arm task's stand is to blame
+                    raise Unsolvable(f"robot {a.name!r}: no collision-free stowed pose on node {a.node}",
+                                     _first_task(steps, a.name))
                 placed += shape_obstacles(Pose(a.name, a.robot, a.stance, a.node, a.base, a.q_stow))
             base0 = {n: a.base for n, a in actors.items()}
             depots = {n: racks[n] for n in lives}
