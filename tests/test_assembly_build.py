@@ -208,3 +208,19 @@ def test_a_stand_without_a_stowed_pose_blames_the_robots_first_arm_task():
     # the installer's first arm task is its take of the handover: the ban is that handover's stands
     first = next(i for i, t in enumerate(plan.tasks["r2"]) if t["task"] != "move")
     assert blame(plan, "r2", first) == (13, 20, "handover", 7, 12)
+
+
+def test_task_lists_the_executor_refuses_end_the_build_with_a_status(monkeypatch):
+    """The plan's own exported task lists refused by the executor (an inconsistency between the route level
+    and the executor, not the user's input): NO_MOTION naming the refusal and the round, no error exit."""
+    import trussmp.assembly.taskplan as taskplan
+
+    def refuse(mission, seed, options=None):
+        raise AssemblyInputError("robots.r2: takes part in member m1's life from two nodes")
+
+    monkeypatch.setattr(taskplan, "plan_task_mission", refuse)
+    b = plan_build(_problem(*ONE), rounds=3)
+    assert b.status == "NO_MOTION" and b.motion is None
+    assert b.reason == ("round 1: the executor refuses the exported task lists: robots.r2: takes part in member "
+                        "m1's life from two nodes")
+    assert [r["executed"] for r in b.rounds] == [False] and b.rounds[0]["message"] == b.reason

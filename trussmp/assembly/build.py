@@ -118,6 +118,11 @@ def plan_build(problem: Any, options: AssemblyOptions | None = None, rounds: int
             topts = TaskOptions.of(mission, site_attempts=SITE_ATTEMPTS) if task_options is None else \
                 replace(task_options, depot_offset=TaskOptions.of(mission).depot_offset)  # the plan's rack
             motion = plan_task_mission(mission, seed, topts)
+        except AssemblyInputError as exc:  # the plan's own task lists refused: a status, not the user's input
+            why = f"round {k + 1}: the executor refuses the exported task lists: {str(exc)[:300]}"
+            log.append({"round": k + 1, "installs": len(plan.installs), "makespan_s": round(plan.makespan, 6),
+                        "executed": False, "message": why[:300]})
+            return Build("NO_MOTION", why, plan, None, log, avoid)
         finally:
             if motion is None or not motion.found:
                 folder.cleanup()
