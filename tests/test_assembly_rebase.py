@@ -57,6 +57,9 @@ def test_the_lives_since_the_base_was_chosen_are_solved_again_with_the_base_the_
     # m3 first with r1 free (its wanted base), then m1, m2, m3 in order with r1's base fixed to it
     assert calls == [("m3", None), ("m1", "B1"), ("m2", "B1"), ("m3", "B1")]
     assert actors["r1"].base == "B1"
+    # a later re-basing starts from the bases the new solves started from
+    assert pre["m2"] == ("t1", {"r1": "B1", "r2": None}) and pre["m3"] == ("t2", {"r1": "B1", "r2": None})
+    assert pre["m1"] == ("t0", {"r1": None, "r2": None})  # m1 still the life that chooses r1's base
 
 
 @pytest.mark.parametrize("wants", [

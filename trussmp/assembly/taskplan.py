@@ -383,7 +383,8 @@ def _rebase(up: list[str], name: str, who: str | None, lives: dict[str, Any], ge
     (``pre``: the structure and bases before each life). A fixed base couples the lives of one stand:
     the first seat pose found for one member can leave none for the next (the corner builds of
     ``benchmarks/bench_assembly_build.py``). Returns each re-solved life's (solution, bases after it)
-    (their candidates replace theirs in ``gens``), or None with the bases as they were."""
+    (their candidates replace theirs in ``gens``, the structure and bases they started from theirs in
+    ``pre``), or None with the bases as they were."""
     k = up.index(name)
     keep = {n: a.base for n, a in actors.items()}
     robots = sorted(lives[name].stands, key=lambda r: (r != who, r))
@@ -395,15 +396,18 @@ def _rebase(up: list[str], name: str, who: str | None, lives: dict[str, Any], ge
     def search(t: Truss) -> SiteSearch:
         return SiteSearch(t, actors, stands, margin, rng, o.handover_samples, _rack_list(lives, slots))
 
+    if any(m not in pre for m in up[:k + 1]):
+        return None
     for r in robots:
-        # the life that chose r's base; every life since has r on the same stand
-        first = next((i for i in range(k) if up[i] in pre and pre[up[i]][1].get(r) is None
-                      and (i + 1 == k or (up[i + 1] in pre and pre[up[i + 1]][1].get(r) is not None))), None)
-        if first is None or actors[r].base is None or any(
+        # the life that chose r's base (r had none before it, every later one found it set); every life
+        # since has r on the same stand
+        first = next((i for i in range(k) if pre[up[i + 1]][1].get(r) is not None), None)
+        if first is None or pre[up[first]][1].get(r) is not None or actors[r].base is None or any(
                 lives[up[i]].stands.get(r, lives[name].stands[r]) != lives[name].stands[r] for i in range(first, k)):
             continue
         got: dict[str, tuple[Life, dict[str, Any]]] = {}
         new_gens: dict[str, Any] = {}
+        new_pre: dict[str, tuple[Truss, dict[str, Any]]] = {}
         try:
             actors[r].base = None
             next(lives_of(search(current), lives[name], actors, slots[name]))
@@ -413,6 +417,8 @@ def _rebase(up: list[str], name: str, who: str | None, lives: dict[str, Any], ge
             for i in range(first, k + 1):
                 m = up[i]
                 truss_m = current if i == k else pre[m][0]
+                # r's base counts as free before the life that chose it: a later re-basing may choose again
+                new_pre[m] = (truss_m, {n: (None if i == first and n == r else a.base) for n, a in actors.items()})
                 new_gens[m] = lives_of(search(truss_m), lives[m], actors, slots[m])
                 got[m] = (next(new_gens[m]), {n: a.base for n, a in actors.items()})
         except (StopIteration, Unsolvable) as exc:
@@ -422,6 +428,7 @@ def _rebase(up: list[str], name: str, who: str | None, lives: dict[str, Any], ge
         log.info("member %s: solved once %s took the base of robot %r it wants", name,
                  ", ".join(up[first:k]), r)
         gens.update(new_gens)
+        pre.update(new_pre)  # a later re-basing starts from the bases these solves started from
         return got
     return None
 
