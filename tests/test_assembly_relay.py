@@ -353,3 +353,75 @@ def test_exported_names_that_yaml_reads_as_booleans_stay_names():
     back = yaml.safe_load(mission_yaml(doc))
     assert [r["name"] for r in back["robots"]] == names
     assert [r["tasks"][0]["handover"] for r in back["robots"]] == names
+
+
+def _task(kind: str, t0: float, t1: float, **kw) -> dict:
+    return {"task": kind, "t": [t0, t1], **kw}
+
+
+#: a three-robot plan whose r2 picks member 18-23 (t 19) long before r3, its taker, walks to its stand (t 34-43.5)
+#: after installing 23-24 (t 27): the route level's timing, as a corner build planned it
+_WALK_AFTER = {
+    "r1": [_task("handover", 4, 8, partner="r2", role="take", between=[17, 24], stand=2),
+           _task("install", 8, 15, between=[17, 24], stand=2), _task("release", 15, 15),
+           _task("pick", 15, 19, depot=6, length=0.99521, between=[23, 24], stand=2),
+           _task("handover", 23, 27, partner="r3", role="give", between=[23, 24], stand=2)],
+    "r2": [_task("pick", 0, 4, depot=6, length=0.99144, between=[17, 24], stand=5),
+           _task("handover", 4, 8, partner="r1", role="give", between=[17, 24], stand=5),
+           _task("pick", 8, 12, depot=6, length=0.9952, between=[22, 23], stand=5),
+           _task("handover", 12, 16, partner="r3", role="give", between=[22, 23], stand=5),
+           _task("pick", 19, 23, depot=6, length=0.99144, between=[18, 23], stand=5),
+           _task("handover", 43.5, 47.5, partner="r3", role="give", between=[18, 23], stand=5)],
+    "r3": [_task("move", 0, 9.5, nodes=[10, 18]),
+           _task("handover", 12, 16, partner="r2", role="take", between=[22, 23], stand=18),
+           _task("install", 16, 23, between=[22, 23], stand=18), _task("release", 23, 23),
+           _task("handover", 23, 27, partner="r1", role="take", between=[23, 24], stand=18),
+           _task("install", 27, 34, between=[23, 24], stand=18), _task("release", 34, 34),
+           _task("move", 34, 43.5, nodes=[18, 3]),
+           _task("handover", 43.5, 47.5, partner="r2", role="take", between=[18, 23], stand=3),
+           _task("install", 47.5, 54.5, between=[18, 23], stand=3), _task("release", 54.5, 54.5)],
+}
+
+
+def test_a_pick_waits_in_the_export_for_the_walks_of_its_members_robots():
+    """The executor starts a member's life only once its robots' walks before their parts are done, so the
+    exported order must not put the walker's earlier install after that pick (the lists would wait on each
+    other: the refusal "walks before its part ... cannot run before the pick")."""
+    from types import SimpleNamespace
+
+    from trussmp.assembly.schedule import schedule
+
+    lists = task_lists(SimpleNamespace(tasks=_WALK_AFTER))
+    assert lists["r3"][5] == {"install": [23, 24]}  # not after r2's pick of 18-23 (its own install goes first)
+    assert lists["r2"][4]["after"] == ["r3", 5]  # the pick waits for the install before r3's walk
+    robot = tm.load_robot("default")
+    truss = tm.load_truss("paper")
+    tasks = {r: parse_tasks(ts, f"robots.{r}") for r, ts in lists.items()}
+    starts = {"r1": 2, "r2": 5, "r3": 10}
+    steps, lives = schedule(tasks, ["r1", "r2", "r3"], truss, dict.fromkeys(tasks, robot.spec),
+                            dict.fromkeys(tasks, "B"), starts)
+    at = {(s.kind, s.robot, s.index): k for k, s in enumerate(steps)}
+    assert at[("walk", "r3", 7)] < at[("pick", "r2", 4)]
+    assert sum(1 for s in steps if s.kind == "install") == 4
+    assert [lf.after_walk for lf in lives.values()] == [False, False, False, True]
+
+
+def test_a_corner_build_with_three_robots_exports_lists_the_executor_schedules(tmp_path):
+    """The round of the three-robot corner build that the executor refused: the route level with its bans."""
+    from trussmp.assembly.export import write_mission
+    from trussmp.mission import load_mission
+
+    gone = {(17, 24), (23, 24), (22, 23), (18, 23)}
+    keep = [e for e in MODELS.struts.tolist() if (min(e), max(e)) not in gone]
+    start = Truss(MODELS.node_ids, MODELS.xyz, np.array(keep), node_radius=MODELS.node_radius,
+                  strut_radius=MODELS.strut_radius, name="corner")
+    bans = ((18, 23, "install", 2, 2), (18, 23, "pick", 2, 2), (23, 24, "install", 2, 2), (22, 23, "pick", 2, 2),
+            (18, 23, "handover", 5, 7), (18, 23, "handover", 5, 17), (22, 23, "install", 7, 7))
+    from trussmp.assembly.sequence import AssemblyOptions
+
+    problem = AssemblyProblem(start, MODELS, Depot(6), (2, 5, 10))
+    plan = plan_assembly(problem, AssemblyOptions(avoid=bans))
+    assert plan.found and any(t["task"] == "move" for t in plan.tasks["r3"][1:])
+    write_mission(tmp_path, plan, problem, 1)  # schedules the lists (the rack slots follow the executor's order)
+    mission = load_mission(tmp_path / "mission.yaml")
+    assert sum(1 for r in mission.robots for t in r.tasks if t.kind == "install") == 4

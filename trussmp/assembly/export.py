@@ -11,7 +11,10 @@ The relay plan's timed tasks become each robot's ordered ``tasks:`` list in the 
 Order: every robot's list is in the plan's time order; a pick or an install gets ``after: [ROBOT, INDEX]``,
 the pick or install of another robot that starts last before it in the plan (so the executor, which
 plays one arm task at a time, keeps the plan's order of picks at the one rack and of installs, which a
-member bringing a ball head needs); a move to a node another robot leaves earlier in the plan gets
+member bringing a ball head needs). A pick whose member's robots walk after an arm task before their
+part in it counts as starting when the last such walk ends: the executor starts a member's life only
+then (where each robot stands must be known), so an ``after`` on such a pick from a task the walking
+robot must do before its walk would wait forever; a move to a node another robot leaves earlier in the plan gets
 ``after`` that robot's move away (the latest such), so that the executor, which plays the lists in its own
 order, never walks a robot onto a ball head still gripped; handovers synchronise by themselves.
 
@@ -46,6 +49,25 @@ def mission_truss(start: Truss, target: Truss, installs: list[Any]) -> tuple[Tru
     return t, brought
 
 
+def _pick_time(tasks: dict[str, list[dict[str, Any]]], picker: str, pick: dict[str, Any]) -> float:
+    """When the executor can play ``pick``: its start in the plan, or the end of the latest walk after an arm
+    task that one of its member's robots makes before its part in the member, if later (the executor starts a
+    member's life only once those walks are done: :func:`trussmp.assembly.schedule.schedule`)."""
+    ends = sorted(int(x) for x in pick["between"])
+    at = float(pick["t"][0])
+    for r, ts in tasks.items():
+        part = next((i for i, t in enumerate(ts) if t["task"] in ("handover", "install") and
+                     sorted(int(x) for x in t["between"]) == ends), None)
+        if r == picker or part is None:
+            continue
+        armed = False  # moves before the robot's first arm task are walked first, before every step
+        for t in ts[:part]:
+            armed = armed or t["task"] != "move"
+            if armed and t["task"] == "move":
+                at = max(at, float(t["t"][1]))
+    return at
+
+
 def task_lists(plan: Any) -> dict[str, list[dict[str, Any]]]:
     """Each robot's tasks in the mission file's vocabulary, with ``after`` dependencies (module docstring)."""
     out: dict[str, list[dict[str, Any]]] = {r: [] for r in plan.tasks}
@@ -67,7 +89,9 @@ def task_lists(plan: Any) -> dict[str, list[dict[str, Any]]]:
                 out[r].append({"release": True})
             else:  # pragma: no cover - the planner writes no other kind
                 raise ValueError(f"unknown task kind {k!r}")
-            if k in ("pick", "install"):
+            if k == "pick":
+                arm.append((_pick_time(plan.tasks, r, t), seq, r, len(out[r]) - 1))
+            elif k == "install":
                 arm.append((float(t["t"][0]), seq, r, len(out[r]) - 1))
             if k == "move":
                 moves.append((float(t["t"][0]), float(t["t"][1]), int(t["nodes"][0]), int(t["nodes"][-1]), r,
