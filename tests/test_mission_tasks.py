@@ -2,6 +2,7 @@
 
 import itertools
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -272,8 +273,11 @@ def test_a_seat_taken_by_a_strut_blocks_the_insertion(tmp_path, capsys):
     m.write_text(yaml.safe_dump(d))
     out = tmp_path / "out"
     assert main(["mission", str(m), "--out", str(out)]) == 3
+    said = capsys.readouterr().out
     assert ("install of m1 between nodes 20 and 13: robot 'assembly' on node 12 finds no collision-free seat pose "
-            "with a clear insertion stroke") in capsys.readouterr().out
+            "with a clear insertion stroke (") in said
+    # why the seat poses solved were dropped: the strut in the seat is in place
+    assert re.search(r"stroke \(\d+ seat poses solved: [^)]*\d+ (collide seated|stroke directions blocked)", said), said
     assert not out.exists()
 
 

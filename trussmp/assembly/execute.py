@@ -24,12 +24,14 @@ every later motion is checked against. A release opens, backs off and swings to 
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
+from ..collision import Stance
 from ..motion.swing import SwingOptions, ompl_seeded
 from ..truss import Truss
 from .member import MemberError, check_handover
@@ -252,6 +254,12 @@ class Executor:
             with ompl_seeded(int(self.rng.integers(1, 2**31 - 1))):
                 mo, why2 = plan_motion(scene, p, np.asarray(q_goal, float), kind, wider, straight, path)
             why = f"{why}; then {why2}" if mo is None else why
+        if mo is None and not straight and path is None and "goal in collision" in why \
+                and self._step_aside(n, p, np.asarray(q_goal, float), truss, kind):
+            scene = scene_for(truss or self.truss, p.robot, self.obstacles(n, skip_member, skip_rack), self.margin)
+            with ompl_seeded(int(self.rng.integers(1, 2**31 - 1))):
+                mo, why2 = plan_motion(scene, p, np.asarray(q_goal, float), kind, self.swing, straight, path)
+            why = f"{why}; after a robot stepped aside: {why2}" if mo is None else why
         if mo is None and log.isEnabledFor(logging.DEBUG):  # diagnosis: without the other robots and racks
             bare = scene_for(truss or self.truss, p.robot, [], self.margin)
             mo2, why2 = plan_motion(bare, p, np.asarray(q_goal, float), kind, self.swing, straight, path)
@@ -260,6 +268,44 @@ class Executor:
             raise MotionFailed(f"robot {n!r}, {label}: no collision-free {kind} ({why})", self.member,
                                (n, self.task_of[n]) if n in self.task_of else None)
         return self._append(n, mo, label)
+
+    def _step_aside(self, n: str, p: Pose, q_goal: np.ndarray, truss: Truss | None, kind: str) -> bool:
+        """Swing idle robots whose bodies ``n``'s goal pose collides with to another stowed pose clear of it
+        (each still while ``n`` moves); True if every such robot moved and the goal is then clear of them.
+
+        An idle robot (holding nothing, not leaving a ball head) rests where its last task left it; the
+        lives were solved without knowing those poses, so a goal can land on one (docs/assembly.md)."""
+        from ..motion.stow import stow_candidates
+
+        t = truss or self.truss
+        bare = scene_for(t, p.robot, [], self.margin).checker(Stance(p.stance, p.node, p.base, p.allowed))
+        if not bare.is_valid(q_goal):
+            return False
+        in_way = [o for o in self.actors if o != n and not scene_for(t, p.robot, shape_obstacles(self.pose(o)),
+                  self.margin).checker(Stance(p.stance, p.node, p.base, p.allowed)).is_valid(q_goal)]
+        if not in_way or any(self.holding[o] is not None or o in self.leaving for o in in_way):
+            return False
+        goal_pose = dataclasses.replace(p, name=f"{n}:goal", q=q_goal)  # its shapes named apart from the start's
+        for o in in_way:
+            a = self.actors[o]
+            po = self.pose(o)
+            around = [x for x in self.obstacles(o) if not x.name.startswith(f"{n}:")]
+            clear = scene_for(t, a.robot, around + shape_obstacles(goal_pose) + shape_obstacles(p), self.margin)
+            ch = clear.checker(Stance(a.stance, a.node, a.base))
+            label = f"stepping aside for robot {n!r}'s {kind}"
+            for q in stow_candidates(a.robot):
+                if np.allclose(q, po.q) or not ch.is_valid(q):
+                    continue
+                scene = scene_for(t, a.robot, self.obstacles(o), self.margin)
+                with ompl_seeded(int(self.rng.integers(1, 2**31 - 1))):
+                    mo, _why = plan_motion(scene, po, q, "swing", self.swing)
+                if mo is not None:
+                    self._append(o, mo, label)
+                    log.info("robot %s %s", o, label)
+                    break
+            else:
+                return False
+        return True
 
     def _append(self, n: str, mo: Motion, label: str) -> tuple[float, float]:
         self.leaving.pop(n, None)
@@ -437,6 +483,7 @@ def lives_of(search: SiteSearch, life: MemberLife, actors: dict[str, Actor], dep
         raise Unsolvable(f"depot at node {life.depot}: member {m.name} is {d:.2f} m or more from robot "
                          f"{life.picker!r} on node {picker.node}, beyond its reach {_reach(picker.robot):.2f} m")
     count = {"install": 0, "handover": 0, "lives": 0}
+    search.seat_stats = {}
 
     def back(k: int, holder: str, grasp: Any):
         if k < 0:
@@ -474,7 +521,7 @@ def lives_of(search: SiteSearch, life: MemberLife, actors: dict[str, Actor], dep
     if count["install"] == 0:
         raise Unsolvable(f"install of {m.name} between nodes {life.ends[0]} and {life.ends[1]}: robot "
                          f"{life.installer!r} on node {actors[life.installer].node} finds no collision-free seat "
-                         "pose with a clear insertion stroke", roles[-1])
+                         f"pose with a clear insertion stroke ({search.seat_report()})", roles[-1])
     if life.handovers and count["handover"] == 0:  # the last handover (searched first) has no pose
         raise Unsolvable(f"handover of {m.name}: no pose both robots reach without collision in "
                          f"{search.samples} samples", roles[-2] if len(roles) >= 3 else None)

@@ -109,6 +109,8 @@ class SiteSearch:
         self.racked = list(racked or ())
         self.budget = handover_samples
         self.samples = 0
+        #: why seat poses of the installs searched so far were dropped (stage -> count; :meth:`seat_report`)
+        self.seat_stats: dict[str, int] = {}
 
     # ---- checks ----------------------------------------------------------------------------
     def _valid(self, robot_like: Any, r: Actor, base: np.ndarray, q: np.ndarray, obstacles: list,
@@ -178,16 +180,30 @@ class SiteSearch:
                                       tol=2e-4):
                     yield from self._strokes(m, r, sol.base, sol.q, S, ends, "pivot", j, pe)
 
+    def _drop(self, why: str) -> None:
+        self.seat_stats[why] = self.seat_stats.get(why, 0) + 1
+
+    def seat_report(self) -> str:
+        """What the install search met, e.g. "12 seat poses solved: 7 collide, 3 strokes blocked, ..."."""
+        st = self.seat_stats
+        if not st.get("solved"):
+            return "no seat pose within the chain's reach and joint limits"
+        parts = [f"{v} {k}" for k, v in sorted(st.items()) if k != "solved"]
+        return f"{st.get('solved', 0)} seat poses solved" + (": " + ", ".join(parts) if parts else "")
+
     def _strokes(self, m: Member, r: Actor, base: np.ndarray, q_seat: np.ndarray, S: np.ndarray,
                  ends: tuple[int, int], kind: str, joint: int = -1, pivot: np.ndarray | None = None):
         D = r.robot.dock_pose(q_seat, r.stance, base)
+        self._drop("solved")
         try:
             g = Grasp.from_poses(m, r.free, D, S)
             held = HoldingRobot(r.robot, HeldMember(m, g))
         except Exception:
+            self._drop("grasps off the tube")
             return
         later = self._later(m)
         if not self._valid(held, r, base, q_seat, later):
+            self._drop("collide seated")
             return
         paths: list[np.ndarray] = []
         if kind == "straight":
@@ -199,6 +215,7 @@ class SiteSearch:
                 sweep = member_sweep(a, b, m.radius, self.truss.node_radius, False, self.xyz[r.name],
                                      connector=m.connector_length, direction=w)
                 if placed.first_hit(sweep, ends, False) is not None:
+                    self._drop("stroke directions blocked by what is in place")
                     continue
                 track = [q_seat]
                 n = math.ceil(STROKE_M / STROKE_STEP_M)
@@ -207,6 +224,7 @@ class SiteSearch:
                     sols = solve_pose(r.robot, r.stance, base[:3, 3], base, held_at(r.robot, r.stance, p, S[:3, 0],
                                       axis_in_dock), self.rng, starts=1, q0=track[-1], max_solutions=1)
                     if not sols or np.abs(sols[0].q - track[-1]).max() > 0.2:
+                        self._drop("strokes the chain cannot follow")
                         break
                     track.append(sols[0].q)
                 else:
@@ -222,10 +240,12 @@ class SiteSearch:
         after = with_strut(self.truss, *ends)
         for path in paths:
             if not all(self._valid(held, r, base, path[k], later, q2=path[k + 1]) for k in range(len(path) - 1)):
+                self._drop("strokes collide")
                 continue
             q_away = backed_off(r.robot, r.stance, base, q_seat, APPROACH_M, S[:3, 0])
             if q_away is None or not self._valid(r.robot, r, base, q_seat, later, q2=q_away) \
                     or not self._valid(r.robot, r, base, q_away, later, truss=after):
+                self._drop("grippers that cannot back off the seated member")
                 continue
             yield base, q_seat, g, path, kind, q_away
 

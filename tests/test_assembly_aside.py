@@ -1,0 +1,83 @@
+"""An idle robot steps aside: a goal pose that lands on a still robot's body moves that robot to another stowed
+pose first (the lives are solved without knowing where idle robots rest), never one that holds or leaves."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import trussmp as tm
+from trussmp.assembly.execute import Executor, MotionFailed
+from trussmp.assembly.scenes import Pose, scene_for, shape_obstacles
+from trussmp.assembly.sites import Actor, SiteSearch
+from trussmp.collision import Stance
+from trussmp.motion.grips import grip_pose, start_candidates
+from trussmp.motion.stow import stow_candidates
+from trussmp.motion.swing import SwingOptions
+
+TRUSS = tm.load_truss("paper")
+ROBOT = tm.load_robot("default")
+MARGIN = 0.005
+
+
+def _actor(name: str, node: int) -> Actor:
+    for ap in start_candidates(TRUSS, node):
+        a = Actor(name, ROBOT, "A", node, grip_pose(TRUSS, node, ap))
+        a.q_stow = SiteSearch(TRUSS, {name: a}, {}, MARGIN, np.random.default_rng(0))._stow(a, a.base)
+        if a.q_stow is not None:
+            return a
+    raise AssertionError(f"no stowed pose on node {node}")
+
+
+def _checker(a: Actor, others: list):
+    return scene_for(TRUSS, ROBOT, others, MARGIN).checker(Stance(a.stance, a.node, a.base))
+
+
+@pytest.fixture(scope="module")
+def blocked_goals():
+    """Robots on nodes 2 and 6, stowed; joint vectors of the one on 2 clear of the truss, not of the other."""
+    a, b = _actor("a", 2), _actor("b", 6)
+    bare, with_b = _checker(a, []), _checker(a, shape_obstacles(Pose("b", ROBOT, "A", 6, b.base, b.q_stow)))
+    rng = np.random.default_rng(3)
+    qs = [q for q in rng.uniform(ROBOT.lower, ROBOT.upper, (3000, ROBOT.nq)) if bare.is_valid(q)
+          and not with_b.is_valid(q)]
+    assert len(qs) >= 3
+    return a, b, qs[:3]
+
+
+def test_an_idle_robot_in_the_way_of_a_goal_steps_aside_first(blocked_goals):
+    a, b, qs = blocked_goals
+    for q in qs:
+        ex = Executor(TRUSS, {"a": a, "b": b}, {}, {}, MARGIN, SwingOptions(), 1)
+        ex.move("a", q, "swing", "test")
+        assert [s.robot for s in ex.segments] == ["b", "a"]
+        assert ex.segments[0].label == "stepping aside for robot 'a''s swing"
+        assert any(np.allclose(ex.q["b"], c) for c in stow_candidates(ROBOT))  # another stowed pose
+        assert np.allclose(ex.q["a"], q)
+        # both at rest, each clear of the other and of the truss
+        assert _checker(a, shape_obstacles(Pose("b", ROBOT, "A", 6, b.base, ex.q["b"]))).is_valid(q)
+        assert _checker(b, shape_obstacles(Pose("a", ROBOT, "A", 2, a.base, q))).is_valid(ex.q["b"])
+        # the step aside itself passes the stowed 'a' (the moving robot was still then)
+        cb = _checker(b, shape_obstacles(Pose("a", ROBOT, "A", 2, a.base, a.q_stow)))
+        path = ex.segments[0].q
+        assert all(cb.is_motion_valid(x, y, 0.01) for x, y in zip(path[:-1], path[1:]))
+
+
+def test_a_robot_leaving_a_ball_head_does_not_step_aside(blocked_goals):
+    a, b, qs = blocked_goals
+    ex = Executor(TRUSS, {"a": a, "b": b}, {}, {}, MARGIN, SwingOptions(), 1)
+    ex.leaving["b"] = 5  # its free gripper still on a ball head after a walk
+    with pytest.raises(MotionFailed, match="goal in collision"):
+        ex.move("a", qs[0], "swing", "test")
+    assert ex.segments == [] and np.allclose(ex.q["b"], b.q_stow)
+
+
+def test_a_goal_in_the_truss_moves_no_robot(blocked_goals):
+    a, b, _qs = blocked_goals
+    bare = _checker(a, [])
+    rng = np.random.default_rng(5)
+    q = next(q for q in rng.uniform(ROBOT.lower, ROBOT.upper, (3000, ROBOT.nq)) if not bare.is_valid(q))
+    ex = Executor(TRUSS, {"a": a, "b": b}, {}, {}, MARGIN, SwingOptions(), 1)
+    with pytest.raises(MotionFailed):
+        ex.move("a", q, "swing", "test")
+    assert ex.segments == []
