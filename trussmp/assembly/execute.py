@@ -291,7 +291,7 @@ class Executor:
             po = self.pose(o)
             around = [x for x in self.obstacles(o) if not x.name.startswith(f"{n}:")]
             clear = scene_for(t, a.robot, around + shape_obstacles(goal_pose) + shape_obstacles(p), self.margin)
-            ch = clear.checker(Stance(a.stance, a.node, a.base))
+            ch = clear.checker(Stance(po.stance, po.node, po.base))
             label = f"stepping aside for robot {n!r}'s {kind}"
             for q in stow_candidates(a.robot):
                 if np.allclose(q, po.q) or not ch.is_valid(q):
