@@ -80,3 +80,34 @@ def test_a_robot_that_changed_stands_since_its_base_was_chosen_is_not_rebased(mo
     lives["m2"].stands = {"r1": 7}
     got, _gens = _rebase(lives, actors, pre)
     assert got is None and calls == [] and actors["r1"].base == "B0"
+
+
+def test_the_failing_life_s_later_bases_are_tried_when_the_first_serves_no_earlier_life(monkeypatch):
+    """m3's solutions with r1 free choose B1, then B1 again, then B2; m1 takes only B2: re-basing tries B1
+    (m1 fails with it), then B2, and stops at REBASE_BASES distinct bases."""
+    lives, actors, pre, calls = _world(monkeypatch, {}, {})
+    wants = {"m1": {"B0", "B2"}, "m2": {"B0", "B1", "B2"}, "m3": {"B1", "B2"}}
+
+    def lives_of(search, life, actors, slot):
+        calls.append((life.name, actors["r1"].base))
+        if actors["r1"].base is None:  # a free base: each solution sets the base it chose
+            for b in ("B1", "B1", "B2", "B3", "B4", "B5", "B6"):
+                actors["r1"].base = b
+                yield f"{life.name}@{b}"
+            return
+        if actors["r1"].base not in wants[life.name]:
+            raise Unsolvable(f"{life.name}: no seat with base {actors['r1'].base}", ("r1", 0))
+        yield f"{life.name}@{actors['r1'].base}"
+
+    monkeypatch.setattr(tp, "lives_of", lives_of)
+    got, _gens = _rebase(lives, actors, pre)
+    assert got is not None and [got[m][0] for m in ("m1", "m2", "m3")] == ["m1@B2", "m2@B2", "m3@B2"]
+    assert calls == [("m3", None), ("m1", "B1"), ("m1", "B2"), ("m2", "B2"), ("m3", "B2")]
+    assert actors["r1"].base == "B2"
+    # with m1 taking none of them, each of the first REBASE_BASES distinct bases is tried once, then none
+    lives, actors, pre, calls = _world(monkeypatch, {}, {})
+    wants["m1"] = {"B0"}
+    monkeypatch.setattr(tp, "lives_of", lives_of)
+    got, _gens = _rebase(lives, actors, pre)
+    assert got is None and actors["r1"].base == "B0"
+    assert [c for c in calls if c[0] == "m1"] == [("m1", f"B{i}") for i in range(1, tp.REBASE_BASES + 1)]

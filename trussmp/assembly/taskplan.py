@@ -372,6 +372,10 @@ def _execute(mission: Any, truss: Truss, actors: dict[str, Actor], lives: dict[s
                 actors[n].base = b
 
 
+#: distinct bases of a robot, from the failing life's first solutions, that re-basing tries in turn
+REBASE_BASES = 4
+
+
 def _rebase(up: list[str], name: str, who: str | None, lives: dict[str, Any], gens: dict[str, Any],
             actors: dict[str, Actor], pre: dict[str, tuple[Truss, dict[str, Any]]], current: Truss,
             stands: dict[str, np.ndarray], margin: float, rng: np.random.Generator, o: TaskOptions,
@@ -379,8 +383,9 @@ def _rebase(up: list[str], name: str, who: str | None, lives: dict[str, Any], ge
     """Life ``name`` (of the lives solved before any motion, ``up``, in order) does not solve with the
     base an earlier life chose for a robot that has stood on one stand since (``who``, the robot of the
     failing role, first): ``name`` is solved with that robot's base free, then the lives from the one
-    that chose the base up to ``name`` again in order, the robot's base fixed to the one ``name`` chose
-    (``pre``: the structure and bases before each life). A fixed base couples the lives of one stand:
+    that chose the base up to ``name`` again in order, the robot's base fixed to one ``name`` chose
+    (the first :data:`REBASE_BASES` distinct ones its solutions choose, in turn; ``pre``: the structure
+    and bases before each life). A fixed base couples the lives of one stand:
     the first seat pose found for one member can leave none for the next (the corner builds of
     ``benchmarks/bench_assembly_build.py``). Returns each re-solved life's (solution, bases after it)
     (their candidates replace theirs in ``gens``, the structure and bases they started from theirs in
@@ -405,31 +410,45 @@ def _rebase(up: list[str], name: str, who: str | None, lives: dict[str, Any], ge
         if first is None or pre[up[first]][1].get(r) is not None or actors[r].base is None or any(
                 lives[up[i]].stands.get(r, lives[name].stands[r]) != lives[name].stands[r] for i in range(first, k)):
             continue
-        got: dict[str, tuple[Life, dict[str, Any]]] = {}
-        new_gens: dict[str, Any] = {}
-        new_pre: dict[str, tuple[Truss, dict[str, Any]]] = {}
+        actors[r].base = None
+        wanted: list[Any] = []  # the distinct bases of r the life's first solutions choose
+        tries = lives_of(search(current), lives[name], actors, slots[name])
         try:
-            actors[r].base = None
-            next(lives_of(search(current), lives[name], actors, slots[name]))
-            wanted = actors[r].base
-            restore(pre[up[first]][1])
-            actors[r].base = wanted
-            for i in range(first, k + 1):
-                m = up[i]
-                truss_m = current if i == k else pre[m][0]
-                # r's base counts as free before the life that chose it: a later re-basing may choose again
-                new_pre[m] = (truss_m, {n: (None if i == first and n == r else a.base) for n, a in actors.items()})
-                new_gens[m] = lives_of(search(truss_m), lives[m], actors, slots[m])
-                got[m] = (next(new_gens[m]), {n: a.base for n, a in actors.items()})
-        except (StopIteration, Unsolvable) as exc:
-            log.debug("member %s: not solved with %s's base chosen for it (%s)", name, r, exc)
-            restore(keep)
-            continue
-        log.info("member %s: solved once %s took the base of robot %r it wants", name,
-                 ", ".join(up[first:k]), r)
-        gens.update(new_gens)
-        pre.update(new_pre)  # a later re-basing starts from the bases these solves started from
-        return got
+            for _life in tries:
+                b = actors[r].base
+                if b is not None and not any(np.array_equal(b, w) for w in wanted):
+                    wanted.append(b)
+                    if len(wanted) >= REBASE_BASES:
+                        break
+        except Unsolvable as exc:
+            log.debug("member %s: not solved with %s's base free (%s)", name, r, exc)
+        finally:
+            tries.close()
+        restore(keep)
+        for w in wanted:
+            got: dict[str, tuple[Life, dict[str, Any]]] = {}
+            new_gens: dict[str, Any] = {}
+            new_pre: dict[str, tuple[Truss, dict[str, Any]]] = {}
+            try:
+                restore(pre[up[first]][1])
+                actors[r].base = w
+                for i in range(first, k + 1):
+                    m = up[i]
+                    truss_m = current if i == k else pre[m][0]
+                    # r's base counts as free before the life that chose it: a later re-basing may choose again
+                    new_pre[m] = (truss_m, {n: (None if i == first and n == r else a.base)
+                                            for n, a in actors.items()})
+                    new_gens[m] = lives_of(search(truss_m), lives[m], actors, slots[m])
+                    got[m] = (next(new_gens[m]), {n: a.base for n, a in actors.items()})
+            except (StopIteration, Unsolvable) as exc:
+                log.debug("member %s: not solved with a base of %s it wants (%s)", name, r, exc)
+                restore(keep)
+                continue
+            log.info("member %s: solved once %s took the base of robot %r it wants", name,
+                     ", ".join(up[first:k]), r)
+            gens.update(new_gens)
+            pre.update(new_pre)  # a later re-basing starts from the bases these solves started from
+            return got
     return None
 
 
