@@ -81,3 +81,25 @@ def test_a_goal_in_the_truss_moves_no_robot(blocked_goals):
     with pytest.raises(MotionFailed):
         ex.move("a", q, "swing", "test")
     assert ex.segments == []
+
+
+def test_a_robot_letting_go_rests_in_another_stowed_pose_when_its_own_is_taken():
+    """After a handover the giver swings to rest; where the taker (or its member) now is in the way of its
+    stowed pose, it rests in the first other stowed pose clear of everything."""
+    a, b = _actor("a", 2), _actor("b", 6)
+    bare_b = _checker(b, [])
+    rng = np.random.default_rng(7)
+    q_b = None
+    for q in rng.uniform(ROBOT.lower, ROBOT.upper, (5000, ROBOT.nq)):
+        if bare_b.is_valid(q) and not _checker(a, shape_obstacles(Pose("b", ROBOT, "A", 6, b.base, q))).is_valid(
+                a.q_stow):
+            q_b = q
+            break
+    assert q_b is not None
+    ex = Executor(TRUSS, {"a": a, "b": b}, {}, {}, MARGIN, SwingOptions(), 1)
+    assert np.allclose(ex._stow("a"), a.q_stow)  # nothing in the way: its own
+    ex.q["b"] = q_b
+    rest = ex._stow("a")
+    around = _checker(a, shape_obstacles(Pose("b", ROBOT, "A", 6, b.base, q_b)))
+    assert not np.allclose(rest, a.q_stow) and around.is_valid(rest)
+    assert any(np.allclose(rest, c) for c in stow_candidates(ROBOT))

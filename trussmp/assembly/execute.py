@@ -319,9 +319,19 @@ class Executor:
         return t0, self.clock
 
     def _stow(self, n: str) -> np.ndarray:
+        """Where ``n`` rests after letting go: its stowed pose, or, when that pose now meets what is around it
+        (a member the taker of a handover holds, a robot that stepped aside), the first other stowed pose
+        clear of it (the swing there fails as before when none is)."""
+        from ..motion.stow import stow_candidates
+
         q = self.actors[n].q_stow
         assert q is not None
-        return q
+        p = self.pose(n)
+        ch = scene_for(self.truss, p.robot, self.obstacles(n), self.margin).checker(
+            Stance(p.stance, p.node, p.base, p.allowed))
+        if ch.is_valid(q):
+            return q
+        return next((c for c in stow_candidates(self.actors[n].robot) if ch.is_valid(c)), q)
 
     def take(self, n: str, held: HeldMember) -> None:
         self.holding[n] = held
