@@ -277,7 +277,7 @@ def test_a_seat_taken_by_a_strut_blocks_the_insertion(tmp_path, capsys):
     assert ("install of m1 between nodes 20 and 13: robot 'assembly' on node 12 finds no collision-free seat pose "
             "with a clear insertion stroke (") in said
     # why the seat poses solved were dropped: the strut in the seat is in place
-    assert re.search(r"stroke \(\d+ seat poses solved: [^)]*\d+ (collide seated|stroke directions blocked)", said), said
+    assert re.search(r"stroke \(\d+ seat poses solved: \d+ collide seated \(strut \d+ \(nodes 13-20\) \d+", said), said
     assert not out.exists()
 
 

@@ -493,7 +493,7 @@ def lives_of(search: SiteSearch, life: MemberLife, actors: dict[str, Actor], dep
         raise Unsolvable(f"depot at node {life.depot}: member {m.name} is {d:.2f} m or more from robot "
                          f"{life.picker!r} on node {picker.node}, beyond its reach {_reach(picker.robot):.2f} m")
     count = {"install": 0, "handover": 0, "lives": 0}
-    search.seat_stats = {}
+    search.seat_stats, search.seat_hits = {}, {}
 
     def back(k: int, holder: str, grasp: Any):
         if k < 0:

@@ -111,6 +111,8 @@ class SiteSearch:
         self.samples = 0
         #: why seat poses of the installs searched so far were dropped (stage -> count; :meth:`seat_report`)
         self.seat_stats: dict[str, int] = {}
+        #: what the seated poses that collide meet first (a strut, a ball head, an obstacle, itself) -> count
+        self.seat_hits: dict[str, int] = {}
 
     # ---- checks ----------------------------------------------------------------------------
     def _valid(self, robot_like: Any, r: Actor, base: np.ndarray, q: np.ndarray, obstacles: list,
@@ -189,6 +191,10 @@ class SiteSearch:
         if not st.get("solved"):
             return "no seat pose within the chain's reach and joint limits"
         parts = [f"{v} {k}" for k, v in sorted(st.items()) if k != "solved"]
+        if self.seat_hits:
+            top = sorted(self.seat_hits.items(), key=lambda kv: (-kv[1], kv[0]))[:3]
+            parts = [p + (" (" + ", ".join(f"{k[:40]} {v}" for k, v in top) + ")" if p.endswith("collide seated")
+                          else "") for p in parts]
         return f"{st.get('solved', 0)} seat poses solved" + (": " + ", ".join(parts) if parts else "")
 
     def _strokes(self, m: Member, r: Actor, base: np.ndarray, q_seat: np.ndarray, S: np.ndarray,
@@ -204,6 +210,10 @@ class SiteSearch:
         later = self._later(m)
         if not self._valid(held, r, base, q_seat, later):
             self._drop("collide seated")
+            sc = scene_for(self.truss, held, later, self.margin).checker(Stance(r.stance, r.node, base))
+            hit = sc.report(q_seat)
+            what = "itself" if hit and hit[0].kind == "self" else (hit[0].other if hit else "?")
+            self.seat_hits[what] = self.seat_hits.get(what, 0) + 1
             return
         paths: list[np.ndarray] = []
         if kind == "straight":
