@@ -66,11 +66,25 @@ def _validate(mission: Any, truss: Truss, robots: dict[str, Any], actors: dict[s
 
 def _first_sites(lives: dict[str, Any], truss: Truss, actors: dict[str, Actor], stands: dict[str, np.ndarray],
                  margin: float, rng: np.random.Generator, o: TaskOptions, racked: dict[str, np.ndarray]) -> None:
-    """Solve every life once (first candidates): the bases of the robots that stay where they start."""
+    """Solve every life once (first candidates): the bases of the robots that stay where they start. A life
+    that the bases of the earlier ones leave unsolved is re-based (:func:`_rebase`) or, failing that, left
+    out of this prediction: the lives are solved for good later, with re-basing and re-docking."""
     current = truss
-    for name, life in _upfront(lives).items():
+    up = list(_upfront(lives))
+    gens: dict[str, Any] = {}
+    pre: dict[str, tuple[Truss, dict[str, Any]]] = {}
+    for j, name in enumerate(up):
+        life = lives[name]
         search = SiteSearch(current, actors, stands, margin, rng, o.handover_samples, _rack_list(lives, racked))
-        next(lives_of(search, life, actors, racked[name]))
+        pre[name] = (current, {n: a.base for n, a in actors.items()})
+        gens[name] = lives_of(search, life, actors, racked[name])
+        try:
+            next(gens[name])
+        except (StopIteration, Unsolvable) as exc:
+            who = exc.where[0] if isinstance(exc, Unsolvable) and exc.where else None
+            if j == 0 or _rebase(up, name, who, lives, gens, actors, pre, current, stands, margin, rng, o,
+                                 racked) is None:
+                log.info("member %s: left out of the first solve that predicts the bases (%s)", name, exc)
         current = with_strut(current, *life.ends)
 
 
