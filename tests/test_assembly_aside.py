@@ -103,3 +103,37 @@ def test_a_robot_letting_go_rests_in_another_stowed_pose_when_its_own_is_taken()
     around = _checker(a, shape_obstacles(Pose("b", ROBOT, "A", 6, b.base, q_b)))
     assert not np.allclose(rest, a.q_stow) and around.is_valid(rest)
     assert any(np.allclose(rest, c) for c in stow_candidates(ROBOT))
+
+
+def test_the_install_search_widens_once_its_first_seat_poses_are_used_up(monkeypatch):
+    """23-24 seated from node 2 of the paper truss (the rest in place): the first pass (few IK solutions per
+    grasp) leaves 2 seat poses with a clear stroke; the next ones come from the wider pass, each distinct."""
+    from trussmp.assembly import sites
+    from trussmp.assembly.member import Member
+    from trussmp.truss import Truss
+
+    keep = [e for e in TRUSS.struts.tolist() if sorted(e) != [23, 24]]
+    truss = Truss(TRUSS.node_ids, TRUSS.xyz, np.array(keep), node_radius=TRUSS.node_radius,
+                  strut_radius=TRUSS.strut_radius)
+    m = Member("m", 0.9952, radius=truss.strut_radius, seat_radius=truss.node_radius)
+    used: list[int] = []
+    solve = sites.solve_pose
+
+    def recording(*a, **k):
+        if k.get("starts", 1) > 1:  # a seat solve (a stroke's tracking solves from one start)
+            used.append(k["starts"])
+        return solve(*a, **k)
+
+    monkeypatch.setattr(sites, "solve_pose", recording)
+    a = Actor("r", ROBOT, "A", 2)
+    s = SiteSearch(truss, {"r": a}, {"r": truss.xyz[truss.index(2)]}, MARGIN, np.random.default_rng(1))
+    got, at = [], []
+    for x in s.installs(m, "r", (23, 24)):
+        got.append(x)
+        at.append(used[-1])
+        if len(got) == 4:
+            break
+    assert at[:2] == [6, 6] and at[2:] == [24, 24]  # the first pass's two, then the wider pass
+    assert all(kind == "straight" for *_x, kind, _q in got)
+    qs = [x[1] for x in got]
+    assert all(np.abs(qs[i] - qs[j]).max() > 1e-3 for i in range(4) for j in range(i))

@@ -7,7 +7,8 @@ backwards from the seat (docs/assembly.md, "Task lists"):
 
 1. **install**: the installer's grasp (``s`` candidates along the tube; the roll and spin come out
    of the solve) and, while still free, its base orientation are solved so that the member lies
-   seated between the two ball heads. The insertion stroke: straight, 0.2 m along a sideways
+   seated between the two ball heads (a few IK solutions per grasp first, more once those are used
+   up: :data:`SEAT_PASSES`). The insertion stroke: straight, 0.2 m along a sideways
    direction (``insertion.lateral_candidates``) whose swept slab clears what is in place (the FCL
    test of ``insertion.member_sweep``), tracked by the pose solve at 1 cm steps; a chain
    that cannot translate the member (fewer joints than the five a tube's pose needs) instead seats
@@ -45,6 +46,10 @@ from .scenes import Pose, member_obstacle, scene_for, shape_obstacles, with_stru
 APPROACH_M = 0.1
 #: straight strokes are tracked at this spacing (m)
 STROKE_STEP_M = 0.01
+#: the install search's passes over the grasp offsets: (IK starts, solutions kept) per offset; the wider
+#: second pass runs only when the seat poses of the first are used up (a fixed base leaves few of them
+#: free: in the corner builds 5 of 36 seat poses of 23-24 from node 2 were, none of the first pass's)
+SEAT_PASSES = ((6, 2), (24, 8))
 
 
 @dataclass
@@ -166,10 +171,16 @@ class SiteSearch:
         S = m.seated_pose(a, b)
         u, c = S[:3, 0], S[:3, 3]
         stand = self.xyz[name]
-        for off in self._grasp_offsets(m, r.robot, r.free):
-            f = on_axis(r.robot, r.stance, c + off * u, u)
-            for sol in solve_pose(r.robot, r.stance, stand, r.base, f, self.rng, starts=6, max_solutions=2):
-                yield from self._strokes(m, r, sol.base, sol.q, S, ends, "straight")
+        seen: list[tuple[float, np.ndarray]] = []  # (grasp offset, seat q) of the seat poses tried
+        for starts, most in SEAT_PASSES:
+            for off in self._grasp_offsets(m, r.robot, r.free):
+                f = on_axis(r.robot, r.stance, c + off * u, u)
+                for sol in solve_pose(r.robot, r.stance, stand, r.base, f, self.rng, starts=starts,
+                                      max_solutions=most):
+                    if any(o == off and np.abs(q - sol.q).max() < 0.05 for o, q in seen):
+                        continue  # found by the pass before
+                    seen.append((off, sol.q))
+                    yield from self._strokes(m, r, sol.base, sol.q, S, ends, "straight")
         # chains that cannot translate the member: pivot on one seat, one joint turning
         for j in range(r.robot.nq):
             for pe in (a, b):
