@@ -1,5 +1,5 @@
 """An idle robot steps aside: a goal pose that lands on a still robot's body moves that robot to another stowed
-pose first (the lives are solved without knowing where idle robots rest), never one that holds or leaves."""
+pose first (the lives are solved without knowing where idle robots rest), never one that holds a member."""
 
 from __future__ import annotations
 
@@ -63,13 +63,14 @@ def test_an_idle_robot_in_the_way_of_a_goal_steps_aside_first(blocked_goals):
         assert all(cb.is_motion_valid(x, y, 0.01) for x, y in zip(path[:-1], path[1:]))
 
 
-def test_a_robot_leaving_a_ball_head_does_not_step_aside(blocked_goals):
+def test_a_robot_that_just_walked_steps_aside_off_the_ball_head_it_came_from(blocked_goals):
     a, b, qs = blocked_goals
     ex = Executor(TRUSS, {"a": a, "b": b}, {}, {}, MARGIN, SwingOptions(), 1)
     ex.leaving["b"] = 5  # its free gripper still on a ball head after a walk
-    with pytest.raises(MotionFailed, match="goal in collision"):
-        ex.move("a", qs[0], "swing", "test")
-    assert ex.segments == [] and np.allclose(ex.q["b"], b.q_stow)
+    assert 5 in ex.taken("a")
+    ex.move("a", qs[0], "swing", "test")
+    assert [s.robot for s in ex.segments] == ["b", "a"]
+    assert "b" not in ex.leaving and 5 not in ex.taken("a")  # it let go of that ball head
 
 
 def test_a_goal_in_the_truss_moves_no_robot(blocked_goals):

@@ -273,8 +273,10 @@ class Executor:
         """Swing idle robots whose bodies ``n``'s goal pose collides with to another stowed pose clear of it
         (each still while ``n`` moves); True if every such robot moved and the goal is then clear of them.
 
-        An idle robot (holding nothing, not leaving a ball head) rests where its last task left it; the
-        lives were solved without knowing those poses, so a goal can land on one (docs/assembly.md)."""
+        An idle robot (holding nothing) rests where its last task or walk left it (after a walk, its free
+        gripper still on the ball head it came from: the swing away from it is allowed to start there, as
+        its next task's would); the lives were solved without knowing those poses, so a goal can land on
+        one (docs/assembly.md)."""
         from ..motion.stow import stow_candidates
 
         t = truss or self.truss
@@ -283,7 +285,7 @@ class Executor:
             return False
         in_way = [o for o in self.actors if o != n and not scene_for(t, p.robot, shape_obstacles(self.pose(o)),
                   self.margin).checker(Stance(p.stance, p.node, p.base, p.allowed)).is_valid(q_goal)]
-        if not in_way or any(self.holding[o] is not None or o in self.leaving for o in in_way):
+        if not in_way or any(self.holding[o] is not None for o in in_way):
             return False
         goal_pose = dataclasses.replace(p, name=f"{n}:goal", q=q_goal)  # its shapes named apart from the start's
         for o in in_way:
