@@ -113,18 +113,30 @@ def test_the_failing_life_s_later_bases_are_tried_when_the_first_serves_no_earli
     assert [c for c in calls if c[0] == "m1"] == [("m1", f"B{i}") for i in range(1, tp.REBASE_BASES + 1)]
 
 
-def test_the_first_solve_that_predicts_bases_re_bases_and_leaves_out_what_it_cannot_solve(monkeypatch):
-    """Before the leading walks the lives are solved once to predict the bases of the robots that stay:
-    a life the earlier bases leave unsolved is re-based there too, and one that does not solve at all is
-    left out of the prediction (solved for good later) instead of ending the round."""
-    lives, actors, _pre, calls = _world(monkeypatch, {"m1": {"B0", "B1"}, "m2": {"B1"}, "m3": set()},
-                                        {"m1": "B0", "m2": "B1", "m3": "B1"})
+def _first_sites(monkeypatch, wants, free_choice):
+    lives, actors, _pre, calls = _world(monkeypatch, wants, free_choice)
     for lf in lives.values():
         lf.after_walk, lf.ends = False, (1, 2)
     monkeypatch.setattr(tp, "with_strut", lambda t, a, b: f"{t}+")
     actors["r1"].base = actors["r2"].base = None
     tp._first_sites(lives, "t0", actors, {}, 0.005, None, SimpleNamespace(handover_samples=1),
                     {"m1": 0, "m2": 0, "m3": 0})
+    return actors, calls
+
+
+def test_the_first_solve_that_predicts_bases_re_bases_and_leaves_out_what_it_cannot_solve(monkeypatch):
+    """Before the leading walks the lives are solved once to predict the bases of the robots that stay:
+    a life the earlier bases leave unsolved is re-based there too, and one that solves only with a base no
+    earlier life takes is left out of the prediction (solved for good later) instead of ending the round."""
+    actors, calls = _first_sites(monkeypatch, {"m1": {"B0", "B1"}, "m2": {"B1"}, "m3": {"B2"}},
+                                 {"m1": "B0", "m2": "B1", "m3": "B2"})
     assert actors["r1"].base == "B1"  # m2 re-based m1 to the base it wants
-    assert calls[:4] == [("m1", None), ("m2", "B0"), ("m2", None), ("m1", "B1")]
-    assert ("m3", "B1") in calls  # tried, unsolvable, left out
+    # m2 fails with B0, solves with r1 free (so the bases are to blame), then is re-based: m1 with B1
+    assert calls[:5] == [("m1", None), ("m2", "B0"), ("m2", None), ("m2", None), ("m1", "B1")]
+    assert ("m3", "B1") in calls and ("m1", "B2") in calls  # m3 failed, solved free, m1 refused its base
+
+
+def test_a_life_the_first_solve_cannot_solve_with_any_base_ends_the_round_with_its_reason(monkeypatch):
+    with pytest.raises(Unsolvable, match="m3: no seat"):
+        _first_sites(monkeypatch, {"m1": {"B0", "B1"}, "m2": {"B0"}, "m3": set()},
+                     {"m1": "B0", "m2": "B0", "m3": "B1"})

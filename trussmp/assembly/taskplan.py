@@ -67,8 +67,9 @@ def _validate(mission: Any, truss: Truss, robots: dict[str, Any], actors: dict[s
 def _first_sites(lives: dict[str, Any], truss: Truss, actors: dict[str, Actor], stands: dict[str, np.ndarray],
                  margin: float, rng: np.random.Generator, o: TaskOptions, racked: dict[str, np.ndarray]) -> None:
     """Solve every life once (first candidates): the bases of the robots that stay where they start. A life
-    that the bases of the earlier ones leave unsolved is re-based (:func:`_rebase`) or, failing that, left
-    out of this prediction: the lives are solved for good later, with re-basing and re-docking."""
+    that the bases of the earlier ones leave unsolved (and that solves with them free) is re-based
+    (:func:`_rebase`) or, failing that, left out of this prediction: the lives are solved for good later,
+    with re-basing and re-docking. A life that does not solve even so ends the round with its reason."""
     current = truss
     up = list(_upfront(lives))
     gens: dict[str, Any] = {}
@@ -82,10 +83,27 @@ def _first_sites(lives: dict[str, Any], truss: Truss, actors: dict[str, Actor], 
             next(gens[name])
         except (StopIteration, Unsolvable) as exc:
             who = exc.where[0] if isinstance(exc, Unsolvable) and exc.where else None
-            if j == 0 or _rebase(up, name, who, lives, gens, actors, pre, current, stands, margin, rng, o,
-                                 racked) is None:
+            if j == 0 or not _bases_to_blame(search, life, actors, racked[name]):
+                raise
+            if _rebase(up, name, who, lives, gens, actors, pre, current, stands, margin, rng, o, racked) is None:
                 log.info("member %s: left out of the first solve that predicts the bases (%s)", name, exc)
         current = with_strut(current, *life.ends)
+
+
+def _bases_to_blame(search: SiteSearch, life: Any, actors: dict[str, Actor], rack: np.ndarray) -> bool:
+    """Whether ``life``, unsolved with its robots' bases as they are, solves with them free (every base
+    restored after): if not, the failure is the life's own (an unreachable depot, a blocked seat)."""
+    keep = {n: a.base for n, a in actors.items()}
+    try:
+        for r in life.stands:
+            actors[r].base = None
+        next(lives_of(search, life, actors, rack))
+        return True
+    except (StopIteration, Unsolvable):
+        return False
+    finally:
+        for n, b in keep.items():
+            actors[n].base = b
 
 
 def _racked(lives: dict[str, Any], truss: Truss, actors: dict[str, Actor], o: TaskOptions, mission: Any
