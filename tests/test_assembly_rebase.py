@@ -1,6 +1,6 @@
 """Lives solved before any motion that share a robot on one stand: when a later life finds no solution
 with the base an earlier one chose, the earlier lives are solved again with the base the later one
-wants (:func:`trussmp.assembly.taskplan._rebase`)."""
+wants (:func:`trussmp.assembly.bases.rebase`)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from trussmp.assembly import taskplan as tp
+from trussmp.assembly import bases as tp
 from trussmp.assembly.execute import Unsolvable
 
 
@@ -28,7 +28,7 @@ def _world(monkeypatch, wants: dict[str, set[str]], free_choice: dict[str, str])
 
     monkeypatch.setattr(tp, "lives_of", lives_of)
     monkeypatch.setattr(tp, "SiteSearch", lambda *a, **k: None)
-    monkeypatch.setattr(tp, "_rack_list", lambda *a: [])
+    monkeypatch.setattr(tp, "rack_list", lambda *a: [])
     lives = {"m1": SimpleNamespace(name="m1", stands={"r1": 2, "r2": 5}),
              "m2": SimpleNamespace(name="m2", stands={"r1": 2}),
              "m3": SimpleNamespace(name="m3", stands={"r1": 2})}
@@ -41,7 +41,7 @@ def _world(monkeypatch, wants: dict[str, set[str]], free_choice: dict[str, str])
 
 def _rebase(lives, actors, pre, name="m3"):
     gens: dict = {}
-    got = tp._rebase(["m1", "m2", "m3"], name, "r1", lives, gens, actors, pre, "t2", {}, 0.005, None,
+    got = tp.rebase(["m1", "m2", "m3"], name, "r1", lives, gens, actors, pre, "t2", {}, 0.005, None,
                      SimpleNamespace(handover_samples=1), {"m1": 0, "m2": 0, "m3": 0})
     return got, gens
 
@@ -119,7 +119,7 @@ def _first_sites(monkeypatch, wants, free_choice):
         lf.after_walk, lf.ends = False, (1, 2)
     monkeypatch.setattr(tp, "with_strut", lambda t, a, b: f"{t}+")
     actors["r1"].base = actors["r2"].base = None
-    tp._first_sites(lives, "t0", actors, {}, 0.005, None, SimpleNamespace(handover_samples=1),
+    tp.first_sites(lives, "t0", actors, {}, 0.005, None, SimpleNamespace(handover_samples=1),
                     {"m1": 0, "m2": 0, "m3": 0})
     return actors, calls
 
