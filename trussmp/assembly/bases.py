@@ -16,7 +16,7 @@ import numpy as np
 
 from ..truss import Truss
 from .execute import TaskOptions, Unsolvable, lives_of
-from .scenes import with_strut
+from .scenes import member_obstacle, with_strut
 from .sites import Actor, Life, SiteSearch
 
 log = logging.getLogger(__name__)
@@ -67,8 +67,6 @@ def bases_to_blame(search: SiteSearch, life: Any, actors: dict[str, Actor], rack
 def rack_list(lives: dict[str, Any], slots: dict[str, np.ndarray]) -> list[tuple[str, Any]]:
     """The racked members as obstacles, in the order they are picked (SiteSearch checks a pick against the
     members still racked then)."""
-    from .scenes import member_obstacle
-
     return [(n, member_obstacle(lf.member, slots[n], f"rack:{n}")) for n, lf in lives.items()]
 
 

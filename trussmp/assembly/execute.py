@@ -24,7 +24,6 @@ every later motion is checked against. A release opens, backs off and swings to 
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -287,7 +286,7 @@ class Executor:
                   self.margin).checker(Stance(p.stance, p.node, p.base, p.allowed)).is_valid(q_goal)]
         if not in_way or any(self.holding[o] is not None for o in in_way):
             return False
-        goal_pose = dataclasses.replace(p, name=f"{n}:goal", q=q_goal)  # its shapes named apart from the start's
+        goal_pose = replace(p, name=f"{n}:goal", q=q_goal)  # its shapes named apart from the start's
         for o in in_way:
             a = self.actors[o]
             po = self.pose(o)
@@ -324,7 +323,7 @@ class Executor:
         """Where ``n`` rests after letting go: its stowed pose, or, when that pose now meets what is around it
         (a member the taker of a handover holds, a robot that stepped aside), the first other stowed pose
         clear of it (the swing there fails as before when none is)."""
-        from ..motion.stow import stow_candidates
+        from ..motion.stow import first_free_stow
 
         q = self.actors[n].q_stow
         assert q is not None
@@ -333,7 +332,8 @@ class Executor:
             Stance(p.stance, p.node, p.base, p.allowed))
         if ch.is_valid(q):
             return q
-        return next((c for c in stow_candidates(self.actors[n].robot) if ch.is_valid(c)), q)
+        other = first_free_stow(self.actors[n].robot, ch.is_valid)
+        return q if other is None else other
 
     def take(self, n: str, held: HeldMember) -> None:
         self.holding[n] = held

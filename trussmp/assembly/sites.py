@@ -120,10 +120,13 @@ class SiteSearch:
         self.seat_hits: dict[str, int] = {}
 
     # ---- checks ----------------------------------------------------------------------------
+    def _checker(self, robot_like: Any, r: Actor, base: np.ndarray, obstacles: list, truss: Truss | None = None):
+        sc = scene_for(truss or self.truss, robot_like, obstacles, self.margin)
+        return sc.checker(Stance(r.stance, r.node, base))
+
     def _valid(self, robot_like: Any, r: Actor, base: np.ndarray, q: np.ndarray, obstacles: list,
                truss: Truss | None = None, q2: np.ndarray | None = None) -> bool:
-        sc = scene_for(truss or self.truss, robot_like, obstacles, self.margin)
-        ch = sc.checker(Stance(r.stance, r.node, base))
+        ch = self._checker(robot_like, r, base, obstacles, truss)
         if q2 is not None:
             return bool(ch.is_valid(q) and ch.is_valid(q2) and ch.is_motion_valid(q, q2, 0.01))
         return bool(ch.is_valid(q))
@@ -219,10 +222,10 @@ class SiteSearch:
             self._drop("grasps off the tube")
             return
         later = self._later(m)
-        if not self._valid(held, r, base, q_seat, later):
+        seated = self._checker(held, r, base, later)
+        if not seated.is_valid(q_seat):
             self._drop("collide seated")
-            sc = scene_for(self.truss, held, later, self.margin).checker(Stance(r.stance, r.node, base))
-            hit = sc.report(q_seat)
+            hit = seated.report(q_seat)
             what = "itself" if hit and hit[0].kind == "self" else (hit[0].other if hit else "?")
             self.seat_hits[what] = self.seat_hits.get(what, 0) + 1
             return
